@@ -6,8 +6,9 @@
 //! Euler angles (60, 0, -30) deg (phase 41.4 deg), grey albedo 0.18 (Lambert here, a rough
 //! non-specular Principled BSDF there), black sky.
 
+use std::io::Read;
 use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::process::{Child, Command, Stdio};
 use std::time::Instant;
 
 use clap::Args;
@@ -185,7 +186,7 @@ fn bench_blender(script: &Path, model: &Path, args: &BenchArgs) {
         .clone()
         .unwrap_or_else(|| std::env::temp_dir().join(format!("regolith-bench-cycles-{}.png", std::process::id())));
     let t = Instant::now();
-    let result = Command::new("blender")
+    let child = Command::new("blender")
         .arg("-b")
         .arg("--python")
         .arg(script)
@@ -198,23 +199,74 @@ fn bench_blender(script: &Path, model: &Path, args: &BenchArgs) {
             "comet" => &["--procedural", "--small", "1000", "--medium", "100", "--large", "1"][..],
             _ => &[][..],
         })
-        .output();
-    match result {
-        Ok(o) if o.status.success() => {
-            let text = String::from_utf8_lossy(&o.stdout);
-            let render_s = text.lines().find_map(|l| l.strip_prefix("RENDER_S ")).unwrap_or("?");
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn();
+    match child.map(wait_with_peak_memory) {
+        Ok(Ok(run)) if run.success => {
+            let render_s = run.stdout.lines().find_map(|l| l.strip_prefix("RENDER_S ")).unwrap_or("?");
+            let memory = run.peak_bytes.map(|b| format!(", peak memory {:.0} MiB", b as f64 / (1024.0 * 1024.0)));
             println!(
-                "  {} in Blender Cycles (CPU, same run): render {render_s} s, {:.1} s with start-up",
+                "  {} in Blender Cycles (CPU, same run): render {render_s} s, {:.1} s with start-up{}",
                 model.file_name().map(|f| f.to_string_lossy()).unwrap_or_default(),
-                t.elapsed().as_secs_f64()
+                t.elapsed().as_secs_f64(),
+                memory.unwrap_or_default()
             );
         }
-        Ok(o) => {
-            println!("  Blender Cycles failed: {}", String::from_utf8_lossy(&o.stderr).lines().last().unwrap_or(""))
-        }
-        Err(e) => println!("  Blender Cycles not run: {e}"),
+        Ok(Ok(run)) => println!("  Blender Cycles failed: {}", run.stderr.lines().last().unwrap_or("")),
+        Ok(Err(e)) | Err(e) => println!("  Blender Cycles not run: {e}"),
     }
     if keep.is_none() {
         let _ = std::fs::remove_file(out);
     }
+}
+
+/// What a finished peer process left: its output and its own peak resident memory.
+struct PeerRun {
+    success: bool,
+    stdout: String,
+    stderr: String,
+    /// Peak resident set of the child itself (not of this process), bytes; None off Unix.
+    peak_bytes: Option<u64>,
+}
+
+/// Drains the child's pipes (stderr on a thread, so neither pipe can fill and stall it), then
+/// reaps it with `wait4`, which, unlike `Child::wait`, reports that child's own peak memory.
+fn wait_with_peak_memory(mut child: Child) -> std::io::Result<PeerRun> {
+    let mut stderr_pipe = child.stderr.take();
+    let stderr_thread = std::thread::spawn(move || {
+        let mut text = String::new();
+        if let Some(pipe) = stderr_pipe.as_mut() {
+            let _ = pipe.read_to_string(&mut text);
+        }
+        text
+    });
+    let mut stdout = String::new();
+    if let Some(pipe) = child.stdout.as_mut() {
+        pipe.read_to_string(&mut stdout)?;
+    }
+    let stderr = stderr_thread.join().unwrap_or_default();
+    let (success, peak_bytes) = reap(child)?;
+    Ok(PeerRun { success, stdout, stderr, peak_bytes })
+}
+
+#[cfg(target_os = "linux")]
+fn reap(child: Child) -> std::io::Result<(bool, Option<u64>)> {
+    let pid = child.id() as libc::pid_t;
+    let mut status: libc::c_int = 0;
+    // SAFETY: rusage is plain data that wait4 fills; pid is our own unreaped child.
+    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
+    let r = unsafe { libc::wait4(pid, &mut status, 0, &mut usage) };
+    if r < 0 {
+        return Err(std::io::Error::last_os_error());
+    }
+    let success = libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 0;
+    // Linux reports ru_maxrss in KiB.
+    Ok((success, Some(usage.ru_maxrss as u64 * 1024)))
+}
+
+#[cfg(not(target_os = "linux"))]
+fn reap(mut child: Child) -> std::io::Result<(bool, Option<u64>)> {
+    Ok((child.wait()?.success(), None))
 }
