@@ -10,7 +10,7 @@ use glam::DVec3;
 use crate::camera::Intrinsics;
 use crate::detector::Detector;
 use crate::error::{Error, Result};
-use crate::light::stars;
+use crate::light::stars::{self, StarImage};
 use crate::optics::Optics;
 use crate::output::manifest::ExposureInfo;
 use crate::render::camera_rays::RayCaster;
@@ -27,18 +27,6 @@ pub struct Imaging {
     stars: StarsConfig,
     solar_1au_w_m2: f64,
     seed: u64,
-}
-
-/// Stars drawn into a frame: catalogue number and where (px).
-#[derive(Debug, Clone, PartialEq)]
-pub struct DrawnStar {
-    pub hip: u32,
-    pub u: f64,
-    pub v: f64,
-    pub v_mag: f32,
-    pub irradiance_w_m2: f64,
-    /// Unit direction, J2000 (= W).
-    pub dir: DVec3,
 }
 
 impl Imaging {
@@ -64,8 +52,9 @@ impl Imaging {
         })
     }
 
-    /// The radiance reaching the detector for a rendered frame, and the stars drawn into it.
-    pub fn radiance(&self, scene: &Scene, view: &FrameView, film: &Film) -> (Vec<f32>, Vec<DrawnStar>) {
+    /// The radiance reaching the detector for a rendered frame, and the stars drawn into it
+    /// (those not hidden by the body or a boulder).
+    pub fn radiance(&self, scene: &Scene, view: &FrameView, film: &Film) -> (Vec<f32>, Vec<StarImage>) {
         let k = &view.intrinsics;
         let mut radiance = film.radiance.clone();
         if self.stars.enabled && self.stars.sky == "noise" {
@@ -100,14 +89,7 @@ impl Imaging {
                 // Irradiance over one pixel's solid angle (1 / (fx fy) sr) is the radiance it adds.
                 let power = (s.irradiance_w_m2 * k.fx * k.fy) as f32;
                 self.optics.point_source(s.u, s.v, power, &mut out);
-                drawn.push(DrawnStar {
-                    hip: s.hip,
-                    u: s.u,
-                    v: s.v,
-                    v_mag: s.v_mag,
-                    irradiance_w_m2: s.irradiance_w_m2,
-                    dir: s.dir,
-                });
+                drawn.push(s);
             }
         }
         (out, drawn)
@@ -130,7 +112,7 @@ impl Imaging {
 
 /// stars/NNNNNN.csv: `hip, u, v, v_mag, irradiance_w_m2, dir_x, dir_y, dir_z` of every star
 /// drawn (px through the lens; W/m^2 at the camera; unit direction in W = J2000).
-pub fn stars_csv(stars: &[DrawnStar]) -> Vec<u8> {
+pub fn stars_csv(stars: &[StarImage]) -> Vec<u8> {
     let mut w = csv::Writer::from_writer(Vec::new());
     w.write_record(["hip", "u", "v", "v_mag", "irradiance_w_m2", "dir_x", "dir_y", "dir_z"]).expect("memory");
     for s in stars {
