@@ -1,6 +1,6 @@
 //! `regolith bench`: the benchmark scenes and what they print.
 //!
-//! The scene is the PoliMi Blender set-up as ../shared/peers/blender_baseline.py scripts it,
+//! The scene is the PoliMi Blender set-up as the project's peer script bench/cycles_peer.py builds it,
 //! so the figures sit beside Cycles' on the same machine: camera at four bounding radii on
 //! -y looking at the centre with +z up, Blender's default 39.6 deg lens, the Sun from Blender
 //! Euler angles (60, 0, -30) deg (phase 41.4 deg), grey albedo 0.18 (Lambert here, a rough
@@ -26,8 +26,8 @@ use crate::scene::Scene;
 
 #[derive(Args, Debug, Clone)]
 pub struct BenchArgs {
-    /// Folder of the shape models.
-    #[arg(long, default_value = "../shared/models")]
+    /// Folder of the shape models (the repository's own `models/`, see models/README.md).
+    #[arg(long, default_value = "models")]
     pub models: PathBuf,
     /// Models to run, by file name.
     #[arg(long, value_delimiter = ',', default_value = "67p.ply,bennu.ply")]
@@ -53,8 +53,9 @@ pub struct BenchArgs {
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
-    /// Also time Blender Cycles on the same scenes with this peer script (needs `blender`).
-    #[arg(long)]
+    /// Also time Blender Cycles on the same scenes (needs `blender`), with the project's peer
+    /// script bench/cycles_peer.py or the one given.
+    #[arg(long, value_name = "SCRIPT", num_args = 0..=1, default_missing_value = "bench/cycles_peer.py")]
     pub blender: Option<PathBuf>,
     /// Keep the images (ours as NAME.png scaled so the brightest pixel is white, Cycles' as
     /// NAME-cycles.png) in this folder.
@@ -186,8 +187,13 @@ fn bench_blender(script: &Path, model: &Path, args: &BenchArgs) {
         .clone()
         .unwrap_or_else(|| std::env::temp_dir().join(format!("regolith-bench-cycles-{}.png", std::process::id())));
     let t = Instant::now();
+    if !script.is_file() {
+        println!("  Blender Cycles not run: no peer script at {} (run from the repository root)", script.display());
+        return;
+    }
     let child = Command::new("blender")
         .arg("-b")
+        .arg("--factory-startup")
         .arg("--python")
         .arg(script)
         .arg("--")

@@ -247,7 +247,7 @@ fn a_lambert_plate_facing_the_sun_at_1_au_has_radiance_a_f_over_pi() {
 #[test]
 fn concave_67p_default_bounces_agree_with_a_deep_reference() {
     let dir = scratch("67p-bounces");
-    let model = shared_model("67p.ply");
+    let model = shipped_model("67p.ply");
     let csv = write_csv(
         &dir,
         "t.csv",
@@ -294,7 +294,7 @@ fn per_pixel_culling_finds_exactly_the_boulder_hits_of_a_full_traversal() {
 /// `boulder_pixels`: how many class-2 pixels the view must show at least.
 fn culling_changes_nothing(name: &str, extra: &[String], boulder_pixels: usize) {
     let dir = scratch(name);
-    let model = shared_model("67p.ply");
+    let model = shipped_model("67p.ply");
     let csv = write_csv(
         &dir,
         "t.csv",

@@ -22,11 +22,11 @@ fn one_row(dir: &std::path::Path, range: f64) -> String {
 fn two_loop_levels_on_itokawa_768_keep_it_closed_and_its_volume() {
     let dir = scratch("subdivide");
     let plain = prepared(&[
-        format!("model.file=\"{}\"", shared_model("itokawa_768.obj").display()),
+        format!("model.file=\"{}\"", shipped_model("itokawa_768.obj").display()),
         format!("trajectory.file=\"{}\"", one_row(&dir, 2.0)),
     ]);
     let sub = prepared(&[
-        format!("model.file=\"{}\"", shared_model("itokawa_768.obj").display()),
+        format!("model.file=\"{}\"", shipped_model("itokawa_768.obj").display()),
         format!("trajectory.file=\"{}\"", one_row(&dir, 2.0)),
         "body.subdivision_levels=2".into(),
     ]);
@@ -38,7 +38,7 @@ fn two_loop_levels_on_itokawa_768_keep_it_closed_and_its_volume() {
     assert!((v1 / v0 - 1.0).abs() < 0.05, "volume {v0} -> {v1}");
     // A model over the threshold is left alone.
     let bennu = prepared(&[
-        format!("model.file=\"{}\"", shared_model("bennu.ply").display()),
+        format!("model.file=\"{}\"", shipped_model("bennu.ply").display()),
         format!("trajectory.file=\"{}\"", one_row(&dir, 2.0)),
         "body.subdivision_levels=2".into(),
     ]);
@@ -48,7 +48,7 @@ fn two_loop_levels_on_itokawa_768_keep_it_closed_and_its_volume() {
 /// Rocky Bennu with fewer small boulders (the test stays fast), 1 km away.
 fn rocky_bennu(dir: &std::path::Path, extra: &[&str]) -> regolith::sequence::Prepared {
     let mut sets = vec![
-        format!("model.file=\"{}\"", shared_model("bennu.ply").display()),
+        format!("model.file=\"{}\"", shipped_model("bennu.ply").display()),
         format!("trajectory.file=\"{}\"", one_row(dir, 1.0)),
         "body.family=\"rocky\"".into(),
         "body.boulders.small.count=[20000, 20000]".into(),
@@ -205,7 +205,7 @@ fn the_same_seed_gives_the_same_body_and_another_seed_another() {
         let o = regolith(&[
             "body",
             "--model",
-            shared_model("itokawa_12k.obj").to_str().unwrap(),
+            shipped_model("itokawa_12k.obj").to_str().unwrap(),
             "--family",
             "rocky",
             "--seed",

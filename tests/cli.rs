@@ -238,7 +238,7 @@ fn bad_inputs_exit_2_name_the_place_and_write_nothing() {
 
     let nowhere = root.join("nowhere.ply").display().to_string();
     refused(&out, &["--model", &nowhere], &["nowhere.ply", "cannot read"]);
-    let bennu = std::fs::read(shared_model("bennu.ply")).unwrap();
+    let bennu = std::fs::read(shipped_model("bennu.ply")).unwrap();
     let truncated = root.join("half.ply");
     std::fs::write(&truncated, &bennu[..bennu.len() / 2]).unwrap();
     refused(&out, &["--model", truncated.to_str().unwrap()], &["half.ply", "truncated"]);

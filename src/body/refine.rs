@@ -346,17 +346,11 @@ fn neighbours(triangles: &[[u32; 3]]) -> Vec<[u32; 3]> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::geometry::load::load_mesh;
+    use crate::geometry::load::{load_mesh, shipped_model};
     use crate::geometry::shapes::{icosphere, square};
-    use std::path::{Path, PathBuf};
+
     use std::time::Instant;
 
-    /// A shape model from the shared test data, never copied: `../shared/models` beside the
-    /// crate, or the workplace's copy when the crate is built elsewhere.
-    fn model(name: &str) -> PathBuf {
-        let beside = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/models")).join(name);
-        if beside.exists() { beside } else { Path::new("/work/shared/models").join(name) }
-    }
 
     fn edges(m: &Mesh) -> impl Iterator<Item = (u32, u32)> + '_ {
         m.triangles.iter().flat_map(|t| [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])])
@@ -479,7 +473,7 @@ mod tests {
 
     #[test]
     fn no_target_changes_nothing() {
-        let m = load_mesh(&model("itokawa_768.obj")).unwrap().0;
+        let m = load_mesh(&shipped_model("itokawa_768.obj")).unwrap().0;
         let (out, report) = refine(&m, |_| None, usize::MAX);
         assert_eq!(report, RefineReport { splits: 0, faces: 768, capped: false, unresolved: 0 });
         assert_eq!(bits(&out), bits(&m));
@@ -507,7 +501,7 @@ mod tests {
 
     #[test]
     fn cap_is_respected_and_leaves_a_closed_mesh() {
-        let m = load_mesh(&model("itokawa_768.obj")).unwrap().0;
+        let m = load_mesh(&shipped_model("itokawa_768.obj")).unwrap().0;
         let target = |_: Vec3| Some(0.01f32);
         for cap in [0, 768, 769, 1000, 1501] {
             let (out, report) = refine(&m, target, cap);
@@ -526,7 +520,7 @@ mod tests {
 
     #[test]
     fn deterministic() {
-        let m = load_mesh(&model("itokawa_12k.obj")).unwrap().0;
+        let m = load_mesh(&shipped_model("itokawa_12k.obj")).unwrap().0;
         let c = m.positions[0];
         let target = move |p: Vec3| (p.distance(c) < 0.1).then_some(0.002f32);
         let (a, ra) = refine(&m, target, usize::MAX);
@@ -588,7 +582,7 @@ mod tests {
     fn bennu_large_region_timing() {
         // A 200,000-face model, edges 4x finer over 10 % of its surface: the faces whose
         // centroids lie beyond the plane x = x0 that cuts off 10 % of the area.
-        let m = load_mesh(&model("bennu.ply")).unwrap().0;
+        let m = load_mesh(&shipped_model("bennu.ply")).unwrap().0;
         let h = mean_edge(&m);
         let mut by_x: Vec<(f32, f64)> = (0..m.face_count())
             .map(|f| {
@@ -627,7 +621,7 @@ mod tests {
     #[test]
     fn bennu_crater_disk() {
         // A disk of 30 m radius around the surface point nearest +x, to 0.5 m edges.
-        let m = load_mesh(&model("bennu.ply")).unwrap().0;
+        let m = load_mesh(&shipped_model("bennu.ply")).unwrap().0;
         let c = *m.positions.iter().max_by(|a, b| a.x.total_cmp(&b.x)).unwrap();
         let target = move |p: Vec3| (p.distance(c) < 0.030).then_some(0.0005f32);
         let start = Instant::now();

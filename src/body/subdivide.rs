@@ -178,17 +178,11 @@ fn step(mesh: &Mesh) -> Mesh {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::geometry::load::load_mesh;
+    use crate::geometry::load::{load_mesh, shipped_model};
     use crate::geometry::shapes::{icosphere, square};
     use glam::Vec3;
-    use std::path::{Path, PathBuf};
 
-    /// A shape model from the shared test data, never copied: `../shared/models` beside the
-    /// crate, or the workplace's copy when the crate is built elsewhere.
-    fn model(name: &str) -> PathBuf {
-        let beside = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/models")).join(name);
-        if beside.exists() { beside } else { Path::new("/work/shared/models").join(name) }
-    }
+
 
     /// Undirected edge -> number of faces using it, for the watertightness checks.
     fn edge_use(m: &Mesh) -> FastMap<u64, u32> {
@@ -210,7 +204,7 @@ mod tests {
 
     #[test]
     fn itokawa_twice_counts_watertight_and_volume() {
-        let (m, report) = load_mesh(&model("itokawa_768.obj")).unwrap();
+        let (m, report) = load_mesh(&shipped_model("itokawa_768.obj")).unwrap();
         assert!(report.closed);
         assert_eq!((m.vertex_count(), m.face_count()), (386, 768));
         let s = subdivide(&m, 2);
@@ -333,7 +327,7 @@ mod tests {
 
     #[test]
     fn bit_identical_on_repeat() {
-        let m = load_mesh(&model("itokawa_768.obj")).unwrap().0;
+        let m = load_mesh(&shipped_model("itokawa_768.obj")).unwrap().0;
         let a = subdivide(&m, 2);
         let b = subdivide(&m.clone(), 2);
         assert_eq!(bits(&a), bits(&b));
@@ -344,7 +338,7 @@ mod tests {
 
     #[test]
     fn large_model_in_linear_time() {
-        let m = load_mesh(&model("bennu.ply")).unwrap().0;
+        let m = load_mesh(&shipped_model("bennu.ply")).unwrap().0;
         let start = std::time::Instant::now();
         let s = loop_subdivide(&m);
         let secs = start.elapsed().as_secs_f64();
@@ -357,7 +351,7 @@ mod tests {
 
     #[test]
     fn zero_levels_only_recomputes_normals() {
-        let m = load_mesh(&model("itokawa_768.obj")).unwrap().0;
+        let m = load_mesh(&shipped_model("itokawa_768.obj")).unwrap().0;
         let s = subdivide(&m, 0);
         assert_eq!((&s.positions, &s.triangles), (&m.positions, &m.triangles));
     }

@@ -527,19 +527,19 @@ fn decode<D: Data>(h: &Header, d: &mut D, data_len: usize, source: &str) -> Resu
     Ok((positions, triangles))
 }
 
+/// A shape model the project ships in `models/` (provenance and licence in models/README.md),
+/// for the unit tests of the modules that load real bodies.
+#[cfg(test)]
+pub(crate) fn shipped_model(name: &str) -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models").join(name)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::geometry::shapes::icosphere;
     use std::path::PathBuf;
     use std::time::Instant;
-
-    /// A shape model from the shared test data, never copied: `../shared/models` beside the
-    /// crate, or the workplace's copy when the crate is built elsewhere.
-    fn model(name: &str) -> PathBuf {
-        let beside = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/models").join(name);
-        if beside.exists() { beside } else { Path::new("/work/shared/models").join(name) }
-    }
 
     fn input_message<T>(r: Result<T>) -> String {
         match r {
@@ -565,7 +565,7 @@ mod tests {
             ("itokawa_768.obj", 768, 386, 0, 0.25..0.40),
         ];
         for (name, faces, vertices, unused, radius) in table {
-            let path = model(name);
+            let path = shipped_model(name);
             let (raw_p, raw_t) = if name.ends_with(".ply") {
                 parse_ply(&std::fs::read(&path).unwrap(), name).unwrap()
             } else {
@@ -605,7 +605,7 @@ mod tests {
 
     #[test]
     fn bennu_loads_fast() {
-        let path = model("bennu.ply");
+        let path = shipped_model("bennu.ply");
         let bytes = std::fs::read(&path).unwrap();
         let start = Instant::now();
         let (p, t) = parse_ply(&bytes, "bennu.ply").unwrap();
@@ -622,7 +622,7 @@ mod tests {
 
     #[test]
     fn write_then_parse_is_bit_identical() {
-        let (m, _) = load_mesh(&model("67p.ply")).unwrap();
+        let (m, _) = load_mesh(&shipped_model("67p.ply")).unwrap();
         let mut bytes = Vec::new();
         write_ply(&m, &mut bytes).unwrap();
         let (p, t) = parse_ply(&bytes, "copy.ply").unwrap();
@@ -826,7 +826,7 @@ mod tests {
         }
 
         // Half of Bennu: the cut falls inside the face list.
-        let bennu = std::fs::read(model("bennu.ply")).unwrap();
+        let bennu = std::fs::read(shipped_model("bennu.ply")).unwrap();
         let msg = input_message(parse_ply(&bennu[..bennu.len() / 2], "bennu.ply"));
         assert!(msg.starts_with("bennu.ply: truncated: header declares 196608 faces, data ends in face "), "{msg}");
         println!("{msg}");

@@ -16,10 +16,10 @@ pub fn scratch(name: &str) -> PathBuf {
     dir
 }
 
-/// Where the shared shape models live (never copied into the repository).
-pub fn shared_model(name: &str) -> PathBuf {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/models").join(name);
-    assert!(p.exists(), "shape model {} not found: tests read ../shared/models", p.display());
+/// A shape model the project ships in `models/` (provenance and licence in models/README.md).
+pub fn shipped_model(name: &str) -> PathBuf {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("models").join(name);
+    assert!(p.exists(), "shape model {} not found in the repository's models/", p.display());
     p
 }
 

@@ -1,4 +1,4 @@
-"""Comet 67P (the real shape model, /work/shared/models/67p.ply) over a short orbit: the suite
+"""Comet 67P (the real shape model the project ships, models/67p.ply) over a short orbit: the suite
 runs end to end and writes well-formed outputs. No accuracy bound: the figures are printed.
 
 The body is 67P with the comet-like procedural family (REGOLITH_67P_FAMILY overrides it;
@@ -13,13 +13,13 @@ import pytest
 
 from scenes import AU
 
-MODEL = Path(os.environ.get("REGOLITH_67P_MODEL", Path(__file__).resolve().parents[3] / "shared" / "models" / "67p.ply"))
+MODEL = Path(os.environ.get("REGOLITH_67P_MODEL", Path(__file__).resolve().parents[2] / "models" / "67p.ply"))
 FAMILY = os.environ.get("REGOLITH_67P_FAMILY", "comet")
 FRAMES = 8
 
 
 def test_67p_orbit_is_scored_end_to_end(render_seq, score_dir):
-    assert MODEL.is_file(), f"{MODEL} not found: the tests read ../shared/models (or set REGOLITH_67P_MODEL)"
+    assert MODEL.is_file(), f"{MODEL} not found: the repository ships it in models/ (or set REGOLITH_67P_MODEL)"
     rows = []
     inc = np.radians(30)
     sun_dir = np.array([np.cos(np.radians(40)), 0.0, np.sin(np.radians(40))])
