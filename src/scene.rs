@@ -31,6 +31,19 @@ pub struct SurfacePoint {
     pub class: SurfaceClass,
 }
 
+/// How the centre of the solar disk lights a surface point: the one definition behind the
+/// shadow truth (shadow/NNNNNN.png) and the limb flags (`lit`, `shadowed`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Sunlight {
+    /// The Sun's centre is above the surface and nothing stands in the way.
+    Lit,
+    /// Attached shadow: the surface faces away (mu0 <= 0 on the shading or the facet normal,
+    /// where the integrator's direct light is zero as well).
+    Attached,
+    /// Cast shadow: the surface faces the Sun but the ray towards its centre is blocked.
+    Cast,
+}
+
 pub struct Scene {
     /// The body surface, body frame, km.
     pub body: Mesh,
@@ -99,6 +112,17 @@ impl Scene {
     #[inline]
     pub fn occluded(&self, origin: Vec3A, dir: Vec3A, t_min: f32, t_max: f32) -> bool {
         self.accel.occluded(origin, dir, t_min, t_max)
+    }
+
+    /// How the Sun's centre (unit direction `sun_dir`, body frame) lights `sp`. The shadow ray
+    /// leaves as the integrator's do (offset along the facet normal); a point in a penumbra
+    /// counts as shadowed when the disk's centre is hidden.
+    pub fn sunlight(&self, sp: &SurfacePoint, sun_dir: Vec3) -> Sunlight {
+        if sp.n_shade.dot(sun_dir) <= 0.0 || sp.n_geom.dot(sun_dir) <= 0.0 {
+            return Sunlight::Attached;
+        }
+        let leave = Vec3A::from(sp.p + sp.n_geom * self.ray_offset_km);
+        if self.occluded(leave, sun_dir.into(), 0.0, f32::INFINITY) { Sunlight::Cast } else { Sunlight::Lit }
     }
 
     /// Shading frame at a hit; normals turned towards the incoming ray `dir`.

@@ -287,6 +287,7 @@ const OWN_ENTRIES: &[&str] = &[
     "depth",
     "normals",
     "masks",
+    "shadow",
     "limbs",
     "stars",
     "frames.csv",
@@ -402,7 +403,8 @@ pub fn render_row(
             true,
             &|_| {},
         );
-        (film.depth_km, film.normal_cam, film.mask) = (truth.depth_km, truth.normal_cam, truth.mask);
+        (film.depth_km, film.normal_cam, film.mask, film.shadow) =
+            (truth.depth_km, truth.normal_cam, truth.mask, truth.shadow);
         pinhole
     } else {
         FrameView { motion: Vec::new(), ..view.clone() }
@@ -422,6 +424,7 @@ pub fn render_row(
         (format!("depth/{name}.exr"), encode::exr_y(&film.depth_km, w, h)?),
         (format!("normals/{name}.exr"), encode::exr_rgb(&film.normal_cam, w, h)?),
         (format!("masks/{name}.png"), encode::png_u8(&film.mask, w, h)?),
+        (format!("shadow/{name}.png"), encode::png_u8(&film.shadow, w, h)?),
         (image.clone(), encode::png_grey(&dn, w, h, exposure.bit_depth)?),
     ]);
     let cells = FrameRow {

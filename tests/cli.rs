@@ -27,7 +27,7 @@ fn ok(o: &std::process::Output) {
 /// Every frame file of a folder (relative path -> bytes), without the bookkeeping.
 fn frame_files(dir: &Path) -> BTreeMap<String, Vec<u8>> {
     let mut out = BTreeMap::new();
-    for sub in ["images", "depth", "normals", "masks"] {
+    for sub in ["images", "depth", "normals", "masks", "shadow"] {
         for e in std::fs::read_dir(dir.join(sub)).into_iter().flatten().flatten() {
             out.insert(format!("{sub}/{}", e.file_name().to_string_lossy()), std::fs::read(e.path()).unwrap());
         }
@@ -47,7 +47,7 @@ fn the_same_scenario_gives_the_same_bytes_for_any_thread_count_and_sharding() {
     ok(&render(&two, &["--threads", "2"]));
     let manifest = std::fs::read(one.join("manifest.json")).unwrap();
     assert_eq!(manifest, std::fs::read(two.join("manifest.json")).unwrap(), "manifests (with every SHA-256) differ");
-    assert_eq!(frame_files(&one).len(), 24);
+    assert_eq!(frame_files(&one).len(), 30);
 
     // Two shards in their own folders hold exactly the files of the single run.
     let (s1, s2) = (root.join("s1"), root.join("s2"));

@@ -81,6 +81,7 @@ fn conventions() -> Value {
         "depth": "depth/NNNNNN.exr channel Y: distance from the camera centre along the pixel-centre ray to the surface, km; NaN for sky",
         "normals": "normals/NNNNNN.exr channels R, G, B = x, y, z of the unit shading normal in the camera frame; 0 for sky",
         "masks": "masks/NNNNNN.png: 0 sky, 1 body surface, 2 boulder; at the pixel centre",
+        "shadow": "shadow/NNNNNN.png: 1 where the pixel-centre ray meets the surface but the Sun's centre does not light it (attached: mu0 <= 0; cast: the ray to the Sun's centre is blocked), 0 lit surface or sky",
         "truth": "ground truth at pixel centres; through the lens distortion unless camera.truth_distorted is false",
         "stars": "stars/NNNNNN.csv (with stars on): Hipparcos number, image position u, v (px, through the lens), V magnitude, irradiance W/m^2 of every star drawn",
         "apparent_radius_px": "f * tan(asin(bounding_radius_km / range_km)), the bounding sphere seen on the boresight",

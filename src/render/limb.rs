@@ -11,15 +11,15 @@ use glam::DVec2;
 
 use super::FrameView;
 use super::camera_rays::RayCaster;
-use crate::scene::Scene;
+use crate::scene::{Scene, Sunlight};
 
 /// One point of an outline, image coordinates (px; centre of the top-left pixel at (0, 0)).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LimbPoint {
     pub u: f64,
     pub v: f64,
-    /// The surface just inside the outline faces the Sun (its shading normal has a positive
-    /// component towards the Sun).
+    /// The surface just inside the outline faces the Sun (its shading and facet normals have a
+    /// positive component towards the Sun's centre: not in attached shadow).
     pub lit: bool,
     /// It faces the Sun but another part of the body (or a boulder) casts a shadow on it.
     pub shadowed: bool,
@@ -84,12 +84,11 @@ pub fn outlines(scene: &Scene, view: &FrameView) -> Vec<Vec<LimbPoint>> {
         };
         let probe = p + (pa - pb).normalize() * INSIDE_PX;
         let surface = caster.ray(probe.x, probe.y).and_then(|r| scene.intersect(r.origin, r.dir, 0.0, f32::INFINITY));
-        let (lit, shadowed) = match surface {
-            Some((_, sp)) if sp.n_shade.dot(view.sun.dir) > 0.0 => {
-                let leave = glam::Vec3A::from(sp.p + sp.n_geom * scene.ray_offset_km);
-                (true, scene.occluded(leave, view.sun.dir.into(), 0.0, f32::INFINITY))
-            }
-            _ => (false, false),
+        // The shadow truth's definition (Scene::sunlight), so limbs and shadow/ agree.
+        let (lit, shadowed) = match surface.map(|(_, sp)| scene.sunlight(&sp, view.sun.dir)) {
+            Some(Sunlight::Lit) => (true, false),
+            Some(Sunlight::Cast) => (true, true),
+            Some(Sunlight::Attached) | None => (false, false),
         };
         LimbPoint { u: p.x, v: p.y, lit, shadowed, border }
     };

@@ -2,7 +2,7 @@
 //!
 //! The image is the mean radiance over each pixel's area (a box filter: a detector pixel with
 //! full fill factor integrates its square), sampled at `spp` low-discrepancy positions. The
-//! ground truth (depth, normal, class) is taken from one ray through each pixel centre.
+//! ground truth (depth, normal, class, shadow) is taken from one ray through each pixel centre.
 //!
 //! Camera rays are set up in f64 and start where they enter the body's bounding sphere, so
 //! the f32 part of the renderer only ever sees coordinates of the size of the body: a camera
@@ -23,7 +23,7 @@ use crate::accel::region::ConeSweep;
 use crate::camera::Intrinsics;
 use crate::geometry::frames::FramePose;
 use crate::light::sun::SunDisk;
-use crate::scene::{Scene, SurfacePoint};
+use crate::scene::{Scene, Sunlight, SurfacePoint};
 use camera_rays::RayCaster;
 use sampler::PixelSampler;
 
@@ -85,6 +85,9 @@ pub struct Film {
     pub normal_cam: Vec<[f32; 3]>,
     /// Class id at the pixel centre: 0 sky, 1 body, 2 boulder.
     pub mask: Vec<u8>,
+    /// 1 where the pixel-centre ray meets the surface and the Sun's centre does not light it
+    /// (attached or cast shadow, [`Sunlight`]); 0 for lit surface and sky.
+    pub shadow: Vec<u8>,
     /// Rays traced (camera, shadow and bounce), for the benchmark.
     pub rays: u64,
 }
@@ -142,6 +145,7 @@ pub fn render_frame(
         depth_km: vec![f32::NAN; n],
         normal_cam: vec![[0.0; 3]; n],
         mask: vec![0; n],
+        shadow: vec![0; n],
         rays: rays.into_inner(),
     };
     for (&(x0, y0), tile) in tiles.iter().zip(results) {
@@ -154,6 +158,7 @@ pub fn render_frame(
                 film.depth_km[i] = p.depth_km;
                 film.normal_cam[i] = p.normal_cam;
                 film.mask[i] = p.mask;
+                film.shadow[i] = p.shadow;
             }
         }
     }
@@ -165,6 +170,7 @@ struct PixelResult {
     depth_km: f32,
     normal_cam: [f32; 3],
     mask: u8,
+    shadow: u8,
 }
 
 /// Candidate lists longer than this are not worth it: the rays use the full tree.
@@ -194,7 +200,7 @@ fn render_pixel(
     rays: &mut u64,
     scratch: &mut PixelScratch,
 ) -> PixelResult {
-    let mut result = PixelResult { radiance: 0.0, depth_km: f32::NAN, normal_cam: [0.0; 3], mask: 0 };
+    let mut result = PixelResult { radiance: 0.0, depth_km: f32::NAN, normal_cam: [0.0; 3], mask: 0, shadow: 0 };
     if with_truth && let Some(ray) = caster.ray(x as f64, y as f64) {
         *rays += 1;
         if let Some((t, sp)) = scene.intersect(ray.origin, ray.dir, 0.0, f32::INFINITY) {
@@ -202,6 +208,7 @@ fn render_pixel(
             let n = (caster.cam_from_body * sp.n_shade.as_dvec3()).normalize().as_vec3();
             result.normal_cam = n.to_array();
             result.mask = sp.class as u8;
+            result.shadow = (scene.sunlight(&sp, view.sun.dir) != Sunlight::Lit) as u8;
         }
     }
     if settings.spp == 0 {
