@@ -1,4 +1,5 @@
-"""`python3 -m validation score DIR`: score a regolith render folder against its ground truth.
+"""`python3 -m validation score DIR`: score a regolith render folder against its ground truth;
+`compare REAL... DIR`: real frames against a render; `refine REAL... DIR`: render-and-match pose.
 
 Exit status: 0 done; 2 bad input (not a render folder, bad option); 1 anything else.
 """
@@ -12,6 +13,7 @@ from pathlib import Path
 from . import plots as plots_mod
 from . import report as report_mod
 from .io import NotARender, Render
+from .realframe import BadRealFrame
 from .limb import LimbOptions
 from .score import Options, score
 
@@ -95,7 +97,73 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--keep-render", metavar="FOLDER",
                    help="keep the rendered correction's scenario, trajectory and images in FOLDER")
     s.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
+    c = sub.add_parser("compare", help="real frames against a render folder (python3 -m validation compare --help)",
+                       description=COMPARE_DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
+    c.add_argument("paths", nargs="+", metavar="REAL... DIR",
+                   help="real frame(s) (FITS, PDS3 .img/.lbl, PNG/TIFF; or a folder of them), then the render folder")
+    _compare_options(c)
+    c.add_argument("--no-register", action="store_true", help="compare at the nominal pose (no registration)")
+    c.add_argument("--no-figures", action="store_true", help="write no figures")
+    c.add_argument("--out", metavar="OUTDIR", help="output folder (default DIR/compare)")
+    c.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors and the last line")
     return p
+
+
+COMPARE_DESCRIPTION = """\
+Compare real frames with frames of a regolith render folder and write DIR/compare/: report.csv
+(shift_u_px, shift_v_px, iou, ncc, ssim, shadow_iou, gain, limb and texture columns), summary.md
+and figures (real | render | difference, blink GIF, overlay, histograms and power spectra).
+REAL k goes with the k-th frame of DIR (or of --frames); one REAL goes with the first frame, or
+with each of --frames. The last line printed is a one-line summary.
+"""
+
+
+def _compare_options(c):
+    from .realframe import ORIENTATIONS
+    c.add_argument("--frames", type=_frames_arg, metavar="A..B|A,B,...", help="render frame ids")
+    c.add_argument("--motion", choices=["translation", "euclidean", "similarity"], default="translation",
+                   help="registration model: translation (default), euclidean (+ rotation), similarity (+ scale)")
+    c.add_argument("--orientation", choices=ORIENTATIONS, default="auto",
+                   help="how the real frame's stored raster is turned into a top-down image "
+                        "(auto: FITS rows reversed unless its WCS is mirrored; PDS3 display directions; "
+                        "PNG as stored)")
+    c.add_argument("--real-unit", choices=["I/F", "DN"], help="the real frame's unit (default: from its header)")
+    c.add_argument("--shadow-fraction", type=float, default=0.05,
+                   help="shadow rule: below this fraction of the silhouette's bright end (default 0.05)")
+    c.add_argument("--match-px", type=float, default=2.0, help="limb match distance, px (default 2)")
+
+
+def _real_paths(items: list[str]) -> list[Path]:
+    out: list[Path] = []
+    for it in items:
+        p = Path(it)
+        if p.is_dir():
+            exts = {".fit", ".fits", ".fts", ".img", ".lbl", ".png", ".tif", ".tiff"}
+            out.extend(sorted(q for q in p.iterdir() if q.suffix.lower() in exts))
+        else:
+            out.append(p)
+    return out
+
+
+def run_compare(args, argv: list[str]) -> int:
+    from . import compare as cmp
+    log = (lambda *a: None) if args.quiet else (lambda *a: print(*a, file=sys.stderr))
+    if len(args.paths) < 2:
+        print("python3 -m validation compare: error: give REAL... DIR", file=sys.stderr)
+        return 2
+    render = Render(args.paths[-1])
+    reals = _real_paths(args.paths[:-1])
+    if not reals:
+        print("python3 -m validation compare: error: no real frame given", file=sys.stderr)
+        return 2
+    out = Path(args.out) if args.out else render.path / "compare"
+    opts = cmp.CompareOptions(motion=args.motion, register=not args.no_register,
+                              shadow_fraction=args.shadow_fraction, orientation=args.orientation,
+                              real_unit=args.real_unit, match_px=args.match_px, figures=not args.no_figures)
+    df = cmp.run(reals, render, args.frames, opts, out, log, argv)
+    log(f"wrote {out}/report.csv and summary.md")
+    print(cmp.one_line(df))
+    return 0
 
 
 def run(args, argv: list[str]) -> int:
@@ -143,7 +211,9 @@ def main(argv=None) -> int:
     try:
         if args.command == "score":
             return run(args, argv)
-    except NotARender as e:
+        if args.command == "compare":
+            return run_compare(args, argv)
+    except (NotARender, BadRealFrame) as e:
         print(f"python3 -m validation: error: {e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -3,6 +3,7 @@
 Images are linear DN (8-bit PNG, or 16-bit PNG for sensor.bit_depth 12 or 16), returned as
 float64 arrays indexed [v, u] (row, column). Radiance L = DN * full_scale / max_dn (W m^-2 sr^-1).
 Limb truth (limbs/NNNNNN.csv): columns u, v (px), lit, border, contour; absent folder -> None.
+Shadow truth (shadow/NNNNNN.png): 1 where the pixel sees surface not lit by the Sun's centre.
 """
 from __future__ import annotations
 
@@ -111,6 +112,24 @@ class Render:
         if not p.is_file():
             return None
         return cv2.imread(str(p), cv2.IMREAD_UNCHANGED)
+
+    def shadow(self, frame: int) -> np.ndarray | None:
+        """shadow/NNNNNN.png as bool [v, u]: surface in view that the Sun's centre does not
+        light (attached or cast shadow); None if absent (a render older than the shadow truth)."""
+        p = self.path / "shadow" / f"{frame:06d}.png"
+        if not p.is_file():
+            return None
+        im = cv2.imread(str(p), cv2.IMREAD_UNCHANGED)
+        return None if im is None else im > 0
+
+    def i_over_f(self, frame: int) -> np.ndarray | None:
+        """The frame in I/F: DN * full_scale / max_dn is the radiance (W m^-2 sr^-1), times
+        pi / solar_irradiance_w_m2 (frames.csv). None without an image or a full scale."""
+        im = self.image(frame)
+        row = self.row(frame)
+        if im is None or not self.full_scale or "solar_irradiance_w_m2" not in row:
+            return None
+        return im * float(self.full_scale) / self.max_dn * np.pi / float(row["solar_irradiance_w_m2"])
 
     def limb_truth(self, frame: int) -> pd.DataFrame | None:
         """limbs/NNNNNN.csv (u, v, lit, border, contour); None if the folder or file is absent.

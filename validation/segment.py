@@ -1,0 +1,123 @@
+"""Sky, silhouette, lit surface and shadow of an image, by one documented rule applied alike to
+a real frame and to a render (so that the comparison is like with like).
+
+Image [v, u], any linear unit (DN or I/F); masks are bool [v, u].
+
+1. Dark level b and noise s: b is the 2nd percentile of a 4 px frame along the image border (the
+   sky where the border shows sky, the shadow floor where the body fills the frame); s is the
+   noise of the border's darkest tenth, from differences of neighbouring pixels
+   (1.4826 MAD / sqrt 2, which a smooth gradient does not inflate).
+2. Sky: the pixels at most b + max(5 s, 1 % of (99th percentile - b)) that connect to the image
+   border (8-connected). Silhouette: the rest, without specks smaller than max(20 px, 0.5 % of
+   the largest piece) (stars, hot pixels, cosmic rays). A body that fills the frame has no sky:
+   its whole frame is silhouette. A shadow at the sky's level that reaches the border cannot be
+   told from sky in one frame: it counts as sky (on both images alike).
+3. Shadow (dark): pixels fainter than b + f (95th percentile of the silhouette - b), with
+   f = `shadow_fraction` (0.05 by default). A fraction of the bright end rather than Otsu on a
+   log stretch: Otsu needs two modes, and a mostly lit frame has one (it would split the lit
+   surface into bright and dim). Surface lit at grazing incidence (below ~5 % of the brightest)
+   counts as shadow by this rule; on renders of 67P and of the default body the rule's dark
+   pixels within the true silhouette match the shadow truth to IoU 0.95 and 0.87 (the report's
+   `rule_shadow_iou_render` gives it for every comparison). `shadow` = silhouette and dark;
+   compare.py scores the dark pixels within the render's true silhouette instead, because an
+   unlit limb is sky to any rule that sees one image.
+4. Lit: silhouette and not shadow.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+BORDER_PX = 4
+
+
+@dataclass
+class Segmentation:
+    level: float            # dark level b (sky or shadow floor), image units
+    noise: float            # noise sigma of the dark border pixels, image units
+    sky_threshold: float
+    shadow_threshold: float
+    silhouette: np.ndarray
+    lit: np.ndarray
+    shadow: np.ndarray
+    has_sky: bool
+
+
+def border_ring(image: np.ndarray, px: int = BORDER_PX) -> np.ndarray:
+    ring = np.zeros(image.shape, bool)
+    ring[:px, :] = ring[-px:, :] = ring[:, :px] = ring[:, -px:] = True
+    return ring
+
+
+def dark_level(image: np.ndarray, valid: np.ndarray | None = None) -> tuple[float, float]:
+    """(b, s) of step 1: the dark level and noise sigma, image units."""
+    ring = border_ring(image)
+    if valid is not None:
+        ring &= valid
+        if ring.sum() < 16:  # the valid area's own edge
+            er = cv2.erode(valid.astype(np.uint8), np.ones((2 * BORDER_PX + 1,) * 2, np.uint8)) > 0
+            ring = valid & ~er
+    vals = image[ring & np.isfinite(image)]
+    if vals.size == 0:
+        return float(np.nanmin(image)), 0.0
+    b = float(np.percentile(vals, 2))
+    dark_thr = np.percentile(vals, 10)
+    # Neighbouring-pixel differences along rows and columns, both pixels dark.
+    diffs = []
+    pairs = ((image[:, :-1], image[:, 1:], ring[:, :-1] & ring[:, 1:]),
+             (image[:-1, :], image[1:, :], ring[:-1, :] & ring[1:, :]))
+    for a, c, r in pairs:
+        sel = r & (a <= dark_thr) & (c <= dark_thr)
+        diffs.append((a - c)[sel])
+    d = np.concatenate(diffs) if diffs else np.zeros(0)
+    s = float(1.4826 * np.median(np.abs(d - np.median(d))) / np.sqrt(2)) if d.size > 8 else 0.0
+    return b, s
+
+
+def _drop_specks(mask: np.ndarray) -> np.ndarray:
+    n, lab, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
+    if n <= 1:
+        return mask
+    areas = stats[1:, cv2.CC_STAT_AREA]
+    keep_min = max(20, 0.005 * areas.max())
+    keep = np.zeros(n, bool)
+    keep[1:] = areas >= keep_min
+    return keep[lab]
+
+
+def segment(image: np.ndarray, shadow_fraction: float = 0.05, valid: np.ndarray | None = None) -> Segmentation:
+    """Steps 1-4 of the module rule; `valid` limits everything to a part of the frame (the
+    overlap of a registered pair)."""
+    img = np.where(np.isfinite(image), image, np.nan)
+    valid = np.isfinite(img) if valid is None else (valid & np.isfinite(img))
+    b, s = dark_level(np.where(valid, img, np.nan), valid)
+    filled = np.where(valid, img, b)
+    p99 = float(np.percentile(filled[valid], 99)) if valid.any() else b
+    sky_thr = b + max(5 * s, 0.01 * max(p99 - b, 0.0))
+    dark = (filled <= sky_thr) & valid
+    n, lab = cv2.connectedComponents(dark.astype(np.uint8), connectivity=8)
+    touching = np.unique(np.concatenate([lab[:BORDER_PX].ravel(), lab[-BORDER_PX:].ravel(),
+                                         lab[:, :BORDER_PX].ravel(), lab[:, -BORDER_PX:].ravel()]))
+    # The valid area's own edge counts as the border (a registered, shifted pair).
+    edge = valid & ~(cv2.erode(valid.astype(np.uint8), np.ones((3, 3), np.uint8)) > 0)
+    touching = np.union1d(touching, np.unique(lab[edge]))
+    touching = touching[touching > 0]
+    sky = np.isin(lab, touching) & dark
+    silhouette = _drop_specks(valid & ~sky)
+    if silhouette.any():
+        p95 = float(np.percentile(filled[silhouette], 95))
+    else:
+        p95 = b
+    shadow_thr = b + shadow_fraction * max(p95 - b, 0.0)
+    shadow = silhouette & (filled < shadow_thr)
+    return Segmentation(b, s, sky_thr, shadow_thr, silhouette, silhouette & ~shadow, shadow, bool(sky.any()))
+
+
+def iou(a: np.ndarray, b: np.ndarray, where: np.ndarray | None = None) -> float:
+    """Intersection over union of two masks (within `where`); nan when both are empty."""
+    if where is not None:
+        a, b = a & where, b & where
+    union = np.count_nonzero(a | b)
+    return float(np.count_nonzero(a & b) / union) if union else float("nan")

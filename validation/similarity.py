@@ -1,0 +1,120 @@
+"""Brightness agreement of a registered pair: linear fit, NCC, SSIM, texture statistics.
+
+Images [v, u] on the real frame's grid; `region` (bool) is where they are compared (the
+overlap: inside both frames and inside either silhouette).
+- Linear brightness fit: real = gain * render + offset by least squares over the region. With
+  the render in I/F (regolith's DN through the manifest's full scale and frames.csv's solar
+  irradiance) and the real frame in I/F, `gain` is the I/F scale (1: radiometric agreement); with
+  a real frame in DN it is DN per unit I/F.
+- NCC: Pearson's correlation of real and render over the region (a linear fit changes nothing).
+- SSIM: Wang et al. 2004 (skimage.metrics.structural_similarity: Gaussian window sigma 1.5,
+  K1 0.01, K2 0.03, population covariances) of the real frame and the fitted render, over the
+  real frame's data range; the mean of the SSIM map over the region.
+- Texture: the brightness histogram of both over the region (fitted render), their Wasserstein
+  distance in units of the real frame's standard deviation; and the radially averaged power
+  spectrum of each (region-masked, Hann-windowed, mean removed), its log-log slope over
+  0.02-0.25 cycles/px, and the high-frequency power ratio (real / render, 0.1-0.5 cycles/px,
+  each relative to its own total).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass
+class Fit:
+    gain: float
+    offset: float
+    rms: float
+
+
+def linear_fit(real: np.ndarray, render: np.ndarray, region: np.ndarray) -> Fit:
+    x, y = render[region], real[region]
+    if x.size < 3 or np.ptp(x) == 0:
+        return Fit(float("nan"), float("nan"), float("nan"))
+    a = np.stack([x, np.ones_like(x)], axis=1)
+    (g, o), *_ = np.linalg.lstsq(a, y, rcond=None)
+    return Fit(float(g), float(o), float(np.sqrt(np.mean((y - g * x - o) ** 2))))
+
+
+def ncc(a: np.ndarray, b: np.ndarray, region: np.ndarray) -> float:
+    x, y = a[region], b[region]
+    if x.size < 3:
+        return float("nan")
+    x, y = x - x.mean(), y - y.mean()
+    d = np.sqrt((x * x).sum() * (y * y).sum())
+    return float((x * y).sum() / d) if d > 0 else float("nan")
+
+
+def ssim(real: np.ndarray, fitted: np.ndarray, region: np.ndarray) -> float:
+    from skimage.metrics import structural_similarity
+    if region.sum() < 49:
+        return float("nan")
+    r = np.where(region, real, np.nan)
+    lo, hi = np.nanmin(r), np.nanmax(r)
+    rng = float(hi - lo) if hi > lo else 1.0
+    # Outside the region both are set to the real frame's mean there, so the window straddling
+    # the region's edge compares the region's pixels and a flat surround.
+    fill = float(np.nanmean(r))
+    a = np.where(region, real, fill)
+    b = np.where(region, fitted, fill)
+    _, smap = structural_similarity(a, b, data_range=rng, gaussian_weights=True, sigma=1.5,
+                                    use_sample_covariance=False, full=True)
+    return float(smap[region].mean())
+
+
+def radial_psd(image: np.ndarray, region: np.ndarray):
+    """(frequency cycles/px, power) of the radially averaged power spectrum over the region's
+    bounding box, the image's mean over the region removed and outside set to 0, Hann-windowed."""
+    vv, uu = np.nonzero(region)
+    if vv.size < 64:
+        return np.zeros(0), np.zeros(0)
+    v0, v1, u0, u1 = vv.min(), vv.max() + 1, uu.min(), uu.max() + 1
+    sub = image[v0:v1, u0:u1]
+    m = region[v0:v1, u0:u1]
+    x = np.where(m, sub - sub[m].mean(), 0.0)
+    h, w = x.shape
+    x = x * np.outer(np.hanning(h), np.hanning(w))
+    p = np.abs(np.fft.fftshift(np.fft.fft2(x))) ** 2
+    fy = np.fft.fftshift(np.fft.fftfreq(h))
+    fx = np.fft.fftshift(np.fft.fftfreq(w))
+    fr = np.hypot(*np.meshgrid(fx, fy))
+    edges = np.linspace(0, 0.5, 65)
+    idx = np.digitize(fr.ravel(), edges) - 1
+    ok = (idx >= 0) & (idx < len(edges) - 1)
+    power = np.bincount(idx[ok], p.ravel()[ok], minlength=len(edges) - 1)
+    count = np.bincount(idx[ok], minlength=len(edges) - 1)
+    f = 0.5 * (edges[1:] + edges[:-1])
+    keep = count > 0
+    return f[keep], power[keep] / count[keep]
+
+
+def psd_slope(f: np.ndarray, p: np.ndarray, lo: float = 0.02, hi: float = 0.25) -> float:
+    sel = (f >= lo) & (f <= hi) & (p > 0)
+    if sel.sum() < 3:
+        return float("nan")
+    return float(np.polyfit(np.log10(f[sel]), np.log10(p[sel]), 1)[0])
+
+
+def high_frequency_share(f: np.ndarray, p: np.ndarray, lo: float = 0.1) -> float:
+    tot = p.sum()
+    return float(p[f >= lo].sum() / tot) if tot > 0 else float("nan")
+
+
+def texture(real: np.ndarray, fitted: np.ndarray, region: np.ndarray) -> dict:
+    from scipy.stats import wasserstein_distance
+    out = {}
+    x, y = real[region], fitted[region]
+    if x.size >= 16 and x.std() > 0:
+        out["hist_w1_sigma"] = float(wasserstein_distance(x, y) / x.std())
+        out["std_ratio"] = float(y.std() / x.std())
+    fr, pr = radial_psd(real, region)
+    fs, ps = radial_psd(fitted, region)
+    out["psd_slope_real"] = psd_slope(fr, pr)
+    out["psd_slope_render"] = psd_slope(fs, ps)
+    hr, hs = high_frequency_share(fr, pr), high_frequency_share(fs, ps)
+    out["hf_power_ratio"] = float(hr / hs) if hs and hs > 0 else float("nan")
+    out["_psd"] = (fr, pr, fs, ps)
+    return out
