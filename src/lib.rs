@@ -16,6 +16,7 @@ pub mod exposure;
 pub mod geometry;
 pub mod imaging;
 pub mod light;
+pub mod mission;
 pub mod optics;
 pub mod output;
 pub mod photometry;

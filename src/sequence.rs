@@ -98,7 +98,9 @@ impl Prepared {
 /// The camera of a scenario.
 pub fn intrinsics(s: &Scenario) -> Intrinsics {
     let c = &s.camera;
-    let mut k = if c.focal_length_mm > 0.0 && c.pixel_pitch_um > 0.0 {
+    let mut k = if let Some([fx, fy]) = c.focal_px {
+        Intrinsics { fx, fy, ..Intrinsics::from_focal(c.width, c.height, 1.0, 1000.0) }
+    } else if c.focal_length_mm > 0.0 && c.pixel_pitch_um > 0.0 {
         Intrinsics::from_focal(c.width, c.height, c.focal_length_mm, c.pixel_pitch_um)
     } else {
         Intrinsics::from_fov(c.width, c.height, c.fov_deg)

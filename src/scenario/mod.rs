@@ -102,6 +102,9 @@ pub struct CameraConfig {
     pub fov_deg: f64,
     pub focal_length_mm: f64,
     pub pixel_pitch_um: f64,
+    /// K's focal lengths (fx, fy), px, used instead of `fov_deg` or the focal length over the
+    /// pitch: a product's own optics (non-square pixels included), as `regolith import` writes.
+    pub focal_px: Option<[f64; 2]>,
     /// Principal point (cx, cy), px; absent: ((W-1)/2, (H-1)/2).
     pub principal_point: Option<[f64; 2]>,
     /// With a distorting lens, render the truth maps and limbs through a pinhole instead (the
@@ -246,6 +249,7 @@ impl Default for CameraConfig {
             fov_deg: 39.6,
             focal_length_mm: 0.0,
             pixel_pitch_um: 0.0,
+            focal_px: None,
             principal_point: None,
             undistorted_truth: false,
         }
@@ -374,7 +378,13 @@ impl Resolved {
         check((1..=16384).contains(&c.width), "camera.width", format!("expected 1 to 16384 px, got {}", c.width))?;
         check((1..=16384).contains(&c.height), "camera.height", format!("expected 1 to 16384 px, got {}", c.height))?;
         let optics = c.focal_length_mm > 0.0 || c.pixel_pitch_um > 0.0;
-        if optics {
+        if let Some(f) = c.focal_px {
+            check(
+                f.iter().all(|v| *v > 0.0 && v.is_finite()),
+                "camera.focal_px",
+                format!("expected (fx, fy) > 0 px, got {f:?}"),
+            )?;
+        } else if optics {
             check(
                 c.focal_length_mm > 0.0 && c.focal_length_mm.is_finite(),
                 "camera.focal_length_mm",
