@@ -106,7 +106,68 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--no-figures", action="store_true", help="write no figures")
     c.add_argument("--out", metavar="OUTDIR", help="output folder (default DIR/compare)")
     c.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors and the last line")
+    r = sub.add_parser("refine", help="render-and-match pose refinement (python3 -m validation refine --help)",
+                       description=REFINE_DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
+    r.add_argument("paths", nargs="+", metavar="REAL... DIR", help="real frame(s), then the render folder")
+    r.add_argument("--frames", type=_frames_arg, metavar="A..B|A,B,...", help="render frame ids")
+    r.add_argument("--levels", default="4,2,1", help="binnings coarse to fine (default 4,2,1)")
+    r.add_argument("--max-size", type=int, default=512, help="the finest level's larger side at most, px (512)")
+    r.add_argument("--spp", type=int, default=16, help="samples per pixel of the trial renders (16)")
+    r.add_argument("--bounces", type=int, default=2, help="bounces of the trial renders (2)")
+    r.add_argument("--iterations", type=int, default=40, help="Nelder-Mead evaluations per level (40; 0: attitude and range only)")
+    r.add_argument("--spin-axis", default="0,0,1", help="the body's spin axis, body frame (default 0,0,1)")
+    r.add_argument("--no-position", action="store_true", help="keep the camera's lateral position (the range is fitted)")
+    r.add_argument("--position-sigma", type=float, default=0.01,
+                   help="prior on the lateral position: its uncertainty as a fraction of the range (0.01)")
+    r.add_argument("--no-phase", action="store_true", help="keep the body's rotation phase")
+    r.add_argument("--orientation", default="auto", help="as for compare")
+    r.add_argument("--real-unit", choices=["I/F", "DN"], help="the real frame's unit")
+    r.add_argument("--threads", type=int, help="threads of each trial render")
+    r.add_argument("--out", metavar="OUTDIR", help="output folder (default DIR/refine)")
+    r.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors and the last line")
     return p
+
+
+REFINE_DESCRIPTION = """\
+Render-and-match refinement of camera attitude (3), position (3) and the body's rotation phase
+(1) from the folder's nominal rows, coarse to fine, by rendering with regolith
+($REGOLITH_BIN or target/release/regolith). Writes DIR/refine/: trajectory.csv (refined rows,
+the trajectory CSV in the body frame), report.csv (correction per frame: px, deg, km) and
+summary.md. Render the refined rows with `regolith render SCENARIO --trajectory
+DIR/refine/trajectory.csv` and compare again.
+"""
+
+
+def run_refine(args, argv: list[str]) -> int:
+    from . import refine as ref
+    log = (lambda *a: None) if args.quiet else (lambda *a: print(*a, file=sys.stderr))
+    if len(args.paths) < 2:
+        print("python3 -m validation refine: error: give REAL... DIR", file=sys.stderr)
+        return 2
+    try:
+        levels = tuple(int(x) for x in args.levels.split(",") if x.strip())
+        axis = tuple(float(x) for x in args.spin_axis.split(","))
+        if not levels or any(b < 1 for b in levels) or len(axis) != 3 or not any(axis):
+            raise ValueError
+    except ValueError:
+        print("python3 -m validation refine: error: --levels N,N,... (>= 1) and --spin-axis X,Y,Z (not 0)",
+              file=sys.stderr)
+        return 2
+    render = Render(args.paths[-1])
+    reals = _real_paths(args.paths[:-1])
+    out = Path(args.out) if args.out else render.path / "refine"
+    opts = ref.RefineOptions(levels=levels, max_size=args.max_size, spp=args.spp, bounces=args.bounces,
+                             iterations=args.iterations, spin_axis=axis, fit_position=not args.no_position,
+                             fit_phase=not args.no_phase, position_sigma=args.position_sigma, orientation=args.orientation, real_unit=args.real_unit,
+                             threads=args.threads)
+    try:
+        rep = ref.run(reals, render, args.frames, opts, out, log, argv)
+    except ref.RenderFailed as e:
+        print(f"python3 -m validation refine: error: {e}", file=sys.stderr)
+        return 1
+    log(f"wrote {out}/trajectory.csv, report.csv and summary.md")
+    print(ref.one_line(rep))
+    return 0
 
 
 COMPARE_DESCRIPTION = """\
@@ -213,6 +274,8 @@ def main(argv=None) -> int:
             return run(args, argv)
         if args.command == "compare":
             return run_compare(args, argv)
+        if args.command == "refine":
+            return run_refine(args, argv)
     except (NotARender, BadRealFrame) as e:
         print(f"python3 -m validation: error: {e}", file=sys.stderr)
         return 2

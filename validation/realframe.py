@@ -12,8 +12,10 @@ y down) have them. Formats:
   LINE_SAMPLES, SAMPLE_TYPE, SAMPLE_BITS, SCALING_FACTOR/OFFSET; lines run top-down (PDS3's
   default LINE_DISPLAY_DIRECTION = DOWN; UP is honoured, as is SAMPLE_DISPLAY_DIRECTION = LEFT).
   A detached label whose ^IMAGE (or ^FITS...) points to a FITS file reads that file.
-- PNG/TIFF (cv2.imread, IMREAD_UNCHANGED): 8- or 16-bit, top-down as stored; colour is turned
-  into grey.
+- PNG/TIFF/EXR (cv2.imread, IMREAD_UNCHANGED): top-down as stored; colour is turned into grey.
+  A `real.csv` beside it (written by `regolith import --image-out`: the frame already in the
+  render's orientation and size) gives its unit and, for the 16-bit PNG, the linear mapping
+  value = png_offset + png_scale x PNG value back to the product's own values.
 `orientation` overrides all that: "as-stored", "flip-rows", "flip-columns" or "rotate-180".
 
 `unit` is "I/F" where the product says so (FITS BUNIT 'I/F', a PDS3 label's I/F unit, or
@@ -21,12 +23,16 @@ y down) have them. Formats:
 """
 from __future__ import annotations
 
+import csv
+import os
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import cv2
-import numpy as np
+os.environ.setdefault("OPENCV_IO_ENABLE_OPENEXR", "1")  # before cv2 is imported
+
+import cv2  # noqa: E402
+import numpy as np  # noqa: E402
 
 ORIENTATIONS = ("auto", "as-stored", "flip-rows", "flip-columns", "rotate-180")
 
@@ -67,7 +73,7 @@ def read(path, orientation: str = "auto", unit: str | None = None) -> RealFrame:
         frame = _read_fits(path)
     elif suffix in (".img", ".lbl"):
         frame = _read_pds3(path)
-    elif suffix in (".png", ".tif", ".tiff", ".pgm"):
+    elif suffix in (".png", ".tif", ".tiff", ".pgm", ".exr"):
         frame = _read_raster(path)
     else:
         raise BadRealFrame(f"{path}: unknown format {suffix!r} (FITS, PDS3 .img/.lbl, PNG or TIFF)")
@@ -237,7 +243,20 @@ def _read_raster(path: Path) -> RealFrame:
     if im.ndim == 3:
         im = cv2.cvtColor(im[..., :3], cv2.COLOR_BGR2GRAY) if im.shape[2] >= 3 else im[..., 0]
         notes.append("colour image: converted to grey")
-    return RealFrame(path, im.astype(np.float64), "DN", "as-stored", notes)
+    a = im.astype(np.float64)
+    unit = "DN"
+    index = path.parent / "real.csv"
+    if index.is_file():
+        with open(index, newline="") as f:
+            for row in csv.DictReader(f):
+                if path.name in (row.get("png"), row.get("exr")):
+                    unit = "I/F" if row.get("unit", "").upper().replace(" ", "") in ("I/F", "IOF") else "DN"
+                    if path.name == row.get("png"):
+                        a = float(row.get("png_offset") or 0) + float(row.get("png_scale") or 1) * a
+                    notes.append(f"{index.name}: exported by regolith import from {row.get('source', '?')} "
+                                 f"(render orientation), unit {row.get('unit', '?')}")
+                    break
+    return RealFrame(path, a, unit, "as-stored", notes)
 
 
 def resample_to(image: np.ndarray, width: int, height: int) -> np.ndarray:
