@@ -3,10 +3,10 @@ a real frame and to a render (so that the comparison is like with like).
 
 Image [v, u], any linear unit (DN or I/F); masks are bool [v, u].
 
-1. Dark level b and noise s: b is the 2nd percentile of a 4 px frame along the image border (the
-   sky where the border shows sky, the shadow floor where the body fills the frame); s is the
-   noise of the border's darkest tenth, from differences of neighbouring pixels
-   (1.4826 MAD / sqrt 2, which a smooth gradient does not inflate).
+1. Dark level b and noise s, from a 4 px frame along the image border: s from differences of
+   neighbouring pixels along it (1.4826 MAD / sqrt 2, which a smooth gradient or a few edges do
+   not inflate); b the median of its pixels within 4 s of its 2nd percentile (the sky where the
+   border shows sky, the shadow floor where the body fills the frame).
 2. Sky: the pixels at most b + max(5 s, 1 % of (99th percentile - b)) that connect to the image
    border (8-connected). Silhouette: the rest, without specks smaller than max(20 px, 0.5 % of
    the largest piece) (stars, hot pixels, cosmic rays). A body that fills the frame has no sky:
@@ -62,17 +62,19 @@ def dark_level(image: np.ndarray, valid: np.ndarray | None = None) -> tuple[floa
     vals = image[ring & np.isfinite(image)]
     if vals.size == 0:
         return float(np.nanmin(image)), 0.0
-    b = float(np.percentile(vals, 2))
-    dark_thr = np.percentile(vals, 10)
-    # Neighbouring-pixel differences along rows and columns, both pixels dark.
+    # Noise: neighbouring-pixel differences along the ring, rows and columns (the few that
+    # straddle an edge do not move a median).
     diffs = []
     pairs = ((image[:, :-1], image[:, 1:], ring[:, :-1] & ring[:, 1:]),
              (image[:-1, :], image[1:, :], ring[:-1, :] & ring[1:, :]))
     for a, c, r in pairs:
-        sel = r & (a <= dark_thr) & (c <= dark_thr)
-        diffs.append((a - c)[sel])
-    d = np.concatenate(diffs) if diffs else np.zeros(0)
+        d = (a - c)[r]
+        diffs.append(d[np.isfinite(d)])
+    d = np.concatenate(diffs)
     s = float(1.4826 * np.median(np.abs(d - np.median(d))) / np.sqrt(2)) if d.size > 8 else 0.0
+    # Level: the median of the dark cluster (within 4 sigma of the 2nd percentile).
+    b0 = float(np.percentile(vals, 2))
+    b = float(np.median(vals[vals <= b0 + 4 * s])) if s > 0 else b0
     return b, s
 
 

@@ -1,0 +1,244 @@
+"""compare and refine on synthetic pairs with a known answer, the real-frame readers, bad input.
+
+The synthetic "real" frames are regolith renders moved by a known warp through exact B-spline
+resampling (scipy), scaled by a known gain, offset and noise: the registration must give the
+warp back (shift to 0.05 px), the fit the gain, and the scores their ideal values.
+"""
+import subprocess
+import sys
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pandas as pd
+import pytest
+
+from scenes import look_at, sun_at_phase, write_trajectory
+from validation import realframe, register as reg_mod, segment
+from validation.io import Render
+from validation.pose import Pose, axis_angle_matrix, matrix_to_quat, quat_to_matrix
+
+ROOT = Path(__file__).resolve().parents[2]
+CAM = np.array([0.3, -3.0, 0.8])
+
+
+def row_of(cam, r, sun):
+    q = matrix_to_quat(r)
+    return dict(frame=0, cam_x=cam[0], cam_y=cam[1], cam_z=cam[2], sun_x=sun[0], sun_y=sun[1], sun_z=sun[2],
+                q_cam_w=q[0], q_cam_x=q[1], q_cam_y=q[2], q_cam_z=q[3])
+
+
+@pytest.fixture(scope="module")
+def body(render_seq):
+    """The built-in lumpy body at 128 px, phase 50 deg, 16-bit."""
+    return render_seq("cmp-body", [row_of(CAM, look_at(CAM), sun_at_phase(CAM, 50, 30))],
+                      "--width", 128, "--height", 128, "--fov-deg", 30, "--spp", 16, "--set", "sensor.bit_depth=16")
+
+
+def synthetic(render: Render, warp, gain=1.7, offset=0.004, noise=0.0, seed=0):
+    s = render.i_over_f(0)
+    real, _ = reg_mod.resample(s, reg_mod.inverse(np.asarray(warp, float)))
+    real = gain * real + offset
+    if noise:
+        real = real + np.random.default_rng(seed).normal(0, noise, real.shape)
+    return real
+
+
+def test_translation_and_gain_are_recovered(body):
+    r = Render(body)
+    c = (r.K[0, 2], r.K[1, 2])
+    for du, dv in [(3.3, -2.15), (0.27, 0.61), (-17.8, 9.4)]:
+        real = synthetic(r, [[1, 0, du], [0, 1, dv]], noise=0.002)
+        reg = reg_mod.register(real, r.i_over_f(0), c)
+        assert reg.converged
+        assert abs(reg.shift_u_px - du) < 0.05 and abs(reg.shift_v_px - dv) < 0.05, (du, dv, reg)
+
+
+def test_rotation_and_scale_are_recovered(body):
+    r = Render(body)
+    c = np.array([r.K[0, 2], r.K[1, 2]])
+    a = cv2.getRotationMatrix2D(tuple(c), -2.0, 1.02)  # 2 deg from +u towards +v, 2 % larger
+    a[:, 2] += [1.3, -0.7]
+    real = synthetic(r, a)
+    reg = reg_mod.register(real, r.i_over_f(0), c, "similarity")
+    assert abs(reg.rotation_deg - 2.0) < 0.01, reg
+    assert abs(reg.scale - 1.02) < 1e-3, reg
+    true_shift = a[:, :2] @ c + a[:, 2] - c
+    assert abs(reg.shift_u_px - true_shift[0]) < 0.05 and abs(reg.shift_v_px - true_shift[1]) < 0.05
+
+
+def test_compare_cli_writes_the_report_and_figures(body, tmp_path):
+    from validation.cli import main
+    r = Render(body)
+    real = synthetic(r, [[1, 0, 2.4], [0, 1, -1.1]], gain=1.3, offset=0.0)
+    path = tmp_path / "real.tif"
+    cv2.imwrite(str(path), real.astype(np.float32))
+    out = tmp_path / "cmp"
+    done = subprocess.run([sys.executable, "-m", "validation", "compare", str(path), str(body), "--real-unit", "I/F",
+                           "--out", str(out), "-q"], capture_output=True, text=True, cwd=ROOT)
+    assert done.returncode == 0, done.stderr
+    last = done.stdout.strip().splitlines()[-1]
+    assert "iou" in last and "ncc" in last, last
+    rep = pd.read_csv(out / "report.csv")
+    for col in ("shift_u_px", "shift_v_px", "iou", "ncc", "ssim", "shadow_iou", "gain"):
+        assert col in rep.columns
+    row = rep.iloc[0]
+    assert abs(row.shift_u_px - 2.4) < 0.05 and abs(row.shift_v_px + 1.1) < 0.05
+    assert abs(row.gain - 1.3) < 0.01
+    assert row.iou > 0.99 and row.ncc > 0.999 and row.ssim > 0.99
+    # The real frame is the render: its dark pixels are the render's, so the shadow IoU is the
+    # rule's own (on this body at phase 50: 0.8 and up), and the rule on both agrees exactly.
+    assert row.shadow_iou_rule > 0.99 and row.shadow_iou > 0.75
+    assert row.limb_points > 20 and abs(row.limb_bias_px) < 0.3
+    for name in ("panels_000000.png", "overlay_000000.png", "texture_000000.png", "summary.md"):
+        assert (out / name).is_file(), name
+    from PIL import Image
+    assert Image.open(out / "blink_000000.gif").n_frames == 2
+    assert "shadow_iou" in (out / "summary.md").read_text()
+
+
+def test_a_wrong_sun_lowers_the_shadow_agreement(render_seq, body):
+    """The shadow IoU sees the Sun direction: the same body lit from 25 deg elsewhere."""
+    from validation.compare import CompareOptions, compare_frame
+    other = render_seq("cmp-sun", [row_of(CAM, look_at(CAM), sun_at_phase(CAM, 50, 55))],
+                       "--width", 128, "--height", 128, "--fov-deg", 30, "--spp", 16, "--set", "sensor.bit_depth=16")
+    r, o = Render(body), Render(other)
+    real = realframe.RealFrame(Path("real"), r.i_over_f(0), "I/F", "as-stored")
+    same = compare_frame(real, r, 0, CompareOptions()).row
+    wrong = compare_frame(real, o, 0, CompareOptions(register=False)).row
+    assert same["shadow_iou"] > wrong["shadow_iou"] + 0.1, (same["shadow_iou"], wrong["shadow_iou"])
+    assert same["ncc"] > wrong["ncc"]
+
+
+def test_segmentation_of_a_disk_on_sky():
+    yy, xx = np.mgrid[0:100, 0:100]
+    img = np.where((xx - 50) ** 2 + (yy - 50) ** 2 < 30 ** 2, 1.0, 0.0) + 0.01
+    img[:, :40] = np.where(img[:, :40] > 0.5, 0.04, img[:, :40])  # the left part dark: shadow
+    img += np.random.default_rng(0).normal(0, 0.001, img.shape)
+    seg = segment.segment(img)
+    disk = (xx - 50) ** 2 + (yy - 50) ** 2 < 30 ** 2
+    assert seg.has_sky and abs(seg.level - 0.01) < 0.005 and 0.0005 < seg.noise < 0.002
+    # The dark part of the disk touches no border: it stays in the silhouette, as shadow.
+    assert segment.iou(seg.silhouette, disk) > 0.98
+    assert segment.iou(seg.shadow, disk & (xx < 40)) > 0.95
+
+
+def test_fits_rows_are_turned_top_down_and_a_mirrored_wcs_is_not(tmp_path):
+    from astropy.io import fits
+    a = np.arange(12, dtype=np.int16).reshape(3, 4)
+    h = fits.Header()
+    for k, v in dict(CTYPE1="RA---TAN", CTYPE2="DEC--TAN", CD1_1=-1e-3, CD1_2=0.0, CD2_1=0.0, CD2_2=1e-3).items():
+        h[k] = v
+    fits.PrimaryHDU(a, h).writeto(tmp_path / "std.fits")
+    f = realframe.read(tmp_path / "std.fits")
+    assert f.orientation == "flip-rows" and np.array_equal(f.image, a[::-1].astype(float))
+    h["CD1_1"] = 1e-3  # det > 0: mirrored sky, kept as stored
+    h["BUNIT"] = "I/F"
+    fits.PrimaryHDU(a, h).writeto(tmp_path / "mirror.fits")
+    f = realframe.read(tmp_path / "mirror.fits")
+    assert f.orientation == "as-stored" and np.array_equal(f.image, a.astype(float)) and f.unit == "I/F"
+    assert np.array_equal(realframe.read(tmp_path / "std.fits", "as-stored").image, a)
+
+
+def test_pds3_image_with_an_attached_label(tmp_path):
+    a = (np.arange(6 * 5, dtype=">u2").reshape(6, 5) * 7)
+    label = ("PDS_VERSION_ID = PDS3\r\nRECORD_TYPE = FIXED_LENGTH\r\nRECORD_BYTES = 10\r\n"
+             "^IMAGE = 31\r\nOBJECT = IMAGE\r\n  LINES = 6\r\n  LINE_SAMPLES = 5\r\n"
+             "  SAMPLE_TYPE = MSB_UNSIGNED_INTEGER\r\n  SAMPLE_BITS = 16\r\n  LINE_DISPLAY_DIRECTION = UP\r\n"
+             "END_OBJECT = IMAGE\r\nEND\r\n").encode()
+    assert len(label) <= 300
+    label = label.ljust(300, b" ")
+    p = tmp_path / "x.img"
+    p.write_bytes(label + a.tobytes())
+    f = realframe.read(p)
+    assert np.array_equal(f.image, a[::-1].astype(float))
+    p.write_bytes(label + a.tobytes()[:20])
+    with pytest.raises(realframe.BadRealFrame, match="truncated"):
+        realframe.read(p)
+
+
+def test_bad_real_frames_exit_2_naming_the_file(body, tmp_path):
+    for args, needle in [(["nope.fits"], "nope.fits"), ([str(tmp_path / "x.xyz")], "x.xyz")]:
+        (tmp_path / "x.xyz").write_text("?")
+        done = subprocess.run([sys.executable, "-m", "validation", "compare", *args, str(body), "-q"],
+                              capture_output=True, text=True, cwd=ROOT)
+        assert done.returncode == 2 and needle in done.stderr, done.stderr
+    bad = tmp_path / "bad.fits"
+    bad.write_bytes(b"SIMPLE  =                    T" + b" " * 50)
+    done = subprocess.run([sys.executable, "-m", "validation", "compare", str(bad), str(body), "-q"],
+                          capture_output=True, text=True, cwd=ROOT)
+    assert done.returncode == 2 and "bad.fits" in done.stderr, done.stderr
+
+
+# --- refinement -------------------------------------------------------------------------------
+def _pose(df_row) -> Pose:
+    r = quat_to_matrix(df_row.q_cam_w, df_row.q_cam_x, df_row.q_cam_y, df_row.q_cam_z)
+    s = np.array([df_row.sun_x, df_row.sun_y, df_row.sun_z])
+    return Pose(r, np.array([df_row.cam_x, df_row.cam_y, df_row.cam_z]), r @ s / np.linalg.norm(s),
+                np.linalg.norm(s))
+
+
+def _reprojection_px(k, a: Pose, b: Pose) -> float:
+    pts = np.array([[0, 0, 0], [0.3, 0.2, 0.1], [-0.2, 0.1, -0.25]])
+    worst = 0.0
+    for p in pts:
+        pa, pb = a.r_cam_body @ (p - a.cam_body_km), b.r_cam_body @ (p - b.cam_body_km)
+        worst = max(worst, float(np.hypot(*((k @ pa / pa[2]) - (k @ pb / pb[2]))[:2])))
+    return worst
+
+
+def test_refine_recovers_a_known_attitude_and_range_error(render_seq, body, tmp_path):
+    """Attitude (0.4 deg) and range (1 %) off: the boresight back to 0.01 deg and every point to
+    0.1 px (phase and lateral position held), in ~15 small renders. The roll is known only to
+    what 40 px of body show: 0.01 deg moves its edge by 0.007 px (measured 0.0145 deg)."""
+    from validation.cli import main
+    from validation.refine import rotation_angle_deg
+    truth_r = look_at(CAM)
+    sun = sun_at_phase(CAM, 50, 30)
+    r_nom = axis_angle_matrix([0.3, 1, 0.2], np.radians(0.4)) @ truth_r
+    nominal = render_seq("cmp-nominal", [row_of(CAM * 1.01, r_nom, sun)], "--width", 128, "--height", 128,
+                         "--fov-deg", 30, "--spp", 16, "--set", "sensor.bit_depth=16")
+    out = tmp_path / "refine"
+    rc = main(["refine", str(Path(body) / "images" / "000000.png"), str(nominal), "--levels", "2,1",
+               "--iterations", "0", "--no-phase", "--no-position", "--spp", "8", "--out", str(out), "-q"])
+    assert rc == 0
+    refined = _pose(pd.read_csv(out / "trajectory.csv", comment="#").iloc[0])
+    truth = Pose(truth_r, CAM, truth_r @ sun / np.linalg.norm(sun), float(np.linalg.norm(sun)))
+    err = rotation_angle_deg(refined.r_cam_body, truth.r_cam_body)
+    dz = (refined.r_cam_body @ truth.r_cam_body.T) @ np.array([0, 0, 1.0])
+    bore = float(np.degrees(np.arccos(np.clip(dz[2], -1, 1))))
+    rep = pd.read_csv(out / "report.csv").iloc[0]
+    k = Render(nominal).K
+    print(f"attitude error {err:.5f} deg (boresight {bore:.5f}), reprojection "
+          f"{_reprojection_px(k, refined, truth):.4f} px, "
+          f"range {np.linalg.norm(refined.cam_body_km) / np.linalg.norm(CAM) - 1:+.2e}")
+    assert bore < 0.01 and err < 0.03
+    assert _reprojection_px(k, refined, truth) < 0.1
+    assert abs(np.linalg.norm(refined.cam_body_km) / np.linalg.norm(CAM) - 1) < 2e-3
+    assert abs(rep.attitude_deg - rotation_angle_deg(r_nom, truth_r)) < 0.03
+    assert rep.ncc_refined > rep.ncc_nominal
+
+
+def test_refine_finds_the_body_phase(render_seq, body, tmp_path):
+    """The body turned by 2 deg and the camera off by 0.4 deg: the refined pose reprojects to
+    0.1 px and the phase comes back to 0.5 deg (measured 0.28; a turn of 0.1 deg moves this
+    40 px body's points by at most 0.07 px, which the attitude trades against it)."""
+    from validation.cli import main
+    from validation.refine import phase_between, spun
+    truth_r = look_at(CAM)
+    sun = sun_at_phase(CAM, 50, 30)
+    truth = Pose(truth_r, CAM, truth_r @ sun / np.linalg.norm(sun), float(np.linalg.norm(sun)))
+    p2 = spun(truth, np.array([0, 0, 1.0]), np.radians(-2.0))
+    r_nom = axis_angle_matrix([0.3, 1, 0.2], np.radians(0.4)) @ p2.r_cam_body
+    nominal = render_seq("cmp-phase", [row_of(p2.cam_body_km, r_nom, p2.sun_body_km)], "--width", 128,
+                         "--height", 128, "--fov-deg", 30, "--spp", 16, "--set", "sensor.bit_depth=16")
+    out = tmp_path / "refine"
+    rc = main(["refine", str(Path(body) / "images" / "000000.png"), str(nominal), "--levels", "2,1",
+               "--iterations", "14", "--no-position", "--spp", "8", "--out", str(out), "-q"])
+    assert rc == 0
+    refined = _pose(pd.read_csv(out / "trajectory.csv", comment="#").iloc[0])
+    k = Render(nominal).K
+    ph = phase_between(truth, refined, np.array([0, 0, 1.0]))
+    print(f"phase error {ph:+.4f} deg, reprojection {_reprojection_px(k, refined, truth):.4f} px")
+    assert abs(ph) < 0.5
+    assert _reprojection_px(k, refined, truth) < 0.1
