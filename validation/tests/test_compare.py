@@ -141,7 +141,7 @@ def test_fits_rows_are_turned_top_down_and_a_mirrored_wcs_is_not(tmp_path):
 
 
 def test_pds3_image_with_an_attached_label(tmp_path):
-    a = (np.arange(6 * 5, dtype=">u2").reshape(6, 5) * 7)
+    a = (np.arange(6 * 5).reshape(6, 5) * 7).astype(">u2")
     label = ("PDS_VERSION_ID = PDS3\r\nRECORD_TYPE = FIXED_LENGTH\r\nRECORD_BYTES = 10\r\n"
              "^IMAGE = 31\r\nOBJECT = IMAGE\r\n  LINES = 6\r\n  LINE_SAMPLES = 5\r\n"
              "  SAMPLE_TYPE = MSB_UNSIGNED_INTEGER\r\n  SAMPLE_BITS = 16\r\n  LINE_DISPLAY_DIRECTION = UP\r\n"
