@@ -61,7 +61,8 @@ def dark_level(image: np.ndarray, valid: np.ndarray | None = None) -> tuple[floa
             ring = valid & ~er
     vals = image[ring & np.isfinite(image)]
     if vals.size == 0:
-        return float(np.nanmin(image)), 0.0
+        finite = image[np.isfinite(image)]
+        return (float(finite.min()) if finite.size else 0.0), 0.0
     # Noise: neighbouring-pixel differences along the ring, rows and columns (the few that
     # straddle an edge do not move a median).
     diffs = []

@@ -242,3 +242,38 @@ def test_refine_finds_the_body_phase(render_seq, body, tmp_path):
     print(f"phase error {ph:+.4f} deg, reprojection {_reprojection_px(k, refined, truth):.4f} px")
     assert abs(ph) < 0.5
     assert _reprojection_px(k, refined, truth) < 0.1
+
+
+# --- the real frames --------------------------------------------------------------------------
+REAL = ROOT / "data" / "real"
+NAVCAM = REAL / "ROS_CAM1_20141024T113435F.FIT"
+# Measured on this frame (README "Real images", docs/real-67p.md): the floors sit a little under.
+NAVCAM_FLOORS = {"nominal": {"ncc": 0.78, "ssim": 0.60, "shadow_iou": 0.85},
+                 "refined": {"ncc": 0.80, "ssim": 0.62, "shadow_iou": 0.86}}
+
+
+@pytest.fixture(scope="module")
+def navcam(tmp_path_factory, regolith):
+    """The NavCam frame imported at 256 x 256 (binned 4), rendered from the plain 67P model at
+    the nominal rows and at the refined rows the study found (data/real/refined/)."""
+    if not NAVCAM.is_file():
+        pytest.fail(f"{NAVCAM} missing: the real frames ship in data/real/")
+    base = tmp_path_factory.mktemp("navcam")
+    regolith("import", NAVCAM, "-o", base / "navcam.csv", "--image-out", base / "real", "--bin", 4)
+    out = {}
+    for name, traj in (("nominal", base / "navcam.csv"), ("refined", REAL / "refined" / "navcam-256.csv")):
+        regolith("render", base / "navcam.toml", "--model", ROOT / "models" / "67p.ply", "--trajectory", traj,
+                 "--out", base / name, "--spp", 16, "--set", "sensor.noise=false", "--quiet")
+        out[name] = base / name
+    return base / "real" / "000000.exr", out
+
+
+@pytest.mark.parametrize("pose", ["nominal", "refined"])
+def test_the_navcam_frame_agrees_with_its_render_at_least_as_well_as_measured(navcam, pose):
+    from validation.compare import CompareOptions, compare_frame
+    real_path, folders = navcam
+    real = realframe.read(real_path)
+    row = compare_frame(real, Render(folders[pose]), 0, CompareOptions()).row
+    print({k: round(row[k], 4) for k in ("shift_u_px", "shift_v_px", "iou", "ncc", "ssim", "shadow_iou", "gain")})
+    for k, floor in NAVCAM_FLOORS[pose].items():
+        assert row[k] >= floor, (pose, k, row[k], floor)
