@@ -247,33 +247,34 @@ def test_refine_finds_the_body_phase(render_seq, body, tmp_path):
 # --- the real frames --------------------------------------------------------------------------
 REAL = ROOT / "data" / "real"
 NAVCAM = REAL / "ROS_CAM1_20141024T113435F.FIT"
-# Measured on this frame (README "Real images", docs/real-67p.md): the floors sit a little under.
-NAVCAM_FLOORS = {"nominal": {"ncc": 0.78, "ssim": 0.60, "shadow_iou": 0.85},
-                 "refined": {"ncc": 0.80, "ssim": 0.62, "shadow_iou": 0.86}}
+# Measured on this frame at 256 x 256, nominal rows, registered (docs/real-67p.md): plain model
+# NCC 0.817, SSIM 0.637, shadow IoU 0.883; comet family 0.621, 0.603, 0.821. Floors a little under.
+NAVCAM_FLOORS = {"none": {"ncc": 0.79, "ssim": 0.61, "shadow_iou": 0.86},
+                 "comet": {"ncc": 0.59, "ssim": 0.57, "shadow_iou": 0.79}}
 
 
 @pytest.fixture(scope="module")
 def navcam(tmp_path_factory, regolith):
-    """The NavCam frame imported at 256 x 256 (binned 4), rendered from the plain 67P model at
-    the nominal rows and at the refined rows the study found (data/real/refined/)."""
+    """The NavCam frame imported at 256 x 256 (binned 4), rendered at its nominal rows from the
+    plain 67P model and with the comet family."""
     if not NAVCAM.is_file():
         pytest.fail(f"{NAVCAM} missing: the real frames ship in data/real/")
     base = tmp_path_factory.mktemp("navcam")
     regolith("import", NAVCAM, "-o", base / "navcam.csv", "--image-out", base / "real", "--bin", 4)
     out = {}
-    for name, traj in (("nominal", base / "navcam.csv"), ("refined", REAL / "refined" / "navcam-256.csv")):
-        regolith("render", base / "navcam.toml", "--model", ROOT / "models" / "67p.ply", "--trajectory", traj,
-                 "--out", base / name, "--spp", 16, "--set", "sensor.noise=false", "--quiet")
-        out[name] = base / name
+    for family in NAVCAM_FLOORS:
+        regolith("render", base / "navcam.toml", "--model", ROOT / "models" / "67p.ply", "--family", family,
+                 "--out", base / family, "--spp", 32, "--set", "sensor.noise=false", "--quiet")
+        out[family] = base / family
     return base / "real" / "000000.exr", out
 
 
-@pytest.mark.parametrize("pose", ["nominal", "refined"])
-def test_the_navcam_frame_agrees_with_its_render_at_least_as_well_as_measured(navcam, pose):
+@pytest.mark.parametrize("family", list(NAVCAM_FLOORS))
+def test_the_navcam_frame_agrees_with_its_render_at_least_as_well_as_measured(navcam, family):
     from validation.compare import CompareOptions, compare_frame
     real_path, folders = navcam
     real = realframe.read(real_path)
-    row = compare_frame(real, Render(folders[pose]), 0, CompareOptions()).row
+    row = compare_frame(real, Render(folders[family]), 0, CompareOptions()).row
     print({k: round(row[k], 4) for k in ("shift_u_px", "shift_v_px", "iou", "ncc", "ssim", "shadow_iou", "gain")})
-    for k, floor in NAVCAM_FLOORS[pose].items():
-        assert row[k] >= floor, (pose, k, row[k], floor)
+    for k, floor in NAVCAM_FLOORS[family].items():
+        assert row[k] >= floor, (family, k, row[k], floor)
