@@ -119,7 +119,8 @@ fn bench_scene(path: &Path, args: &BenchArgs) -> Result<()> {
     sets.extend(args.set.iter().cloned());
     let overrides: Vec<Override> = sets.iter().map(|s| Override::parse_set(s)).collect::<Result<_>>()?;
     let resolved = resolve(None, &overrides)?;
-    let base = body::load(&resolved)?;
+    let s = &resolved.scenario;
+    let base = body::load(&s.model, &s.body, s.seed)?;
     let load_s = t_load.elapsed().as_secs_f64();
     let r = base.info.bounding_radius_km;
     let k = Intrinsics::from_fov(args.size, args.size, 39.6);

@@ -9,6 +9,7 @@
 //! distorted together and `project` is cv2.projectPoints.
 
 use glam::DVec3;
+use serde::{Deserialize, Serialize};
 
 /// Pinhole intrinsics, px. `K = [[fx, 0, cx], [0, fy, cy], [0, 0, 1]]`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -154,6 +155,68 @@ impl Intrinsics {
         }
         let half_angle = (radius_km / range_km).asin();
         0.5 * (self.fx + self.fy) * half_angle.tan()
+    }
+}
+
+/// The scenario's `camera` table: the pinhole camera (OpenCV axes; pixel centres at integer coordinates).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct CameraConfig {
+    pub width: u32,
+    pub height: u32,
+    /// Full horizontal field of view, deg (used unless focal length and pitch are both set).
+    pub fov_deg: f64,
+    pub focal_length_mm: f64,
+    pub pixel_pitch_um: f64,
+    /// Principal point (cx, cy), px; absent: ((W-1)/2, (H-1)/2).
+    pub principal_point: Option<[f64; 2]>,
+    /// With a distorting lens, render the truth maps and limbs through a pinhole instead (the
+    /// manifest says so); the image stays distorted.
+    pub undistorted_truth: bool,
+}
+
+impl Default for CameraConfig {
+    fn default() -> Self {
+        // 1024 x 1024 and Blender's default 50 mm lens on a 36 mm sensor (39.6 deg): the
+        // PoliMi tool's camera.
+        CameraConfig {
+            width: 1024,
+            height: 1024,
+            fov_deg: 39.6,
+            focal_length_mm: 0.0,
+            pixel_pitch_um: 0.0,
+            principal_point: None,
+            undistorted_truth: false,
+        }
+    }
+}
+
+impl CameraConfig {
+    /// The intrinsics of this camera behind a lens with OpenCV `distortion` (k1, k2, p1, p2, k3):
+    /// from the focal length and pixel pitch when both are set, else from the field of view.
+    pub fn intrinsics(&self, distortion: [f64; 5]) -> Intrinsics {
+        let mut k = if self.focal_length_mm > 0.0 && self.pixel_pitch_um > 0.0 {
+            Intrinsics::from_focal(self.width, self.height, self.focal_length_mm, self.pixel_pitch_um)
+        } else {
+            Intrinsics::from_fov(self.width, self.height, self.fov_deg)
+        };
+        if let Some([cx, cy]) = self.principal_point {
+            k.cx = cx;
+            k.cy = cy;
+        }
+        k.distortion = distortion;
+        k
+    }
+
+    /// Focal length (mm) and pixel pitch (um): as given, else a pitch of 10 um and the focal
+    /// length the field of view of `k` (this camera's intrinsics) then implies.
+    pub fn focal_and_pitch(&self, k: &Intrinsics) -> (f64, f64) {
+        if self.focal_length_mm > 0.0 && self.pixel_pitch_um > 0.0 {
+            (self.focal_length_mm, self.pixel_pitch_um)
+        } else {
+            let pitch = if self.pixel_pitch_um > 0.0 { self.pixel_pitch_um } else { 10.0 };
+            (k.fx * pitch / 1000.0, pitch)
+        }
     }
 }
 

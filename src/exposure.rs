@@ -10,10 +10,22 @@
 use glam::DVec3;
 
 use crate::camera::Intrinsics;
-use crate::output::manifest::ExposureInfo;
+use crate::imaging::{ExposureInfo, Imaging};
 use crate::render::{self, FrameView, RenderSettings, Stream};
+use crate::scenario::Scenario;
+use crate::scene::Scene;
 use crate::sensor;
-use crate::sequence::{Prepared, sun_of};
+use crate::trajectory::Trajectory;
+
+/// What the exposure is chosen from: the whole sequence as the run set it up.
+pub struct ExposureInputs<'a> {
+    pub scenario: &'a Scenario,
+    pub trajectory: &'a Trajectory,
+    pub scene: &'a Scene,
+    pub intrinsics: &'a Intrinsics,
+    pub settings: &'a RenderSettings,
+    pub imaging: &'a Imaging,
+}
 
 /// Preview camera for the exposure: a window centred on the body's projection, no finer than
 /// the real detector (a small body keeps its real pixel footprint, so its peak pixel is what
@@ -44,7 +56,7 @@ fn preview_intrinsics(k: &Intrinsics, radius_px: f64, centre: (f64, f64), size: 
 
 /// Fixes the exposure of the whole sequence (all rows, whatever is selected, so that shards
 /// and `--frames` runs agree).
-pub fn choose_exposure(p: &Prepared) -> ExposureInfo {
+pub fn choose_exposure(p: &ExposureInputs) -> ExposureInfo {
     let e = &p.scenario.exposure;
     let bits = p.scenario.sensor.bit_depth;
     let max_dn = (1u32 << bits) - 1;
@@ -79,7 +91,7 @@ pub fn choose_exposure(p: &Prepared) -> ExposureInfo {
         v.dedup();
         v
     };
-    let settings = RenderSettings { spp: e.preview_spp, ..p.settings };
+    let settings = RenderSettings { spp: e.preview_spp, ..*p.settings };
     let mut peak = 0.0f64;
     let mut size = (0, 0);
     let mut previewed = Vec::new();
@@ -88,15 +100,15 @@ pub fn choose_exposure(p: &Prepared) -> ExposureInfo {
         let pose = row.pose();
         let Some(centre) = p.intrinsics.project(pose.to_cam(DVec3::ZERO)) else { continue };
         let radius_px = p.intrinsics.apparent_radius_px(p.scene.bounding_radius_km as f64, pose.range_km());
-        let k = preview_intrinsics(&p.intrinsics, radius_px, centre, e.preview_size);
+        let k = preview_intrinsics(p.intrinsics, radius_px, centre, e.preview_size);
         let view = FrameView {
             intrinsics: k,
             pose,
-            sun: sun_of(&p.scenario, pose.sun_body_km),
+            sun: p.scenario.sun.disk(pose.sun_body_km),
             frame: row.frame,
             motion: Vec::new(),
         };
-        let film = render::render_frame(&p.scene, &view, &settings, Stream::ExposurePreview, false, &|_| {});
+        let film = render::render_frame(p.scene, &view, &settings, Stream::ExposurePreview, false, &|_| {});
         peak = film.radiance.iter().fold(peak, |m, &l| m.max(l as f64));
         size = (k.width, k.height);
         previewed.push(row.frame);
@@ -105,7 +117,7 @@ pub fn choose_exposure(p: &Prepared) -> ExposureInfo {
         sensor::auto_full_scale(peak, e.fill)
     } else {
         // Nothing lit in view: a white Lambert surface facing the Sun at the first frame.
-        sun_of(&p.scenario, p.trajectory.rows[0].pose().sun_body_km).irradiance_w_m2() / std::f64::consts::PI
+        p.scenario.sun.disk(p.trajectory.rows[0].pose().sun_body_km).irradiance_w_m2() / std::f64::consts::PI
     };
     // A camera model reaches that full scale by its exposure time.
     let exposure_s = detector.map(|d| d.exposure_for_full_scale(full_scale));

@@ -6,18 +6,40 @@
 //! reason about exposure with one scale for the body and the stars.
 
 use glam::DVec3;
+use serde::Serialize;
 
 use crate::camera::Intrinsics;
 use crate::detector::Detector;
 use crate::error::{Error, Result};
 use crate::light::stars::{self, StarImage};
 use crate::optics::Optics;
-use crate::output::manifest::ExposureInfo;
 use crate::render::camera_rays::RayCaster;
 use crate::render::{Film, FrameView};
 use crate::scenario::{Scenario, StarsConfig};
 use crate::scene::Scene;
 use crate::sensor::Exposure;
+
+/// How the exposure of the sequence was set (chosen by `exposure`, applied by
+/// [`Imaging::expose`], recorded in the manifest).
+#[derive(Debug, Clone, Serialize)]
+pub struct ExposureInfo {
+    pub mode: String,
+    /// `ideal`, `ccd` or `cmos` (sensor.model).
+    pub detector: String,
+    /// Camera models: the exposure time of every frame (a row's `exposure_s` overrides it), s.
+    pub exposure_s: Option<f64>,
+    /// Radiance at the largest DN, W m^-2 sr^-1.
+    pub full_scale_radiance_w_m2_sr: f64,
+    pub bit_depth: u8,
+    pub max_dn: u32,
+    /// Auto mode: the brightest body radiance in the preview, W m^-2 sr^-1.
+    pub preview_peak_radiance_w_m2_sr: Option<f64>,
+    /// Auto mode: frame ids previewed, preview size (px) and samples.
+    pub preview_frames: Vec<u64>,
+    pub preview_width: Option<u32>,
+    pub preview_height: Option<u32>,
+    pub preview_spp: Option<u32>,
+}
 
 /// The optics and detector of a sequence (built once: kernels, FFT plans, fixed patterns).
 pub struct Imaging {
@@ -37,7 +59,7 @@ impl Imaging {
             None
         } else {
             let k_pinhole = k.pinhole();
-            let (f_mm, pitch_um) = crate::sequence::focal_and_pitch(s, &k_pinhole);
+            let (f_mm, pitch_um) = s.camera.focal_and_pitch(&k_pinhole);
             Some(
                 Detector::new(&s.sensor, k.width, k.height, f_mm, pitch_um)
                     .map_err(|(key, m)| Error::input_at("scenario", key, m))?,

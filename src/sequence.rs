@@ -10,22 +10,22 @@ use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-use glam::DVec3;
 use indicatif::{ProgressBar, ProgressStyle};
 use sha2::{Digest, Sha256};
 
 use crate::body::boulders::Boulder;
 use crate::body::craters::Crater;
-use crate::body::{self, Body};
+use crate::body::{self, Body, BodyInfo};
 use crate::camera::Intrinsics;
 use crate::error::{Error, Result};
+use crate::exposure::ExposureInputs;
 use crate::geometry::mesh::Mesh;
-use crate::imaging::Imaging;
-use crate::light::sun::SunDisk;
+use crate::hash::sha256_hex;
+use crate::imaging::{ExposureInfo, Imaging};
 use crate::output::encode;
 use crate::output::frame_writer::{self, FileRecord, FrameRecord, STATE_DIR};
 use crate::output::frames_csv::{self, FrameRow};
-use crate::output::manifest::{BodyInfo, ExposureInfo, Manifest};
+use crate::output::manifest::Manifest;
 use crate::render::{self, FrameView, MotionSlice, RenderSettings, Stream};
 use crate::scenario::{Resolved, Scenario};
 use crate::scene::Scene;
@@ -76,39 +76,23 @@ pub struct Prepared {
     pub body_seconds: f64,
 }
 
-/// Focal length (mm) and pixel pitch (um) of the scenario's camera: as given, else a pitch of
-/// 10 um and the focal length the field of view then implies.
-pub fn focal_and_pitch(s: &Scenario, k: &Intrinsics) -> (f64, f64) {
-    let c = &s.camera;
-    if c.focal_length_mm > 0.0 && c.pixel_pitch_um > 0.0 {
-        (c.focal_length_mm, c.pixel_pitch_um)
-    } else {
-        let pitch = if c.pixel_pitch_um > 0.0 { c.pixel_pitch_um } else { 10.0 };
-        (k.fx * pitch / 1000.0, pitch)
-    }
-}
-
 impl Prepared {
     /// Truth maps and limbs through a pinhole while the image is distorted.
     pub fn undistorted_truth(&self) -> bool {
         self.scenario.camera.undistorted_truth && self.intrinsics.distorts()
     }
-}
 
-/// The camera of a scenario.
-pub fn intrinsics(s: &Scenario) -> Intrinsics {
-    let c = &s.camera;
-    let mut k = if c.focal_length_mm > 0.0 && c.pixel_pitch_um > 0.0 {
-        Intrinsics::from_focal(c.width, c.height, c.focal_length_mm, c.pixel_pitch_um)
-    } else {
-        Intrinsics::from_fov(c.width, c.height, c.fov_deg)
-    };
-    if let Some([cx, cy]) = c.principal_point {
-        k.cx = cx;
-        k.cy = cy;
+    /// The one exposure of the whole sequence (all rows, whatever is selected).
+    pub fn choose_exposure(&self) -> ExposureInfo {
+        crate::exposure::choose_exposure(&ExposureInputs {
+            scenario: &self.scenario,
+            trajectory: &self.trajectory,
+            scene: &self.scene,
+            intrinsics: &self.intrinsics,
+            settings: &self.settings,
+            imaging: &self.imaging,
+        })
     }
-    k.distortion = s.optics.distortion;
-    k
 }
 
 /// Footprint of a pixel on the surface at the trajectory's closest approach, km: what the
@@ -124,9 +108,9 @@ pub fn prepare(resolved: &Resolved) -> Result<Prepared> {
     let start = Instant::now();
     let s = resolved.scenario.clone();
     let photometry = s.photometry.resolve().map_err(|(k, m)| resolved.bad(&k, m))?;
-    let base = body::load(resolved)?;
+    let base = body::load(&s.model, &s.body, s.seed)?;
     let trajectory = load_trajectory(resolved, base.info.bounding_radius_km)?;
-    let intrinsics = intrinsics(&s);
+    let intrinsics = s.camera.intrinsics(s.optics.distortion);
     let pixel_km = closest_pixel_km(&trajectory, base.info.bounding_radius_km, &intrinsics);
     let built = body::refine(base, &s.body, s.seed, Some(pixel_km));
     let field = built.instance_field();
@@ -338,11 +322,6 @@ fn prepare_out_dir(out: &Path, opts: &RunOptions, digest: &str) -> Result<()> {
     frame_writer::write_atomic(&run_file, serde_json::to_string_pretty(&run).expect("serialises").as_bytes())
 }
 
-/// The sun of a frame.
-pub(crate) fn sun_of(s: &Scenario, sun_body_km: DVec3) -> SunDisk {
-    SunDisk::new(sun_body_km, s.sun.radius_km, s.sun.irradiance_1au_w_m2)
-}
-
 /// The camera and light of trajectory row `i`, with the instants of its exposure when motion
 /// blur is on (the exposure: the row's `exposure_s`, else the auto-chosen or configured one).
 pub fn view(p: &Prepared, i: usize) -> FrameView {
@@ -355,7 +334,7 @@ fn view_with_exposure(p: &Prepared, i: usize, sequence_exposure_s: Option<f64>) 
     let mut view = FrameView {
         intrinsics: p.intrinsics,
         pose,
-        sun: sun_of(&p.scenario, pose.sun_body_km),
+        sun: p.scenario.sun.disk(pose.sun_body_km),
         frame: row.frame,
         motion: Vec::new(),
     };
@@ -369,7 +348,7 @@ fn view_with_exposure(p: &Prepared, i: usize, sequence_exposure_s: Option<f64>) 
             .map(|k| {
                 let t = times[i] + ((k as f64 + 0.5) / n as f64 - 0.5) * t_exp;
                 let pose = motion::pose_at(&p.trajectory, times, t, how);
-                MotionSlice { pose, sun: sun_of(&p.scenario, pose.sun_body_km) }
+                MotionSlice { pose, sun: p.scenario.sun.disk(pose.sun_body_km) }
             })
             .collect();
     }
@@ -457,17 +436,9 @@ fn write_tables(p: &Prepared, out: &Path, exposure: &ExposureInfo, catalogue: &[
     let csv = frames_csv::render(&header, records.iter().map(|r| r.row.clone()));
     frame_writer::write_atomic(&out.join("frames.csv"), &csv)?;
     let mut files: Vec<FileRecord> = records.iter().flat_map(|r| r.files.iter().cloned()).collect();
-    files.push(FileRecord {
-        path: "frames.csv".into(),
-        sha256: frame_writer::sha256_hex(&csv),
-        bytes: csv.len() as u64,
-    });
+    files.push(FileRecord { path: "frames.csv".into(), sha256: sha256_hex(&csv), bytes: csv.len() as u64 });
     for (path, bytes) in catalogue {
-        files.push(FileRecord {
-            path: path.clone(),
-            sha256: frame_writer::sha256_hex(bytes),
-            bytes: bytes.len() as u64,
-        });
+        files.push(FileRecord { path: path.clone(), sha256: sha256_hex(bytes), bytes: bytes.len() as u64 });
     }
     files.sort_by(|a, b| a.path.cmp(&b.path));
     let manifest = Manifest {
@@ -495,7 +466,7 @@ pub fn run(resolved: &Resolved, opts: &RunOptions) -> Result<RunSummary> {
         frame_writer::write_atomic(&out.join(path), bytes)?;
     }
 
-    let exposure_info = crate::exposure::choose_exposure(&p);
+    let exposure_info = p.choose_exposure();
 
     let (mut todo, mut skipped) = (Vec::new(), Vec::new());
     for &i in &chosen {
@@ -603,11 +574,7 @@ pub fn write_body(resolved: &Resolved, force: bool) -> Result<PathBuf> {
     let mut records = Vec::new();
     for (path, bytes) in &files {
         frame_writer::write_atomic(&out.join(path), bytes)?;
-        records.push(FileRecord {
-            path: path.clone(),
-            sha256: frame_writer::sha256_hex(bytes),
-            bytes: bytes.len() as u64,
-        });
+        records.push(FileRecord { path: path.clone(), sha256: sha256_hex(bytes), bytes: bytes.len() as u64 });
     }
     let mut scenario = p.scenario.clone();
     scenario.output.dir = ".".into();

@@ -153,7 +153,7 @@ fn a_dark_frame_through_the_pipeline_has_the_bias_dark_current_and_read_noise() 
     ]);
     let f = film(&p, 0);
     let (radiance, _) = p.imaging.radiance(&p.scene, &regolith::sequence::view(&p, 0), &f);
-    let exposure = regolith::exposure::choose_exposure(&p);
+    let exposure = p.choose_exposure();
     assert_eq!(exposure.exposure_s, Some(2.0));
     let dn = p.imaging.expose(&radiance, &exposure, None, 0);
     let n = dn.len() as f64;

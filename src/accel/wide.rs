@@ -370,7 +370,7 @@ mod tests {
         assert_eq!(bvh.slots.len(), tris.len());
         let mut state = 12345u64;
         let mut rnd = || {
-            state = crate::render::sampler::mix64(state.wrapping_add(1));
+            state = crate::hash::mix64(state.wrapping_add(1));
             (state >> 40) as f32 / (1u64 << 24) as f32
         };
         for _ in 0..2000 {

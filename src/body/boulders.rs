@@ -16,7 +16,7 @@ use super::rocks::{Detail, RockLibrary};
 use crate::accel::blas::MeshBvh;
 use crate::accel::instances::Placement;
 use crate::geometry::mesh::Mesh;
-use crate::render::sampler::mix64;
+use crate::hash::mix64;
 
 /// Size class of a boulder.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]

@@ -368,31 +368,6 @@ impl BodyConfig {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use serde::Deserialize;
-
-    fn family(name: &str) -> BodyConfig {
-        use crate::scenario::layers::{Override, resolve};
-        resolve(None, &[Override::parse_set(&format!("body.family={name}")).unwrap()]).unwrap().scenario.body
-    }
-
-    #[test]
-    fn presets_layer_onto_the_defaults_and_pass_their_own_checks() {
-        for name in FAMILIES {
-            let c = family(name);
-            c.check().unwrap();
-            assert_eq!(c.is_plain(), *name == "none");
-            assert!(BodyConfig::deserialize(family_table(name).unwrap()).is_ok());
-        }
-        let rocky = family("rocky");
-        assert_eq!(rocky.boulders.small.count, [300_000, 300_000]);
-        assert_eq!(rocky.boulders.small.size, BodyConfig::default().boulders.small.size);
-        assert_eq!(rocky.boulders.large.count, [1, 8]);
-        let comet = family("comet");
-        assert_eq!(comet.craters.large.count, 0);
-        assert_eq!(comet.roughness.style, "ridged");
-        assert_eq!((comet.boulders.medium.count, comet.boulders.large.count), ([100, 100], [0, 1]));
-        assert!(family_table("asteroid").is_none());
-    }
 
     #[test]
     fn bad_values_name_their_key() {

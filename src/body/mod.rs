@@ -22,6 +22,7 @@ pub mod subdivide;
 use std::path::Path;
 
 use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
 
 use crate::accel::blas::MeshBvh;
 use crate::accel::instances::InstanceField;
@@ -29,14 +30,73 @@ use crate::error::Result;
 use crate::geometry::load::load_mesh;
 use crate::geometry::mesh::{Mesh, MeshReport};
 use crate::geometry::shapes;
-use crate::output::frame_writer::sha256_hex;
-use crate::output::manifest::BodyInfo;
-use crate::render::sampler::mix64;
-use crate::scenario::{ModelConfig, Resolved};
+use crate::hash::{mix64, sha256_hex};
 use boulders::Boulder;
 use config::BodyConfig;
 use craters::{Crater, CraterField};
 use relief::Relief;
+
+/// The scenario's `model` table: the shape model, a file (OBJ or PLY, km, body frame) or a body the program generates.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ModelConfig {
+    /// OBJ or PLY path; empty: generate `shape`.
+    pub file: String,
+    /// Generated shape: `potato` (lumpy asteroid), `sphere`, `ellipsoid`, `square` (flat plate
+    /// in z = 0 facing +z).
+    pub shape: String,
+    /// Radius of `potato` and `sphere`, half the side of `square`, km.
+    pub radius_km: f64,
+    /// Semi-axes of `ellipsoid` along body x, y, z, km.
+    pub radii_km: [f64; 3],
+    /// Axis ratios of `potato`.
+    pub elongation: [f64; 3],
+    /// Relief of `potato` as a fraction of its radius.
+    pub lumpiness: f64,
+    /// Icosphere subdivision levels of generated shapes (20 * 4^n faces).
+    pub subdivisions: u32,
+}
+
+impl Default for ModelConfig {
+    fn default() -> Self {
+        ModelConfig {
+            file: String::new(),
+            shape: "potato".into(),
+            radius_km: 0.5,
+            radii_km: [0.6, 0.45, 0.35],
+            elongation: [1.3, 1.0, 0.8],
+            lumpiness: 0.12,
+            subdivisions: 6,
+        }
+    }
+}
+
+/// The body as rendered: plain data for the manifest and body.json.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct BodyInfo {
+    /// The model file, or `generated:<shape>`.
+    pub source: String,
+    /// SHA-256 of the model file's bytes (absent for generated bodies).
+    pub source_sha256: Option<String>,
+    pub faces: usize,
+    pub vertices: usize,
+    /// Largest distance of the surface from the body centre, km.
+    pub bounding_radius_km: f64,
+    pub welded_vertices: usize,
+    pub dropped_faces: usize,
+    pub flipped: bool,
+    pub closed: bool,
+    /// Procedural family and what it added.
+    pub family: String,
+    pub subdivision_levels: u32,
+    /// Edges split by the local refinement under craters, and whether it hit its face cap.
+    pub refine_splits: usize,
+    pub refine_capped: bool,
+    pub craters: usize,
+    pub boulders: usize,
+    /// Relief octaves carried by the shading normal rather than the mesh.
+    pub bump_octaves: u32,
+}
 
 /// The shape model as loaded (and subdivided), before any procedural feature.
 pub struct BaseBody {
@@ -73,12 +133,11 @@ impl Body {
     }
 }
 
-/// Loads or generates the model of a scenario and subdivides it if it is coarse.
-pub fn load(resolved: &Resolved) -> Result<BaseBody> {
-    let m = &resolved.scenario.model;
-    let cfg = &resolved.scenario.body;
+/// Loads or generates the model `m` (a generated one from `seed`) and subdivides it if it is
+/// coarse (by `cfg`).
+pub fn load(m: &ModelConfig, cfg: &BodyConfig, seed: u64) -> Result<BaseBody> {
     let (mut mesh, report, source, source_sha256) = if m.file.is_empty() {
-        let mesh = generate(m, resolved.scenario.seed);
+        let mesh = generate(m, seed);
         let report = MeshReport { welded_vertices: 0, dropped_faces: 0, flipped: false, closed: mesh.is_closed() };
         (mesh, report, format!("generated:{}", m.shape), None)
     } else {

@@ -3,7 +3,7 @@
 
 use glam::{Quat, Vec3};
 
-use crate::render::sampler::mix64;
+use crate::hash::mix64;
 
 /// A small deterministic generator (SplitMix64): the body must not change with a crate update.
 #[derive(Debug, Clone)]

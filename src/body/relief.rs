@@ -11,7 +11,7 @@ use glam::{Vec3, Vec3A};
 
 use super::config::RoughnessConfig;
 use super::noise::{Fbm, RidgedMultifractal};
-use crate::render::sampler::mix64;
+use crate::hash::mix64;
 
 /// Mean of the ridged multifractal with the settings below (measured: 0.353), taken off so
 /// the relief has no net lift.

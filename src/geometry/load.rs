@@ -538,7 +538,6 @@ pub(crate) fn shipped_model(name: &str) -> std::path::PathBuf {
 mod tests {
     use super::*;
     use crate::geometry::shapes::icosphere;
-    use std::path::PathBuf;
     use std::time::Instant;
 
     fn input_message<T>(r: Result<T>) -> String {

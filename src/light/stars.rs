@@ -17,7 +17,7 @@ use std::sync::OnceLock;
 use glam::{DQuat, DVec3};
 
 use crate::camera::Intrinsics;
-use crate::render::sampler::mix64;
+use crate::hash::mix64;
 
 /// Apparent V magnitude of the Sun at 1 au.
 pub const SUN_V_MAG: f64 = -26.74;

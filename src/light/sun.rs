@@ -7,6 +7,7 @@
 //! across a 10 km body at 0.01 au is 7e-6 rad, a thousandth of the disk's angular radius.
 
 use glam::{DVec3, Vec3};
+use serde::{Deserialize, Serialize};
 
 use crate::geometry::frames::AU_KM;
 
@@ -80,6 +81,29 @@ impl SunDisk {
         let sin_t = (x * (2.0 - x)).max(0.0).sqrt();
         let (s, c) = (std::f32::consts::TAU * u2).sin_cos();
         (self.dir * cos_t + self.t1 * (sin_t * c) + self.t2 * (sin_t * s)).normalize()
+    }
+}
+
+/// The scenario's `sun` table.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SunConfig {
+    /// Radius of the Sun, km.
+    pub radius_km: f64,
+    /// Irradiance at 1 au, W/m^2.
+    pub irradiance_1au_w_m2: f64,
+}
+
+impl Default for SunConfig {
+    fn default() -> Self {
+        SunConfig { radius_km: SUN_RADIUS_KM, irradiance_1au_w_m2: SOLAR_CONSTANT_W_M2 }
+    }
+}
+
+impl SunConfig {
+    /// The Sun of a frame, at `sun_body_km` (body frame, km).
+    pub fn disk(&self, sun_body_km: DVec3) -> SunDisk {
+        SunDisk::new(sun_body_km, self.radius_km, self.irradiance_1au_w_m2)
     }
 }
 

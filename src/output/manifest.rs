@@ -2,60 +2,13 @@
 //! nothing depends on the clock, the thread count or the sharding, so the same scenario and
 //! seed give the same manifest.
 
-use serde::Serialize;
 use serde_json::{Value, json};
 
 use super::frame_writer::FileRecord;
+use crate::body::BodyInfo;
 use crate::camera::Intrinsics;
+use crate::imaging::ExposureInfo;
 use crate::scenario::Scenario;
-
-/// How the exposure of the sequence was set.
-#[derive(Debug, Clone, Serialize)]
-pub struct ExposureInfo {
-    pub mode: String,
-    /// `ideal`, `ccd` or `cmos` (sensor.model).
-    pub detector: String,
-    /// Camera models: the exposure time of every frame (a row's `exposure_s` overrides it), s.
-    pub exposure_s: Option<f64>,
-    /// Radiance at the largest DN, W m^-2 sr^-1.
-    pub full_scale_radiance_w_m2_sr: f64,
-    pub bit_depth: u8,
-    pub max_dn: u32,
-    /// Auto mode: the brightest body radiance in the preview, W m^-2 sr^-1.
-    pub preview_peak_radiance_w_m2_sr: Option<f64>,
-    /// Auto mode: frame ids previewed, preview size (px) and samples.
-    pub preview_frames: Vec<u64>,
-    pub preview_width: Option<u32>,
-    pub preview_height: Option<u32>,
-    pub preview_spp: Option<u32>,
-}
-
-/// The body as rendered.
-#[derive(Debug, Clone, Default, Serialize)]
-pub struct BodyInfo {
-    /// The model file, or `generated:<shape>`.
-    pub source: String,
-    /// SHA-256 of the model file's bytes (absent for generated bodies).
-    pub source_sha256: Option<String>,
-    pub faces: usize,
-    pub vertices: usize,
-    /// Largest distance of the surface from the body centre, km.
-    pub bounding_radius_km: f64,
-    pub welded_vertices: usize,
-    pub dropped_faces: usize,
-    pub flipped: bool,
-    pub closed: bool,
-    /// Procedural family and what it added.
-    pub family: String,
-    pub subdivision_levels: u32,
-    /// Edges split by the local refinement under craters, and whether it hit its face cap.
-    pub refine_splits: usize,
-    pub refine_capped: bool,
-    pub craters: usize,
-    pub boulders: usize,
-    /// Relief octaves carried by the shading normal rather than the mesh.
-    pub bump_octaves: u32,
-}
 
 pub struct Manifest<'a> {
     pub scenario: &'a Scenario,

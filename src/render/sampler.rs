@@ -7,19 +7,7 @@
 //! correlate. Nothing depends on thread scheduling: that is what makes frames bit-identical
 //! for any thread count and any sharding.
 
-/// Mixes 64 bits to 64 bits (SplitMix64's finaliser): a good cheap hash for seeding.
-#[inline]
-pub fn mix64(mut z: u64) -> u64 {
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^ (z >> 31)
-}
-
-/// Hash of several words, order-sensitive.
-#[inline]
-pub fn hash_words(words: &[u64]) -> u64 {
-    words.iter().fold(0x51_7cc1_b727_220a_u64, |h, &w| mix64(h ^ mix64(w)))
-}
+use crate::hash::{hash_words, mix64};
 
 /// Second Sobol dimension (generator matrix: Pascal's triangle mod 2), as a 0.32 fixed-point value.
 #[inline]

@@ -251,6 +251,30 @@ fn lookup_mut<'a>(table: &'a mut Table, key: &str) -> Option<&'a mut Value> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::body::config::BodyConfig;
+
+    fn family(name: &str) -> BodyConfig {
+        resolve(None, &[Override::parse_set(&format!("body.family={name}")).unwrap()]).unwrap().scenario.body
+    }
+
+    #[test]
+    fn body_families_layer_onto_the_defaults_and_pass_their_own_checks() {
+        for name in FAMILIES {
+            let c = family(name);
+            c.check().unwrap();
+            assert_eq!(c.is_plain(), *name == "none");
+            assert!(BodyConfig::deserialize(family_table(name).unwrap()).is_ok());
+        }
+        let rocky = family("rocky");
+        assert_eq!(rocky.boulders.small.count, [300_000, 300_000]);
+        assert_eq!(rocky.boulders.small.size, BodyConfig::default().boulders.small.size);
+        assert_eq!(rocky.boulders.large.count, [1, 8]);
+        let comet = family("comet");
+        assert_eq!(comet.craters.large.count, 0);
+        assert_eq!(comet.roughness.style, "ridged");
+        assert_eq!((comet.boulders.medium.count, comet.boulders.large.count), ([100, 100], [0, 1]));
+        assert!(family_table("asteroid").is_none());
+    }
 
     fn write(name: &str, text: &str) -> std::path::PathBuf {
         let dir = std::env::temp_dir().join(format!("regolith-layers-{}-{name}", std::process::id()));
