@@ -26,7 +26,8 @@ use super::observation::{Camera, Check, Frame, Observation, RealImage, angle_deg
 use super::rotation::{self, RotationModel};
 use crate::error::{Error, Result};
 use crate::geometry::frames::AU_KM;
-use crate::output::frame_writer::{sha256_hex, write_atomic};
+use crate::hash::sha256_hex;
+use crate::output::frame_writer::write_atomic;
 use crate::trajectory::{TimeTag, Trajectory, TrajectoryRow, csv as traj_csv};
 
 /// Which frame the rows are written in.
