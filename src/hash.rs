@@ -3,6 +3,7 @@
 //! noise), so a stream is a pure function of its inputs, never of a crate version, a thread or
 //! a call order.
 
+use glam::{Quat, Vec3};
 use sha2::{Digest, Sha256};
 
 /// SHA-256 of `bytes`, as 64 lowercase hex digits.
@@ -11,9 +12,15 @@ pub fn sha256_hex(bytes: &[u8]) -> String {
     digest.iter().map(|b| format!("{b:02x}")).collect()
 }
 
-/// Mixes 64 bits to 64 bits (SplitMix64's finaliser): a good cheap hash for seeding.
-#[inline]
-pub fn mix64(mut z: u64) -> u64 {
+/// SplitMix64's increment, 2^64 / golden ratio (odd): also the multiplier that spreads a small
+/// salt over all 64 bits before it is mixed in.
+pub const GOLDEN_GAMMA: u64 = 0x9e37_79b9_7f4a_7c15;
+
+/// SplitMix64's finaliser (Steele, Lea and Flood 2014; Stafford's mix 13): a bijection of u64
+/// in which every input bit changes about half of the output bits, so structured inputs (a
+/// seed plus small steps) give unrelated outputs.
+#[inline(always)]
+pub const fn mix64(mut z: u64) -> u64 {
     z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
     z ^ (z >> 31)
@@ -23,4 +30,130 @@ pub fn mix64(mut z: u64) -> u64 {
 #[inline]
 pub fn hash_words(words: &[u64]) -> u64 {
     words.iter().fold(0x51_7cc1_b727_220a_u64, |h, &w| mix64(h ^ mix64(w)))
+}
+
+/// One SplitMix64 step from state `x`: the output the generator gives after `x`.
+#[inline]
+pub const fn splitmix64(x: u64) -> u64 {
+    mix64(x.wrapping_add(GOLDEN_GAMMA))
+}
+
+/// Uniform in [0, 1) from the top 24 bits of a hash (every f32 step of 2^-24 equally likely).
+#[inline]
+pub fn unit_f32(h: u64) -> f32 {
+    (h >> 40) as f32 * (1.0 / 16_777_216.0)
+}
+
+/// Uniform in [0, 1) from the top 53 bits of a hash.
+#[inline]
+pub fn unit_f64(h: u64) -> f64 {
+    (h >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+}
+
+/// Uniform in (0, 1), never 0 or 1 (so that its logarithm is finite), from the top 53 bits.
+#[inline]
+pub fn open_unit_f64(h: u64) -> f64 {
+    // Through i64: 53 bits fit, and x86-64 converts signed integers in one instruction. The
+    // top value, 2^53 - 1/2, rounds up to 2^53 (1.0 after the scale): keep it below 1.
+    const BELOW_ONE: f64 = 1.0 - f64::EPSILON / 2.0;
+    ((((h >> 11) as i64) as f64 + 0.5) * (1.0 / (1u64 << 53) as f64)).min(BELOW_ONE)
+}
+
+/// SplitMix64: a small sequential generator whose stream is a pure function of its starting
+/// state (never of a crate update).
+#[derive(Debug, Clone)]
+pub struct Rng(u64);
+
+impl Rng {
+    /// The stream of `seed` (the procedural body's seeding).
+    pub fn new(seed: u64) -> Self {
+        Rng(mix64(seed ^ 0x2545_f491_4f6c_dd1d))
+    }
+
+    /// The stream that starts from `state` as it is (the caller has mixed its key).
+    pub const fn from_state(state: u64) -> Self {
+        Rng(state)
+    }
+
+    #[inline]
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(GOLDEN_GAMMA);
+        mix64(self.0)
+    }
+
+    /// Uniform in [0, 1).
+    pub fn unit(&mut self) -> f64 {
+        unit_f64(self.next_u64())
+    }
+
+    /// Uniform in (0, 1).
+    #[inline]
+    pub fn open_unit(&mut self) -> f64 {
+        open_unit_f64(self.next_u64())
+    }
+
+    /// Uniform in [0, 1), f32 (24 bits).
+    pub fn unit_f32(&mut self) -> f32 {
+        unit_f32(self.next_u64())
+    }
+
+    pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.unit()
+    }
+
+    /// Uniform integer in lo..=hi.
+    pub fn int(&mut self, lo: u32, hi: u32) -> u32 {
+        lo + (self.next_u64() % (hi - lo + 1) as u64) as u32
+    }
+
+    /// A uniformly distributed unit vector.
+    pub fn direction(&mut self) -> Vec3 {
+        let z = self.range(-1.0, 1.0);
+        let phi = self.range(0.0, std::f64::consts::TAU);
+        let r = (1.0 - z * z).max(0.0).sqrt();
+        Vec3::new((r * phi.cos()) as f32, (r * phi.sin()) as f32, z as f32)
+    }
+
+    /// A uniformly distributed rotation (Shoemake 1992).
+    pub fn rotation(&mut self) -> Quat {
+        let (u1, u2, u3) = (self.unit(), self.unit(), self.unit());
+        let (a, b) = ((1.0 - u1).sqrt(), u1.sqrt());
+        let (t2, t3) = (std::f64::consts::TAU * u2, std::f64::consts::TAU * u3);
+        Quat::from_xyzw((a * t2.sin()) as f32, (a * t2.cos()) as f32, (b * t3.sin()) as f32, (b * t3.cos()) as f32)
+            .normalize()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn draws_are_uniform_and_repeatable() {
+        let mut rng = Rng::new(3);
+        let mut mean = Vec3::ZERO;
+        let mut unit = 0.0;
+        for _ in 0..20_000 {
+            mean += rng.rotation() * Vec3::Z;
+            unit += rng.unit();
+        }
+        assert!((mean / 20_000.0).length() < 0.02);
+        assert!((unit / 20_000.0 - 0.5).abs() < 0.01);
+        assert_eq!(Rng::new(5).next_u64(), Rng::new(5).next_u64());
+        assert!((0..1000).all(|_| (2..=4).contains(&rng.int(2, 4))));
+    }
+
+    #[test]
+    fn pinned_values_never_change() {
+        // SplitMix64's published first output from state 0 (Vigna's reference splitmix64.c),
+        // and the ends of the unit intervals.
+        assert_eq!(splitmix64(0), 0xe220_a839_7b1d_cdaf);
+        assert_eq!(Rng::from_state(0).next_u64(), 0xe220_a839_7b1d_cdaf);
+        assert_eq!(hash_words(&[1, 2, 3]), hash_words(&[1, 2, 3]));
+        assert_ne!(hash_words(&[1, 2, 3]), hash_words(&[3, 2, 1]));
+        assert_eq!((unit_f32(0), unit_f64(0)), (0.0, 0.0));
+        assert!(unit_f32(u64::MAX) < 1.0 && unit_f64(u64::MAX) < 1.0);
+        assert!(open_unit_f64(0) > 0.0 && open_unit_f64(u64::MAX) < 1.0);
+        assert_eq!(sha256_hex(b"abc"), "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
+    }
 }

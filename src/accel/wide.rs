@@ -368,11 +368,8 @@ mod tests {
         let tris = grid(24);
         let bvh = Bvh4::build(&tris);
         assert_eq!(bvh.slots.len(), tris.len());
-        let mut state = 12345u64;
-        let mut rnd = || {
-            state = crate::hash::mix64(state.wrapping_add(1));
-            (state >> 40) as f32 / (1u64 << 24) as f32
-        };
+        let mut rng = crate::hash::Rng::new(12345);
+        let mut rnd = || rng.unit_f32();
         for _ in 0..2000 {
             let o = Vec3A::new(rnd() * 30.0 - 3.0, rnd() * 30.0 - 3.0, 2.0 + rnd() * 3.0);
             let d = Vec3A::new(rnd() - 0.5, rnd() - 0.5, -rnd() - 0.05).normalize();

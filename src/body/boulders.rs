@@ -11,12 +11,11 @@ use rayon::prelude::*;
 
 use super::config::{BoulderClass, BouldersConfig};
 use super::craters::SurfaceSampler;
-use super::random::Rng;
 use super::rocks::{Detail, RockLibrary};
 use crate::accel::blas::MeshBvh;
 use crate::accel::instances::Placement;
 use crate::geometry::mesh::Mesh;
-use crate::hash::mix64;
+use crate::hash::{Rng, mix64};
 
 /// Size class of a boulder.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]

@@ -12,8 +12,8 @@
 use glam::Vec3;
 
 use super::config::{CraterPopulation, CratersConfig};
-use super::random::Rng;
 use crate::geometry::mesh::{FastMap, Mesh};
+use crate::hash::{GOLDEN_GAMMA, Rng};
 
 /// Where the ejecta blanket ends, rim radii.
 const REACH: f32 = 3.0;
@@ -124,7 +124,7 @@ pub fn generate(base: &Mesh, cfg: &CratersConfig, radius_km: f32, seed: u64) -> 
     let sampler = SurfaceSampler::new(base);
     let mut out = Vec::new();
     for (name, pop, salt) in [("large", &cfg.large, 1u64), ("small", &cfg.small, 2u64)] {
-        let mut rng = Rng::new(seed ^ salt.wrapping_mul(0x9e37_79b9_7f4a_7c15));
+        let mut rng = Rng::new(seed ^ salt.wrapping_mul(GOLDEN_GAMMA));
         for _ in 0..pop.count {
             out.push(one(base, &sampler, &mut rng, name, pop, radius_km, out.len() as u32));
         }

@@ -13,7 +13,6 @@ pub mod catalogue;
 pub mod config;
 pub mod craters;
 pub mod noise;
-pub mod random;
 pub mod refine;
 pub mod relief;
 pub mod rocks;
@@ -30,7 +29,7 @@ use crate::error::Result;
 use crate::geometry::load::load_mesh;
 use crate::geometry::mesh::{Mesh, MeshReport};
 use crate::geometry::shapes;
-use crate::hash::{mix64, sha256_hex};
+use crate::hash::{GOLDEN_GAMMA, mix64, sha256_hex};
 use boulders::Boulder;
 use config::BodyConfig;
 use craters::{Crater, CraterField};
@@ -197,7 +196,7 @@ fn mean_edge_km(mesh: &Mesh) -> f32 {
 pub fn refine(base: BaseBody, cfg: &BodyConfig, seed: u64, pixel_km: Option<f32>) -> Body {
     let BaseBody { mut mesh, mut info } = base;
     let radius = mesh.bounding_radius();
-    let seed_of = |salt: u64| mix64(seed ^ salt.wrapping_mul(0x9e37_79b9_7f4a_7c15));
+    let seed_of = |salt: u64| mix64(seed ^ salt.wrapping_mul(GOLDEN_GAMMA));
     let finest = pixel_km.map_or(0.0, |px| 0.5 * px);
     let relief = Relief::new(&cfg.roughness, radius, mean_edge_km(&mesh), finest, seed_of(11));
     let craters = craters::generate(&mesh, &cfg.craters, radius, seed_of(12));

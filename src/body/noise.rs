@@ -26,27 +26,14 @@ use std::ops::Range;
 
 use glam::{Mat4, Vec3A, Vec3Swizzles, Vec4};
 
-// ---------------------------------------------------------------------------------------------
-// Hashing
+use crate::hash::{mix64, unit_f32};
 
-/// SplitMix64's output function (Steele, Lea & Flood 2014): a bijection of u64 in which every
-/// input bit changes about half of the output bits, so structured inputs (seed + small lattice
-/// steps) give unrelated outputs.
-#[inline(always)]
-const fn mix64(mut z: u64) -> u64 {
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
+// ---------------------------------------------------------------------------------------------
+// Hashing (the mixer is SplitMix64's finaliser, crate::hash)
 
 /// A key for the sub-stream `tag` of `seed` (octave k, offset component, ...).
 const fn derive(seed: u64, tag: u64) -> u64 {
     mix64(seed.wrapping_add(mix64(tag ^ 0x9E6C_63D0_676A_9A99)))
-}
-
-/// Uniform in [0, 1) from the top 24 bits of a hash.
-fn unit_f32(h: u64) -> f32 {
-    (h >> 40) as f32 * (1.0 / 16_777_216.0)
 }
 
 /// Lattice steps of the hash: a lattice point's input is `key + i*PX + j*PY + k*PZ` (wrapping),
@@ -494,16 +481,15 @@ mod tests {
     use std::hint::black_box;
     use std::time::Instant;
 
-    /// Test-point generator (the module's own mixer, so the tests are as reproducible as the code).
-    struct Rng(u64);
+    /// Test points from SplitMix64 (crate::hash), so the tests are as reproducible as the code.
+    struct Rng(crate::hash::Rng);
 
     impl Rng {
-        fn next(&mut self) -> u64 {
-            self.0 = self.0.wrapping_add(PRIME_X);
-            mix64(self.0)
+        fn at(state: u64) -> Self {
+            Rng(crate::hash::Rng::from_state(state))
         }
         fn uniform(&mut self, lo: f32, hi: f32) -> f32 {
-            lo + (hi - lo) * unit_f32(self.next())
+            lo + (hi - lo) * self.0.unit_f32()
         }
         fn point(&mut self, half: f32) -> Vec3A {
             Vec3A::new(self.uniform(-half, half), self.uniform(-half, half), self.uniform(-half, half))
@@ -556,7 +542,7 @@ mod tests {
     #[test]
     fn noise_gradient_matches_finite_differences() {
         let noise = GradientNoise::new(3);
-        let mut rng = Rng(1);
+        let mut rng = Rng::at(1);
         let points: Vec<Vec3A> = (0..5000).map(|_| rng.point(20.0)).collect();
         check_gradient("noise", |p| noise.eval(p), &points, 1e-3);
     }
@@ -566,7 +552,7 @@ mod tests {
         // Along fine steps the value change must match the trapezoid rule on the gradient: a
         // jump at a face (as a kernel radius^2 of 0.6 gives) or a wrong tetrahedron would not.
         let noise = GradientNoise::new(4);
-        let mut rng = Rng(7);
+        let mut rng = Rng::at(7);
         let (step, mut worst, mut steps) = (5e-4f32, 0.0f32, 0);
         for _ in 0..1000 {
             let (mut p, dir) = (rng.point(2.0), rng.direction());
@@ -588,7 +574,7 @@ mod tests {
     #[test]
     fn fbm_gradient_matches_finite_differences_in_each_band() {
         let fbm = Fbm::new(11, 0.9, 7, 2.1, 0.55);
-        let mut rng = Rng(2);
+        let mut rng = Rng::at(2);
         let points: Vec<Vec3A> = (0..2000).map(|_| rng.point(1.5)).collect();
         for range in [0..7, 0..1, 0..3, 3..7, 6..7, 2..5] {
             // Step a small fraction of the finest wavelength in the band.
@@ -617,7 +603,7 @@ mod tests {
 
     #[test]
     fn ridged_gradient_matches_finite_differences_off_the_creases() {
-        let mut rng = Rng(3);
+        let mut rng = Rng::at(3);
         let all: Vec<Vec3A> = (0..4000).map(|_| rng.point(1.5)).collect();
         let fields = [
             RidgedMultifractal::new(5, 1.1, 6, 2.0, 1.0, 1.0, 2.0),
@@ -639,7 +625,7 @@ mod tests {
         let fbm = Fbm::new(21, 1.3, 8, 2.0, 0.5);
         let ridged = RidgedMultifractal::new(22, 1.3, 8, 2.0, 1.0, 1.0, 2.0);
         let eps = 4.0 * f32::EPSILON;
-        let mut rng = Rng(4);
+        let mut rng = Rng::at(4);
         let mut worst = (0.0f32, 0.0f32);
         for _ in 0..2000 {
             let p = rng.point(2.0);
@@ -674,7 +660,7 @@ mod tests {
 
     #[test]
     fn same_seed_same_field_any_order_other_seed_other_field() {
-        let mut rng = Rng(5);
+        let mut rng = Rng::at(5);
         let points: Vec<Vec3A> = (0..2000).map(|_| rng.point(10.0)).collect();
         let bits = |(v, g): (f32, Vec3A)| [v.to_bits(), g.x.to_bits(), g.y.to_bits(), g.z.to_bits()];
         let fields = |seed: u64| {
@@ -764,7 +750,7 @@ mod tests {
     #[test]
     fn noise_statistics() {
         let noise = GradientNoise::new(9);
-        let mut rng = Rng(6);
+        let mut rng = Rng::at(6);
         let values: Vec<f32> = (0..100_000).map(|_| noise.eval(rng.point(100.0)).0).collect();
         let (mean, sd, max) = mean_sd_max(&values);
         println!("noise over 100k samples: mean {mean:.5}, sd {sd:.4}, max |value| {max:.4}");
@@ -786,7 +772,7 @@ mod tests {
         // the per-octave offsets all octaves would be zero there together.
         let fbm = Fbm::new(17, 1.0, 6, 2.0, 0.5);
         let first = &fbm.ladder.table[0];
-        let mut rng = Rng(13);
+        let mut rng = Rng::at(13);
         let mut mean_abs = 0.0;
         for _ in 0..1000 {
             let c = rng.point(20.0).round();
@@ -801,7 +787,7 @@ mod tests {
     #[test]
     fn fbm_bound_is_sharp_and_amplitudes_follow_the_gain() {
         let fbm = Fbm::new(12, 0.7, 6, 2.1, 0.5);
-        let mut rng = Rng(8);
+        let mut rng = Rng::at(8);
         assert!((fbm.bound(0..6) - (0..6).map(|k| 0.5f32.powi(k)).sum::<f32>()).abs() < 1e-6);
         for range in [0..6, 0..1, 2..5, 5..6] {
             let bound = fbm.bound(range.clone());
@@ -817,7 +803,7 @@ mod tests {
 
     #[test]
     fn ridged_values_lie_in_zero_to_bound() {
-        let mut rng = Rng(10);
+        let mut rng = Rng::at(10);
         for r in [
             RidgedMultifractal::new(13, 1.0, 6, 2.0, 1.0, 1.0, 2.0),
             RidgedMultifractal::new(14, 1.0, 6, 2.0, 1.0, 0.9, 1.5),
@@ -854,7 +840,7 @@ mod tests {
     fn each_octave_has_its_energy_at_its_wavelength() {
         let noise = GradientNoise::new(15);
         let fbm = Fbm::new(16, 0.7, 6, 2.1, 0.5);
-        let mut rng = Rng(11);
+        let mut rng = Rng::at(11);
         let lags = [0.05f32, 0.25, 0.5, 1.0, 2.0];
         let unit: Vec<f32> = lags.iter().map(|l| autocorrelation(|p| noise.eval(p).0, *l, 50.0, &mut rng)).collect();
         println!("noise autocorrelation at lags {lags:?} lattice units: {unit:.3?}");
@@ -932,7 +918,7 @@ mod tests {
         let fbm = Fbm::new(1, 1.0, 6, 2.0, 0.5);
         let ridged = RidgedMultifractal::new(1, 1.0, 6, 2.0, 1.0, 1.0, 2.0);
         let noise = GradientNoise::new(1);
-        let mut rng = Rng(12);
+        let mut rng = Rng::at(12);
         let points: Vec<Vec3A> = (0..1 << 16).map(|_| rng.point(2.0)).collect();
         let n = if cfg!(debug_assertions) { 100_000 } else { 1_000_000 };
         let time = |name: &str, f: &dyn Fn(Vec3A) -> (f32, Vec3A)| {

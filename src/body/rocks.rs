@@ -11,10 +11,9 @@
 
 use glam::Vec3;
 
-use super::random::Rng;
 use crate::geometry::mesh::Mesh;
 use crate::geometry::shapes;
-use crate::hash::mix64;
+use crate::hash::{Rng, mix64};
 
 /// Creases sharper than this get split normals.
 const CREASE_COS: f32 = 0.819; // cos 35 deg

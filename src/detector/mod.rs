@@ -72,7 +72,8 @@ mod noise;
 
 use serde::{Deserialize, Serialize};
 
-use noise::{Rng, mix, poisson};
+use crate::hash::mix64;
+use noise::{normal, pixel_rng, poisson};
 
 /// Planck constant, J s (exact, SI 2019).
 const H_PLANCK: f64 = 6.626_070_15e-34;
@@ -508,7 +509,7 @@ impl Detector {
         }
         let cfg = &self.cfg;
         let noise = cfg.noise;
-        let key = mix(mix(seed ^ DOMAIN_FRAME).wrapping_add(frame));
+        let key = mix64(mix64(seed ^ DOMAIN_FRAME).wrapping_add(frame));
         let signal_scale = self.k * t;
 
         // Charge collected during the exposure, e-. By rows, so the pixel's (x, y) come free.
@@ -523,7 +524,7 @@ impl Detector {
                 // max() also maps NaN to 0; the cap keeps an infinite radiance finite (such a
                 // pixel saturates anyway).
                 let mean = (l.max(0.0) as f64 * signal_scale * gain + dark * t).min(1e15);
-                *q = if noise { poisson(mean, &mut Rng::pixel(key, x, y, DOMAIN_SHOT)) } else { mean };
+                *q = if noise { poisson(mean, &mut pixel_rng(key, x, y, DOMAIN_SHOT)) } else { mean };
             }
         }
 
@@ -541,7 +542,7 @@ impl Detector {
         let mut dn = Vec::with_capacity(charge.len());
         for (y, row) in charge.chunks_exact(w).enumerate() {
             for (x, &q) in row.iter().enumerate() {
-                let e = if read > 0.0 { q + read * Rng::pixel(key, x, y, DOMAIN_READ).normal() } else { q };
+                let e = if read > 0.0 { q + read * normal(&mut pixel_rng(key, x, y, DOMAIN_READ)) } else { q };
                 dn.push(round_dn(bias + e * inv_gain, max));
             }
         }
@@ -559,16 +560,16 @@ fn round_dn(v: f64, max: f64) -> u16 {
 /// The fixed pattern of `cfg.camera_seed`. Every pixel draws the same four numbers in the same
 /// order whatever the settings, so changing one effect's size does not move another's pixels.
 fn fixed_pattern(cfg: &DetectorConfig, width: usize, height: usize) -> FixedPattern {
-    let key = mix(cfg.camera_seed ^ DOMAIN_CAMERA);
+    let key = mix64(cfg.camera_seed ^ DOMAIN_CAMERA);
     let n = width * height;
     let mut pattern = FixedPattern { gain: Vec::with_capacity(n), dark_e_per_s: Vec::with_capacity(n) };
     for y in 0..height {
         for x in 0..width {
-            let mut rng = Rng::pixel(key, x, y, DOMAIN_PATTERN);
-            let dead = rng.uniform() < cfg.dead_pixel_fraction;
-            let hot = rng.uniform() < cfg.hot_pixel_fraction;
-            let prnu = rng.normal();
-            let dsnu = rng.normal();
+            let mut rng = pixel_rng(key, x, y, DOMAIN_PATTERN);
+            let dead = rng.open_unit() < cfg.dead_pixel_fraction;
+            let hot = rng.open_unit() < cfg.hot_pixel_fraction;
+            let prnu = normal(&mut rng);
+            let dsnu = normal(&mut rng);
             let (gain, dark) = if dead {
                 (0.0, 0.0)
             } else {

@@ -2,43 +2,21 @@
 //! deviates drawn from it.
 //!
 //! Every stream is a pure function of a key (a frame's or a camera's), a pixel and a purpose
-//! ([`Rng::pixel`]), so images never depend on call order or threads. Generator: SplitMix64
-//! (Steele, Lea and Flood 2014, "Fast splittable pseudorandom number generators"), seeded per
-//! pixel through its own finaliser. Poisson: exact for every mean, by inversion below 10 and by
+//! ([`pixel_rng`]), so images never depend on call order or threads. Generator: SplitMix64
+//! (crate::hash; Steele, Lea and Flood 2014), seeded per pixel through its own finaliser. Poisson: exact for every mean, by inversion below 10 and by
 //! Hörmann's PTRS from 10 up. Normal: inversion with Acklam's rational approximation.
 
-/// SplitMix64's finaliser (Stafford's mix 13): a bijective 64-bit hash.
-pub(super) fn mix(mut z: u64) -> u64 {
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^ (z >> 31)
+use crate::hash::{GOLDEN_GAMMA, Rng, mix64};
+
+/// The stream of pixel (x, y) for one purpose (`domain`) under `key` (a frame's or a camera's).
+pub(super) fn pixel_rng(key: u64, x: usize, y: usize, domain: u64) -> Rng {
+    let at = ((y as u64) << 32) | x as u64;
+    Rng::from_state(mix64(key ^ mix64(at ^ domain.wrapping_mul(GOLDEN_GAMMA))))
 }
 
-/// SplitMix64, seeded per pixel and purpose.
-pub(super) struct Rng(u64);
-
-impl Rng {
-    /// The stream of pixel (x, y) for one purpose under `key` (a frame's or a camera's).
-    pub(super) fn pixel(key: u64, x: usize, y: usize, domain: u64) -> Self {
-        let at = ((y as u64) << 32) | x as u64;
-        Rng(mix(key ^ mix(at ^ domain.wrapping_mul(0x9e37_79b9_7f4a_7c15))))
-    }
-
-    fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        mix(self.0)
-    }
-
-    /// Uniform in (0, 1), never 0 or 1 (so that its logarithm is finite).
-    pub(super) fn uniform(&mut self) -> f64 {
-        // Through i64: 53 bits fit, and x86-64 converts signed integers in one instruction.
-        (((self.next_u64() >> 11) as i64) as f64 + 0.5) * (1.0 / (1u64 << 53) as f64)
-    }
-
-    /// Standard normal, by inversion: one uniform per deviate.
-    pub(super) fn normal(&mut self) -> f64 {
-        inverse_normal_cdf(self.uniform())
-    }
+/// Standard normal, by inversion: one uniform per deviate.
+pub(super) fn normal(rng: &mut Rng) -> f64 {
+    inverse_normal_cdf(rng.open_unit())
 }
 
 /// The standard normal quantile of p in (0, 1): Acklam's rational approximation (relative
@@ -104,7 +82,7 @@ pub(super) fn poisson(mean: f64, rng: &mut Rng) -> f64 {
             }
             table
         };
-        let u = rng.uniform();
+        let u = rng.open_unit();
         let mut p = (-mean).exp();
         let mut cdf = p;
         let mut k = 0;
@@ -121,8 +99,8 @@ pub(super) fn poisson(mean: f64, rng: &mut Rng) -> f64 {
     let a = -0.059 + 0.02483 * b;
     let vr = 0.9277 - 3.6224 / (b - 2.0);
     loop {
-        let u = rng.uniform() - 0.5;
-        let v = rng.uniform();
+        let u = rng.open_unit() - 0.5;
+        let v = rng.open_unit();
         let us = 0.5 - u.abs();
         let x = (2.0 * a / us + b) * u + mean + 0.43;
         if x < 0.0 {
@@ -184,7 +162,7 @@ mod tests {
     fn poisson_sampler_has_the_poisson_distribution() {
         let n = 200_000;
         for (j, mean) in [0.3, 4.0, 9.99, 10.0, 15.0, 150.0, 1e4, 1e6].into_iter().enumerate() {
-            let draws: Vec<f64> = (0..n).map(|i| poisson(mean, &mut Rng::pixel(j as u64, i, 0, 0x5348_4f54))).collect();
+            let draws: Vec<f64> = (0..n).map(|i| poisson(mean, &mut pixel_rng(j as u64, i, 0, 0x5348_4f54))).collect();
             assert!(draws.iter().all(|&k| k >= 0.0 && k.fract() == 0.0));
             let m = draws.iter().sum::<f64>() / n as f64;
             let v = draws.iter().map(|&k| (k - m).powi(2)).sum::<f64>() / (n as f64 - 1.0);
@@ -219,7 +197,7 @@ mod tests {
             );
         }
         let n = 200_000;
-        let z: Vec<f64> = (0..n).map(|i| Rng::pixel(5, i, 0, 0x5245_4144).normal()).collect();
+        let z: Vec<f64> = (0..n).map(|i| normal(&mut pixel_rng(5, i, 0, 0x5245_4144))).collect();
         let m = z.iter().sum::<f64>() / n as f64;
         let v = z.iter().map(|x| (x - m).powi(2)).sum::<f64>() / n as f64;
         let kurtosis = z.iter().map(|x| (x - m).powi(4)).sum::<f64>() / n as f64 / (v * v);

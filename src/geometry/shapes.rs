@@ -8,6 +8,7 @@
 use glam::{DVec3, Vec3};
 
 use super::mesh::{FastMap, Mesh};
+use crate::hash::{splitmix64, unit_f64};
 
 /// Icosphere of `radius_km` with `subdivisions` levels (20 * 4^n faces), vertices on the
 /// sphere, normals exactly radial. Positions km, normals unit, body frame.
@@ -144,7 +145,7 @@ const OCTAVES: [(f64, f64); 3] = [(1.2, 1.0), (2.5, 0.45), (5.0, 0.2)];
 
 impl Lumps {
     fn new(seed: u64) -> Lumps {
-        let unit = |k: u64| to_unit_interval(splitmix(seed ^ splitmix(k)));
+        let unit = |k: u64| unit_f64(splitmix64(seed ^ splitmix64(k)));
         let offsets = [0u64, 1, 2].map(|o| DVec3::new(unit(3 * o), unit(3 * o + 1), unit(3 * o + 2)) * 64.0);
         Lumps { seed, offsets }
     }
@@ -165,11 +166,11 @@ impl Lumps {
         let fade = f * f * f * (f * (f * 6.0 - 15.0) + 10.0);
         let base = [cell.x as i64, cell.y as i64, cell.z as i64];
         let lattice = |dx: i64, dy: i64, dz: i64| {
-            let mut h = splitmix(self.seed ^ splitmix(0x5eed_0000 + octave));
+            let mut h = splitmix64(self.seed ^ splitmix64(0x5eed_0000 + octave));
             for c in [base[0] + dx, base[1] + dy, base[2] + dz] {
-                h = splitmix(h ^ c as u64);
+                h = splitmix64(h ^ c as u64);
             }
-            2.0 * to_unit_interval(h) - 1.0
+            2.0 * unit_f64(h) - 1.0
         };
         let lerp = |a: f64, b: f64, t: f64| a + (b - a) * t;
         let x00 = lerp(lattice(0, 0, 0), lattice(1, 0, 0), fade.x);
@@ -178,19 +179,6 @@ impl Lumps {
         let x11 = lerp(lattice(0, 1, 1), lattice(1, 1, 1), fade.x);
         lerp(lerp(x00, x10, fade.y), lerp(x01, x11, fade.y), fade.z)
     }
-}
-
-/// SplitMix64 (Steele et al. 2014): a fixed, well-mixed 64-bit hash step.
-fn splitmix(x: u64) -> u64 {
-    let mut z = x.wrapping_add(0x9e37_79b9_7f4a_7c15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^ (z >> 31)
-}
-
-/// The top 53 bits as a number in [0, 1).
-fn to_unit_interval(h: u64) -> f64 {
-    (h >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
 }
 
 #[cfg(test)]

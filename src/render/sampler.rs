@@ -7,7 +7,7 @@
 //! correlate. Nothing depends on thread scheduling: that is what makes frames bit-identical
 //! for any thread count and any sharding.
 
-use crate::hash::{hash_words, mix64};
+use crate::hash::{GOLDEN_GAMMA, hash_words, mix64};
 
 /// Second Sobol dimension (generator matrix: Pascal's triangle mod 2), as a 0.32 fixed-point value.
 #[inline]
@@ -99,7 +99,7 @@ impl PixelSampler {
     /// The 2D point of pair `pair` (dimensions 2*pair, 2*pair + 1) for sample `index` < spp.
     #[inline]
     pub fn get_2d(&self, index: u32, pair: u32) -> (f32, f32) {
-        let h = mix64(self.pixel_hash ^ (pair as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15));
+        let h = mix64(self.pixel_hash ^ (pair as u64).wrapping_mul(GOLDEN_GAMMA));
         let i = permute(index, self.spp, h as u32);
         let x = owen_scramble(i.reverse_bits(), (h >> 32) as u32);
         let y = owen_scramble(sobol_dim1(i), (h >> 16) as u32 ^ 0x68bc_21eb);
