@@ -6,6 +6,17 @@
 //! own nested-uniform (Owen) scramble and its own shuffle of the sample index so pairs do not
 //! correlate. Nothing depends on thread scheduling: that is what makes frames bit-identical
 //! for any thread count and any sharding.
+//!
+//! Why not the `sobol_burley` crate (the same design: Burley 2020's hash-based Owen scramble
+//! and nested-uniform index shuffle, with Vegdahl's better hash): measured on Bennu, it costs
+//! more and gains nothing. Its shuffle spreads a pixel's 64 indices over all 2^16, so building
+//! each point walks 16 index bits instead of 6 (and its 4-wide path emulates 32-bit multiplies
+//! without SSE4.1). `regolith bench --size 512 --spp 64 --scenes bennu.ply --repeat 3`, CPU time
+//! of the process (load, tree and 3 frames), 4 runs each (1 and 2 threads) on a shared 2-core
+//! machine: 9.01 to 9.43 s (mean 9.18) with `sample_4d` against 7.82 to 8.25 s (mean 7.98) with
+//! this sampler, +15 %; in isolation a 2D point costs 1.6 times as much. RMS error against
+//! a 4096-spp reference (Bennu, 128 x 128, 16-bit, 3 seeds): sobol_burley / this sampler =
+//! 1.043, 1.028, 1.029, 1.023, 0.983 at 4, 5, 16, 24, 64 spp, equal within the seeds' scatter.
 
 use crate::hash::{GOLDEN_GAMMA, hash_words, mix64};
 
