@@ -478,8 +478,6 @@ impl RidgedMultifractal {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use std::hint::black_box;
-    use std::time::Instant;
 
     /// Test points from SplitMix64 (crate::hash), so the tests are as reproducible as the code.
     struct Rng(crate::hash::Rng);
@@ -911,31 +909,5 @@ mod tests {
         assert!(homogeneous < 2.0 && flat < 2.0, "homogeneous fields read as patchy: {homogeneous}, {flat}");
         assert!(alone > 1.5 * flat, "the weights do not modulate the roughness: {alone} vs {flat}");
         assert!(patchy > 20.0, "{patchy}");
-    }
-
-    #[test]
-    fn speed_of_six_octave_fbm_with_gradient() {
-        let fbm = Fbm::new(1, 1.0, 6, 2.0, 0.5);
-        let ridged = RidgedMultifractal::new(1, 1.0, 6, 2.0, 1.0, 1.0, 2.0);
-        let noise = GradientNoise::new(1);
-        let mut rng = Rng::at(12);
-        let points: Vec<Vec3A> = (0..1 << 16).map(|_| rng.point(2.0)).collect();
-        let n = if cfg!(debug_assertions) { 100_000 } else { 1_000_000 };
-        let time = |name: &str, f: &dyn Fn(Vec3A) -> (f32, Vec3A)| {
-            let start = Instant::now();
-            let mut acc = Vec3A::ZERO;
-            for i in 0..n {
-                let (v, g) = f(black_box(points[i & 0xffff]));
-                acc += g + v;
-            }
-            black_box(acc);
-            println!(
-                "{name}: {:.1} ns per evaluation ({n} evaluations)",
-                start.elapsed().as_secs_f64() * 1e9 / n as f64
-            );
-        };
-        time("noise", &|p| noise.eval(p * 8.0));
-        time("fbm 6 octaves", &|p| fbm.eval(p, 0..6));
-        time("ridged 6 octaves", &|p| ridged.eval(p, 0..6));
     }
 }

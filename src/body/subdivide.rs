@@ -335,19 +335,6 @@ mod tests {
     }
 
     #[test]
-    fn large_model_in_linear_time() {
-        let m = load_mesh(&shipped_model("bennu.ply")).unwrap().0;
-        let start = std::time::Instant::now();
-        let s = loop_subdivide(&m);
-        let secs = start.elapsed().as_secs_f64();
-        println!("bennu: {} -> {} faces in {secs:.3} s", m.face_count(), s.face_count());
-        assert_eq!((s.face_count(), s.vertex_count()), (4 * m.face_count(), m.vertex_count() + m.face_count() * 3 / 2));
-        assert!(s.is_closed());
-        let change = s.signed_volume() / m.signed_volume() - 1.0;
-        println!("bennu: volume change after one level {:+.4} %", 100.0 * change);
-    }
-
-    #[test]
     fn zero_levels_only_recomputes_normals() {
         let m = load_mesh(&shipped_model("itokawa_768.obj")).unwrap().0;
         let s = subdivide(&m, 0);

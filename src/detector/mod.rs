@@ -628,7 +628,6 @@ fn bloom(charge: &mut [f64], width: usize, full_well: f64) {
 
 #[cfg(test)]
 mod tests {
-    use super::noise::erf;
     use super::*;
 
     /// A CCD with every effect off and unit constants: tests turn on what they measure.
@@ -983,7 +982,7 @@ mod tests {
         // Rosetta's suggested PSF puts 65-70 % of a centred point source in its pixel.
         let sigma =
             DetectorConfig::preset_table("rosetta-navcam").unwrap()["optics"]["psf_sigma_px"].as_float().unwrap();
-        let central = erf(0.5 / (sigma * std::f64::consts::SQRT_2)).powi(2);
+        let central = libm::erf(0.5 / (sigma * std::f64::consts::SQRT_2)).powi(2);
         assert!((0.65..=0.70).contains(&central), "{central}");
         assert!(DetectorConfig::preset_table("vesta").is_none());
         // The defaults serialise and come back, and check.
@@ -1019,36 +1018,5 @@ mod tests {
         assert_eq!(Detector::new(&base("cmos"), 4, 4, 50.0, -1.0).unwrap_err().0, "camera.pixel_pitch_um");
         // The ideal model needs no camera geometry.
         assert!(Detector::new(&DetectorConfig::default(), 4, 4, 0.0, 0.0).is_ok());
-    }
-
-    /// Timing of a 1024 x 1024 frame with every effect on (printed, not asserted).
-    #[test]
-    fn timing_of_a_full_frame() {
-        let mut cfg: DetectorConfig =
-            DetectorConfig::preset_table("rosetta-navcam").unwrap()["sensor"].clone().try_into().unwrap();
-        cfg.hot_pixel_fraction = 1e-3;
-        cfg.dead_pixel_fraction = 1e-4;
-        let start = std::time::Instant::now();
-        let d = Detector::new(&cfg, 1024, 1024, 152.5, 13.0).unwrap();
-        let build = start.elapsed();
-        // Sky on the left, a body from dark to twice the saturation radiance (blooming) on the right.
-        let l_sat = d.full_scale_radiance(1.0) as f32;
-        let l: Vec<f32> = (0..1024 * 1024)
-            .map(|i| if i % 1024 < 400 { 0.0 } else { (i % 1024 - 400) as f32 / 312.0 * l_sat })
-            .collect();
-        let start = std::time::Instant::now();
-        let dn = d.expose(&l, 1.0, 1, 0);
-        let frame = start.elapsed();
-        let start = std::time::Instant::now();
-        let quiet = Detector::new(&DetectorConfig { noise: false, ..cfg }, 1024, 1024, 152.5, 13.0).unwrap();
-        let dn_quiet = quiet.expose(&l, 1.0, 1, 0);
-        let frame_quiet = start.elapsed();
-        println!(
-            "timing 1024x1024: fixed pattern {:.1} ms, frame with every effect {:.1} ms, noise off {:.1} ms",
-            build.as_secs_f64() * 1e3,
-            frame.as_secs_f64() * 1e3,
-            frame_quiet.as_secs_f64() * 1e3
-        );
-        assert_eq!((dn.len(), dn_quiet.len()), (1024 * 1024, 1024 * 1024));
     }
 }

@@ -144,16 +144,6 @@ fn ln_factorial(k: f64) -> f64 {
     (x - 0.5) * x.ln() - x + 0.918_938_533_204_672_8 + (1.0 / 12.0 - (1.0 / 360.0 - 1.0 / (1260.0 * x2)) / x2) / x
 }
 
-/// erf by Abramowitz and Stegun 7.1.26 (|error| < 1.5e-7), for the tests here and in the
-/// parent module.
-#[cfg(test)]
-pub(super) fn erf(x: f64) -> f64 {
-    let t = 1.0 / (1.0 + 0.327_591_1 * x.abs());
-    let poly =
-        t * (0.254_829_592 + t * (-0.284_496_736 + t * (1.421_413_741 + t * (-1.453_152_027 + t * 1.061_405_429))));
-    (1.0 - poly * (-x * x).exp()).copysign(x)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -187,14 +177,14 @@ mod tests {
 
     #[test]
     fn normal_deviates_are_standard_normal() {
-        // The quantile function inverts the distribution function (erf here is good to 1.5e-7).
+        // The quantile function inverts the distribution function (libm's erfc, exact to the
+        // last bits, on the nearer tail): Acklam's 1.15e-9 relative error in x moves the tail
+        // probability by |x| phi(x) / tail * 1.15e-9 * |x|, under 6e-8 of it out to p = 1e-12.
         for p in [1e-12, 1e-6, 0.001, 0.02, 0.024, 0.03, 0.2, 0.5, 0.7, 0.976, 0.99, 1.0 - 1e-9] {
             let x = inverse_normal_cdf(p);
-            let back = 0.5 * (1.0 + erf(x / std::f64::consts::SQRT_2));
-            assert!(
-                (back - p).abs() < 2e-7 && (back - p).abs() < 1e-3 * p.min(1.0 - p).max(2e-4),
-                "p {p}: x {x}, back {back}"
-            );
+            let tail = 0.5 * libm::erfc(x.abs() / std::f64::consts::SQRT_2);
+            let want = p.min(1.0 - p);
+            assert!((tail - want).abs() <= 1e-7 * want, "p {p}: x {x}, tail {tail:e}, {:e}", tail / want - 1.0);
         }
         let n = 200_000;
         let z: Vec<f64> = (0..n).map(|i| normal(&mut pixel_rng(5, i, 0, 0x5245_4144))).collect();

@@ -603,23 +603,6 @@ mod tests {
     }
 
     #[test]
-    fn bennu_loads_fast() {
-        let path = shipped_model("bennu.ply");
-        let bytes = std::fs::read(&path).unwrap();
-        let start = Instant::now();
-        let (p, t) = parse_ply(&bytes, "bennu.ply").unwrap();
-        let parsed = start.elapsed();
-        let (m, _) = Mesh::from_raw(p, t, "bennu.ply").unwrap();
-        let total = start.elapsed();
-        println!(
-            "bennu.ply ({} faces): parse {:.1} ms, parse + clean {:.1} ms",
-            m.face_count(),
-            parsed.as_secs_f64() * 1e3,
-            total.as_secs_f64() * 1e3
-        );
-    }
-
-    #[test]
     fn write_then_parse_is_bit_identical() {
         let (m, _) = load_mesh(&shipped_model("67p.ply")).unwrap();
         let mut bytes = Vec::new();

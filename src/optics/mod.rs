@@ -874,44 +874,4 @@ mod tests {
         assert!(cfg.check().is_ok() && !cfg.is_identity());
         assert!(toml::from_str::<OpticsConfig>("sigma = 1.0").is_err());
     }
-
-    /// `cargo test --release -- --ignored --nocapture timings`
-    #[test]
-    #[ignore]
-    fn timings() {
-        let (w, h) = (1024, 1024);
-        let img: Vec<f32> = (0..w * h).map(|i| ((i * 2654435761) % 1000) as f32).collect();
-        let time = |name: &str, cfg: &OpticsConfig| {
-            let t = std::time::Instant::now();
-            let o = optics(cfg, w, h);
-            let built = t.elapsed();
-            let t = std::time::Instant::now();
-            std::hint::black_box(o.apply(&img));
-            println!(
-                "{name}: apply {:.1} ms (built in {:.1} ms)",
-                t.elapsed().as_secs_f64() * 1e3,
-                built.as_secs_f64() * 1e3
-            );
-        };
-        time("gaussian sigma 1", &gaussian(1.0));
-        time("gaussian sigma 0.38", &gaussian(0.38));
-        time("core-halo gaussian 0.5 + 10", &core_halo("gaussian", 0.5, 10.0, 0.1));
-        let mut pl = core_halo("power-law", 0.5, 2.0, 0.1);
-        pl.halo_radius_px = 64.0;
-        time("core-halo power-law r 64", &pl);
-        time("chromatic", &OpticsConfig { chromatic: 1e-4, ..Default::default() });
-        time("vignetting", &OpticsConfig { vignetting: "cos4".into(), ..Default::default() });
-        time("glare r 128", &OpticsConfig { glare_strength: 1.0, ..Default::default() });
-        for k in [5usize, 9, 15, 21, 31] {
-            let v: Vec<f64> = (0..k * k).map(|i| 1.0 + (i % 7) as f64).collect();
-            for fft in [false, true] {
-                let c = Conv2d::new(Kernel::centred(k, k, v.clone()), w, h, Some(fft));
-                let t = std::time::Instant::now();
-                std::hint::black_box(c.apply(&img, w, h));
-                println!("kernel {k}x{k} fft {fft}: {:.1} ms", t.elapsed().as_secs_f64() * 1e3);
-            }
-            let auto = Conv2d::new(Kernel::centred(k, k, v.clone()), w, h, None);
-            println!("  auto picks fft: {}", auto.uses_fft());
-        }
-    }
 }
