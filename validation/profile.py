@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .photometry import reflectance
+from .photometry import Law
 
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(8)
 
@@ -66,26 +66,33 @@ def footprint(tau: np.ndarray, a: np.ndarray, b: np.ndarray, sigma: float) -> np
 
 @dataclass
 class Scene:
-    """What the profile needs of the frame: law, unit vectors in the camera frame (line of sight
-    z to the body centre, image axes e_u, e_v at the body, Sun), phase (rad), PSF sigma (px)."""
-    law: str
-    z: np.ndarray
-    e_u: np.ndarray
-    e_v: np.ndarray
+    """What the profile needs of the frame: the law (photometry.Law, or a law name), the camera
+    (K, 3 x 3, px) whose rays place each image point in 3-D, the unit Sun direction in the
+    camera frame, the PSF sigma (px)."""
+    law: Law
+    k: np.ndarray
     sun: np.ndarray
-    phase_rad: float
     psf_sigma_px: float = 0.0
 
+    def __post_init__(self):
+        if isinstance(self.law, str):
+            self.law = Law.from_config({"law": self.law})
+        self.k = np.asarray(self.k, float)
+        self.k_inv = np.linalg.inv(self.k)
+        self.sun = np.asarray(self.sun, float) / np.linalg.norm(self.sun)
+
     @classmethod
-    def from_pose(cls, law: str, centre_cam: np.ndarray, sun_cam: np.ndarray,
-                  psf_sigma_px: float = 0.0) -> "Scene":
-        z = np.asarray(centre_cam, float) / np.linalg.norm(centre_cam)
-        x = np.array([1.0, 0.0, 0.0]) - z[0] * z
-        e_u = x / np.linalg.norm(x)
-        e_v = np.cross(z, e_u)
-        s = np.asarray(sun_cam, float) / np.linalg.norm(sun_cam)
-        phase = float(np.arccos(np.clip(np.dot(s, -z), -1, 1)))
-        return cls(law, z, e_u, e_v, s, phase, psf_sigma_px)
+    def from_pose(cls, law, k: np.ndarray, sun_cam: np.ndarray, psf_sigma_px: float = 0.0) -> "Scene":
+        return cls(law, k, sun_cam, psf_sigma_px)
+
+    def rays(self, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Unit camera-frame rays (..., 3) through image points (u, v) px."""
+        ki = self.k_inv
+        x = ki[0, 0] * u + ki[0, 1] * v + ki[0, 2]
+        y = ki[1, 0] * u + ki[1, 1] * v + ki[1, 2]
+        z = ki[2, 0] * u + ki[2, 1] * v + ki[2, 2]
+        r = np.stack([x, y, z], axis=-1)
+        return r / np.linalg.norm(r, axis=-1, keepdims=True)
 
 
 @dataclass
@@ -98,11 +105,26 @@ class ProfileFit:
     ok: bool
 
 
-def _model(scene: Scene, du: np.ndarray, dv: np.ndarray, radius: float) -> np.ndarray:
-    """Pixel values (amplitude 1) for pixel centres at (du, dv) from the circle centre, px.
+def _cross_norm(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.linalg.norm(np.cross(a, b), axis=-1)
 
-    du, dv: arrays (..., n_pix); returns the same shape.
+
+def _model(scene: Scene, pu: np.ndarray, pv: np.ndarray, cu: np.ndarray, cv: np.ndarray,
+           radius: float) -> np.ndarray:
+    """Pixel values (amplitude 1) of pixel centres (pu, pv) px, for a limb that is locally the
+    image circle of `radius` px about (cu, cv) px.
+
+    The 3-D sphere behind it is the one whose limb cone holds that circle, seen through the
+    camera: for an image point x the ray t, its angle alpha from the ray c through the circle's
+    centre and beta, the angle to the limb ray in the same direction, give q = sin alpha /
+    sin beta (the ray's distance from the sphere's centre in radii), the normal
+    N = q e - sqrt(1 - q^2) t with e the unit vector perpendicular to t pointing away from c,
+    mu = sqrt(1 - q^2), mu0 = N . sun and the local phase cos g = -t . sun. Under perspective
+    the limb ray is not the centre's line of sight: at zero phase mu0 at the limb is sin beta,
+    not 0 (a Lambert sphere 20 radii away ends in a step of 5 % of its peak, then the sqrt).
+    pu, pv: (..., n_pix); cu, cv: broadcastable to them. Returns pu's shape.
     """
+    du, dv = pu - cu, pv - cv
     rho = np.hypot(du, dv)
     ru = du / np.maximum(rho, 1e-12)
     rv = dv / np.maximum(rho, 1e-12)
@@ -110,23 +132,29 @@ def _model(scene: Scene, du: np.ndarray, dv: np.ndarray, radius: float) -> np.nd
     delta_c = radius - rho  # distance inside the limb of the pixel centre
     sig = scene.psf_sigma_px
     h = (a + b) / 2 + 4 * sig
+    cu_b, cv_b = np.broadcast_to(cu, rho.shape), np.broadcast_to(cv, rho.shape)
+    c_ray = scene.rays(cu_b, cv_b)[..., None, :]                       # (..., n_pix, 1, 3)
+    limb_ray = scene.rays(cu_b + radius * ru, cv_b + radius * rv)[..., None, :]
+    sin_beta = _cross_norm(limb_ray, c_ray)                             # (..., n_pix, 1)
     # Quadrature over delta in [max(0, delta_c - h), delta_c + h], split at the trapezoid kinks.
-    lo = delta_c - h
-    hi = delta_c + h
     half_diff = np.abs(a - b) / 2
-    knots = np.stack([lo, delta_c - half_diff, delta_c + half_diff, hi], axis=-1)
+    knots = np.stack([delta_c - h, delta_c - half_diff, delta_c + half_diff, delta_c + h], axis=-1)
     knots = np.maximum(knots, 0.0)
     total = np.zeros_like(rho)
     for k in range(3):
         x0, x1 = knots[..., k], knots[..., k + 1]
         mid, hw = (x0 + x1) / 2, (x1 - x0) / 2
         d = mid[..., None] + hw[..., None] * _GL_X  # (..., n_pix, 8)
-        q = np.clip((radius - d) / radius, -1.0, 1.0)
-        mu = np.sqrt(np.clip(1 - q * q, 0.0, 1.0))
-        # Surface normal N = q e - mu z with e = ru e_u + rv e_v (unit, perpendicular to z).
-        e_dot_s = ru[..., None] * np.dot(scene.e_u, scene.sun) + rv[..., None] * np.dot(scene.e_v, scene.sun)
-        mu0 = q * e_dot_s - mu * np.dot(scene.z, scene.sun)
-        r = reflectance(scene.law, mu0, mu, scene.phase_rad)
+        t = scene.rays(cu_b[..., None] + (radius - d) * ru[..., None],
+                       cv_b[..., None] + (radius - d) * rv[..., None])
+        cos_a = np.sum(t * c_ray, axis=-1)
+        sin_a = _cross_norm(t, c_ray)
+        q = np.clip(sin_a / np.maximum(sin_beta, 1e-300), 0.0, 1.0)
+        mu = np.sqrt(np.maximum(1 - q * q, 0.0))
+        e = (cos_a[..., None] * t - c_ray) / np.maximum(sin_a, 1e-300)[..., None]
+        normal = q[..., None] * e - mu[..., None] * t
+        mu0 = normal @ scene.sun
+        r = scene.law.reflectance(mu0, mu, -(t @ scene.sun))
         r = np.where(d >= 0, r, 0.0)
         w = footprint(d - delta_c[..., None], a[..., None], b[..., None], sig)
         total += np.sum(r * w * _GL_W, axis=-1) * hw
@@ -160,8 +188,7 @@ def fit(image: np.ndarray, u: float, v: float, nu: float, nv: float, radius_px: 
     def cost(shifts: np.ndarray):
         # The edge moves outwards by s: the centre moves by -s n_in.
         s = np.asarray(shifts, float)[:, None]
-        m = _model(scene, pu[None, :] - (cu - s * n_in[0]), pv[None, :] - (cv - s * n_in[1]),
-                   radius_px)
+        m = _model(scene, pu[None, :], pv[None, :], cu - s * n_in[0], cv - s * n_in[1], radius_px)
         mm = np.sum(m * m, axis=1)
         amp = np.where(mm > 0, np.sum(m * obs[None, :], axis=1) / np.maximum(mm, 1e-300), 0.0)
         amp = np.maximum(amp, 0.0)

@@ -35,6 +35,7 @@ import pandas as pd
 
 from . import centroid, limb, outline, phase, profile
 from .io import Render
+from .photometry import Law
 from .pose import Pose, apparent_radius_px, project, sun_image_direction
 from .rendered import render_offsets
 
@@ -178,6 +179,7 @@ def score(render: Render, opts: Options, log=print) -> tuple[pd.DataFrame, list[
     if table_note:
         notes.append(f"phase table: {table_note}")
     psf = _psf_sigma(render)
+    law = Law.from_config(render.scenario.get("photometry"))
     rng = np.random.default_rng(opts.seed)
     perturb = opts.perturb_position_km > 0 or opts.perturb_attitude_deg > 0
     if perturb:
@@ -243,8 +245,7 @@ def score(render: Render, opts: Options, log=print) -> tuple[pd.DataFrame, list[
         elif np.isfinite(k):
             _errors(row, "table", cbu, cbv, tu, tv, radius)
         if "small" not in flags:
-            scene = profile.Scene.from_pose(table_law, centre_cam, pose.sun_cam, psf) \
-                if centre_cam[2] > 0 else None
+            scene = profile.Scene(law, render.K, pose.sun_cam, psf) if centre_cam[2] > 0 else None
             lo = opts.limb
             if psf > 0:
                 lo = limb.LimbOptions(**{**lo.__dict__, "ramp_halfwidth_px": lo.ramp_halfwidth_px + 1.66 * psf})
