@@ -186,7 +186,7 @@ def extract(image: np.ndarray, region: np.ndarray, centre_uv, sun_dir, backgroun
 
 def _profile_refine(sub: np.ndarray, pts: LimbPoints, scene, radius_px: float,
                     opts: LimbOptions) -> LimbPoints:
-    """Profile fit of every point (profile.fit), twice: the first pass along the Zernike normals,
+    """Profile fit of every point (profile.fit_many), twice: the first pass along the Zernike normals,
     the second along the normals of the curve through the refined points (the Zernike normal
     leans by up to ~6 deg where the limb brightness falls off along the edge, near the terminator;
     the curve's own normal does not)."""
@@ -195,8 +195,8 @@ def _profile_refine(sub: np.ndarray, pts: LimbPoints, scene, radius_px: float,
     fu, fv = pts.u.copy(), pts.v.copy()
     ok = np.zeros(n, bool)
     for _ in range(2):
-        for i in range(n):
-            f = profile.fit(sub, pts.u[i], pts.v[i], nu[i], nv[i], radius_px, scene)
+        fits = profile.fit_many(sub, pts.u, pts.v, nu, nv, radius_px, scene)
+        for i, f in enumerate(fits):
             ok[i] = f.ok and f.rms <= opts.max_profile_rms
             if ok[i]:
                 fu[i], fv[i] = f.u, f.v

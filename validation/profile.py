@@ -29,7 +29,8 @@ import numpy as np
 
 from .photometry import Law
 
-_GL_X, _GL_W = np.polynomial.legendre.leggauss(8)
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(5)
+_GL_Y, _GL_WY = (_GL_X + 1) / 2, _GL_W / 2  # on [0, 1]
 
 
 def _erf(x: np.ndarray) -> np.ndarray:
@@ -91,8 +92,8 @@ class Scene:
         x = ki[0, 0] * u + ki[0, 1] * v + ki[0, 2]
         y = ki[1, 0] * u + ki[1, 1] * v + ki[1, 2]
         z = ki[2, 0] * u + ki[2, 1] * v + ki[2, 2]
-        r = np.stack([x, y, z], axis=-1)
-        return r / np.linalg.norm(r, axis=-1, keepdims=True)
+        inv = 1.0 / np.sqrt(x * x + y * y + z * z)
+        return np.stack([x * inv, y * inv, z * inv], axis=-1)
 
 
 @dataclass
@@ -106,7 +107,11 @@ class ProfileFit:
 
 
 def _cross_norm(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return np.linalg.norm(np.cross(a, b), axis=-1)
+    """|a x b| over the last axis (explicit components: np.cross is slow on small arrays)."""
+    x = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
+    y = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
+    z = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+    return np.sqrt(x * x + y * y + z * z)
 
 
 def _model(scene: Scene, pu: np.ndarray, pv: np.ndarray, cu: np.ndarray, cv: np.ndarray,
@@ -136,79 +141,119 @@ def _model(scene: Scene, pu: np.ndarray, pv: np.ndarray, cu: np.ndarray, cv: np.
     c_ray = scene.rays(cu_b, cv_b)[..., None, :]                       # (..., n_pix, 1, 3)
     limb_ray = scene.rays(cu_b + radius * ru, cv_b + radius * rv)[..., None, :]
     sin_beta = _cross_norm(limb_ray, c_ray)                             # (..., n_pix, 1)
-    # Quadrature over delta in [max(0, delta_c - h), delta_c + h], split at the trapezoid kinks.
+    # Quadrature over delta in [max(0, delta_c - h), delta_c + h], split at the trapezoid kinks;
+    # a piece that starts on the limb (delta = 0) is integrated in y = sqrt(delta - lo), which
+    # takes the sqrt(delta) rise of a limb-darkened edge exactly enough with few nodes.
     half_diff = np.abs(a - b) / 2
-    knots = np.stack([delta_c - h, delta_c - half_diff, delta_c + half_diff, delta_c + h], axis=-1)
-    knots = np.maximum(knots, 0.0)
-    total = np.zeros_like(rho)
-    for k in range(3):
-        x0, x1 = knots[..., k], knots[..., k + 1]
-        mid, hw = (x0 + x1) / 2, (x1 - x0) / 2
-        d = mid[..., None] + hw[..., None] * _GL_X  # (..., n_pix, 8)
-        t = scene.rays(cu_b[..., None] + (radius - d) * ru[..., None],
-                       cv_b[..., None] + (radius - d) * rv[..., None])
-        cos_a = np.sum(t * c_ray, axis=-1)
-        sin_a = _cross_norm(t, c_ray)
-        q = np.clip(sin_a / np.maximum(sin_beta, 1e-300), 0.0, 1.0)
-        mu = np.sqrt(np.maximum(1 - q * q, 0.0))
-        e = (cos_a[..., None] * t - c_ray) / np.maximum(sin_a, 1e-300)[..., None]
-        normal = q[..., None] * e - mu[..., None] * t
-        mu0 = normal @ scene.sun
-        r = scene.law.reflectance(mu0, mu, -(t @ scene.sun))
-        r = np.where(d >= 0, r, 0.0)
-        w = footprint(d - delta_c[..., None], a[..., None], b[..., None], sig)
-        total += np.sum(r * w * _GL_W, axis=-1) * hw
+    raw = np.stack([delta_c - h, delta_c - half_diff, delta_c + half_diff, delta_c + h], axis=-1)
+    knots = np.maximum(raw, 0.0)
+    x0, x1 = knots[..., :3, None], knots[..., 1:, None]                  # (..., n_pix, 3, 1)
+    on_limb = (raw[..., :3, None] < 0) & (x1 > 0)
+    span = x1 - x0
+    d = np.where(on_limb, x0 + span * _GL_Y ** 2, x0 + span * _GL_Y)
+    wq = np.where(on_limb, span * 2 * _GL_Y * _GL_WY, span * _GL_WY)
+    d = d.reshape(*d.shape[:-2], -1)                                       # (..., n_pix, 3 n_gl)
+    wq = wq.reshape(d.shape)
+    t = scene.rays(cu_b[..., None] + (radius - d) * ru[..., None],
+                   cv_b[..., None] + (radius - d) * rv[..., None])
+    cos_a = np.sum(t * c_ray, axis=-1)
+    sin_a = _cross_norm(t, c_ray)
+    q = np.clip(sin_a / np.maximum(sin_beta, 1e-300), 0.0, 1.0)
+    mu = np.sqrt(np.maximum(1 - q * q, 0.0))
+    e = (cos_a[..., None] * t - c_ray) / np.maximum(sin_a, 1e-300)[..., None]
+    normal = q[..., None] * e - mu[..., None] * t
+    mu0 = normal @ scene.sun
+    r = scene.law.reflectance(mu0, mu, -(t @ scene.sun))
+    w = footprint(d - delta_c[..., None], a[..., None], b[..., None], sig)
+    total = np.sum(r * w * wq, axis=-1)
     return total
 
 
-def fit(image: np.ndarray, u: float, v: float, nu: float, nv: float, radius_px: float,
-        scene: Scene, inside_px: float = 4.5, outside_px: float = 3.5, half_width_px: float = 1.0,
-        max_shift_px: float = 2.0) -> ProfileFit:
-    """Fit the edge position near (u, v) (px), inward unit normal (nu, nv), local radius (px).
+def _vertex(c0: np.ndarray, c1: np.ndarray, c2: np.ndarray, step: float) -> np.ndarray:
+    """Offset of the vertex of the parabola through costs at -step, 0, +step (clamped to
+    +-step; 0 where the three do not curve upwards)."""
+    den = c0 - 2 * c1 + c2
+    off = np.where(den > 0, 0.5 * step * (c0 - c2) / np.where(den > 0, den, 1.0), 0.0)
+    return np.clip(off, -step, step)
 
-    image: background-subtracted, float [v, u]. Returns the refined point on the limb.
+
+def fit(image: np.ndarray, u: float, v: float, nu: float, nv: float, radius_px: float,
+        scene: Scene, **kw) -> ProfileFit:
+    """One edge point: see fit_many."""
+    out = fit_many(image, np.array([u]), np.array([v]), np.array([nu]), np.array([nv]), radius_px,
+                   scene, **kw)
+    return out[0]
+
+
+def fit_many(image: np.ndarray, u: np.ndarray, v: np.ndarray, nu: np.ndarray, nv: np.ndarray,
+             radius_px: float, scene: Scene, inside_px: float = 4.5, outside_px: float = 3.5,
+             half_width_px: float = 1.0, max_shift_px: float = 2.0, batch: int = 96) -> list[ProfileFit]:
+    """Fit the edge positions near (u, v) (px), inward unit normals (nu, nv), local radius (px).
+
+    image: background-subtracted, float [v, u]. Returns the refined points on the limb. The
+    points are fitted together (in batches), each over its own strip of pixels: a coarse grid of
+    shifts (0.5 px), then parabolas through three shifts 0.5, 0.1 and 0.02 px apart.
     """
     h, w = image.shape
-    n_in = np.array([nu, nv], float) / np.hypot(nu, nv)
+    u, v = np.asarray(u, float), np.asarray(v, float)
+    n_in = np.stack([nu, nv], axis=1).astype(float)
+    n_in /= np.linalg.norm(n_in, axis=1, keepdims=True)
     reach = int(np.ceil(max(inside_px, outside_px) + max_shift_px + 1))
-    uc, vc = int(round(u)), int(round(v))
-    if uc - reach < 0 or vc - reach < 0 or uc + reach >= w or vc + reach >= h:
-        return ProfileFit(u, v, 0.0, 0.0, np.inf, False)
-    gv, gu = np.mgrid[vc - reach:vc + reach + 1, uc - reach:uc + reach + 1]
-    rel_u, rel_v = gu - u, gv - v
-    along_in = rel_u * n_in[0] + rel_v * n_in[1]
-    across = -rel_u * n_in[1] + rel_v * n_in[0]
-    sel = (along_in >= -outside_px) & (along_in <= inside_px) & (np.abs(across) <= half_width_px)
-    if sel.sum() < 6:
-        return ProfileFit(u, v, 0.0, 0.0, np.inf, False)
-    obs = image[gv[sel], gu[sel]].astype(float)
-    cu, cv = u + radius_px * n_in[0], v + radius_px * n_in[1]
-    pu, pv = gu[sel].astype(float), gv[sel].astype(float)
+    uc, vc = np.rint(u).astype(int), np.rint(v).astype(int)
+    inside = (uc - reach >= 0) & (vc - reach >= 0) & (uc + reach < w) & (vc + reach < h)
+    offs = np.arange(-reach, reach + 1)
+    gv, gu = np.meshgrid(offs, offs, indexing="ij")
+    gu, gv = gu.ravel(), gv.ravel()
+    out = [ProfileFit(float(a), float(b), 0.0, 0.0, np.inf, False) for a, b in zip(u, v)]
+    idx = np.nonzero(inside)[0]
+    for start in range(0, len(idx), batch):
+        sel = idx[start:start + batch]
+        pu = uc[sel, None] + gu[None, :]
+        pv = vc[sel, None] + gv[None, :]
+        rel_u, rel_v = pu - u[sel, None], pv - v[sel, None]
+        along_in = rel_u * n_in[sel, 0:1] + rel_v * n_in[sel, 1:2]
+        across = -rel_u * n_in[sel, 1:2] + rel_v * n_in[sel, 0:1]
+        strip = (along_in >= -outside_px) & (along_in <= inside_px) & (np.abs(across) <= half_width_px)
+        # Pack each point's strip into the first columns (padding: weight 0, a copy of pixel 0).
+        order = np.argsort(~strip, axis=1, kind="stable")
+        n_pix = int(strip.sum(axis=1).max())
+        order = order[:, :n_pix]
+        wt = np.take_along_axis(strip, order, axis=1).astype(float)
+        pu = np.take_along_axis(pu, order, axis=1).astype(float)
+        pv = np.take_along_axis(pv, order, axis=1).astype(float)
+        obs = image[pv.astype(int), pu.astype(int)].astype(float) * wt
+        cu = u[sel] + radius_px * n_in[sel, 0]
+        cv = v[sel] + radius_px * n_in[sel, 1]
+        nb = len(sel)
 
-    def cost(shifts: np.ndarray):
-        # The edge moves outwards by s: the centre moves by -s n_in.
-        s = np.asarray(shifts, float)[:, None]
-        m = _model(scene, pu[None, :], pv[None, :], cu - s * n_in[0], cv - s * n_in[1], radius_px)
-        mm = np.sum(m * m, axis=1)
-        amp = np.where(mm > 0, np.sum(m * obs[None, :], axis=1) / np.maximum(mm, 1e-300), 0.0)
-        amp = np.maximum(amp, 0.0)
-        res = obs[None, :] - amp[:, None] * m
-        return np.sum(res * res, axis=1), amp, m
+        def cost(shifts: np.ndarray):
+            # shifts (nb, n_s): the edge moves outwards by s, the centre by -s n_in.
+            m = _model(scene, pu[:, None, :], pv[:, None, :],
+                       (cu[:, None] - shifts * n_in[sel, 0:1])[..., None],
+                       (cv[:, None] - shifts * n_in[sel, 1:2])[..., None], radius_px) * wt[:, None, :]
+            mm = np.sum(m * m, axis=-1)
+            amp = np.maximum(np.sum(m * obs[:, None, :], axis=-1) / np.maximum(mm, 1e-300), 0.0)
+            res = obs[:, None, :] - amp[..., None] * m
+            return np.sum(res * res, axis=-1), amp, m
 
-    # Coarse grid, then a fine grid around its minimum and a parabola through the best three.
-    grid = np.arange(-max_shift_px, max_shift_px + 1e-9, 0.2)
-    c, _, _ = cost(grid)
-    j = int(np.argmin(c))
-    if j == 0 or j == len(grid) - 1:
-        return ProfileFit(u, v, float(grid[j]), 0.0, np.inf, False)
-    fine = grid[j] + np.arange(-0.2, 0.2 + 1e-9, 0.02)
-    c, _, _ = cost(fine)
-    j = int(np.clip(np.argmin(c), 1, len(fine) - 2))
-    c0, c1, c2 = c[j - 1], c[j], c[j + 1]
-    den = c0 - 2 * c1 + c2
-    s = fine[j] + (0.5 * 0.02 * (c0 - c2) / den if den > 0 else 0.0)
-    cs, amp, m = cost([s])
-    scale = max(float(amp[0] * m.max()), 1e-300)
-    rms = float(np.sqrt(cs[0] / len(obs))) / scale
-    return ProfileFit(u - s * n_in[0], v - s * n_in[1], float(s), float(amp[0]), rms,
-                      bool(amp[0] > 0))
+        coarse = np.arange(-max_shift_px, max_shift_px + 1e-9, 0.5)
+        c, _, _ = cost(np.broadcast_to(coarse, (nb, len(coarse))))
+        j = np.argmin(c, axis=1)
+        edge = (j == 0) | (j == len(coarse) - 1)
+        rows = np.arange(nb)
+        jj = np.clip(j, 1, len(coarse) - 2)
+        s = coarse[jj] + _vertex(c[rows, jj - 1], c[rows, jj], c[rows, jj + 1], 0.5)
+        for step in (0.1, 0.02):  # parabolas through three shifts about the estimate
+            c, _, _ = cost(s[:, None] + np.array([-step, 0.0, step])[None, :])
+            s = s + _vertex(c[:, 0], c[:, 1], c[:, 2], step)
+        cs, amp, m = cost(s[:, None])
+        n_obs = wt.sum(axis=1)
+        scale = np.maximum(amp[:, 0] * m[:, 0].max(axis=-1), 1e-300)
+        rms = np.sqrt(cs[:, 0] / np.maximum(n_obs, 1)) / scale
+        for i, p in enumerate(sel):
+            if edge[i] or n_obs[i] < 6:
+                out[p] = ProfileFit(float(u[p]), float(v[p]), float(coarse[j[i]]), 0.0, np.inf, False)
+            else:
+                out[p] = ProfileFit(float(u[p] - s[i] * n_in[p, 0]), float(v[p] - s[i] * n_in[p, 1]),
+                                    float(s[i]), float(amp[i, 0]), float(rms[i]), bool(amp[i, 0] > 0))
+    return out
