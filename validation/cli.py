@@ -65,6 +65,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python3 -m validation", description=DESCRIPTION,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    sub.add_parser("limbgrid", add_help=False,
+                   help="the lit-limb bias over law x bit depth x radius x phase "
+                        "(python3 -m validation limbgrid --help)")
     s = sub.add_parser("score", help="score a render folder (python3 -m validation score --help)",
                        description=DESCRIPTION, epilog=EPILOG,
                        formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -138,6 +141,9 @@ def run(args, argv: list[str]) -> int:
 
 def main(argv=None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] == "limbgrid":
+        from . import limbgrid
+        return limbgrid.main(argv[1:])
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

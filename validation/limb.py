@@ -41,6 +41,8 @@ class LimbOptions:
     dedupe_px: float = 0.2           # merge refined points closer than this
     refine: str = "profile"          # 'profile': photometric profile fit after Zernike; 'zernike'
     max_profile_rms: float = 0.25    # profile fit residual RMS / peak model value
+    max_profile_passes: int = 12     # profile fits along ever better curve normals, at most
+    normal_tol_deg: float = 0.05     # ... until no normal turns by more than this
 
 
 @dataclass
@@ -81,6 +83,14 @@ def _scan_lines(region: np.ndarray, centre: np.ndarray, sun_dir, opts: LimbOptio
     rmax = r.max() + 4.0 + opts.zernike_size
     n = max(16, int(np.ceil(2 * np.pi * rmax / opts.line_spacing_px)))
     ang = np.arange(n) * 2 * np.pi / n
+    # Only the directions in which the region lies (a centre outside the image sees the body
+    # under a small angle): the bins its pixels fall in, and one on each side.
+    k = np.floor(np.arctan2(pts[:, 1] - centre[1], pts[:, 0] - centre[0]) % (2 * np.pi)
+                 / (2 * np.pi) * n).astype(int) % n
+    seen = np.zeros(n, bool)
+    seen[k] = True
+    seen = seen | np.roll(seen, 1) | np.roll(seen, -1)
+    ang = ang[seen]
     out = np.stack([np.cos(ang), np.sin(ang)], axis=1)
     starts = centre[None, :] + rmax * out
     return starts, -out, rmax, "radial"
@@ -186,22 +196,32 @@ def extract(image: np.ndarray, region: np.ndarray, centre_uv, sun_dir, backgroun
 
 def _profile_refine(sub: np.ndarray, pts: LimbPoints, scene, radius_px: float,
                     opts: LimbOptions) -> LimbPoints:
-    """Profile fit of every point (profile.fit_many), twice: the first pass along the Zernike normals,
-    the second along the normals of the curve through the refined points (the Zernike normal
-    leans by up to ~6 deg where the limb brightness falls off along the edge, near the terminator;
-    the curve's own normal does not)."""
+    """Profile fit of every point (profile.fit_many): the first pass along the Zernike normals,
+    then along the normals of the curve through the refined points (the Zernike normal leans by
+    up to ~6 deg where the limb brightness falls off along the edge, near the terminator; the
+    curve's own normal does not). Near a crescent's cusps a fit moves by ~0.1 px per degree of
+    normal, and positions and normals settle together slowly (each pass shrinks the error by
+    ~0.7): the points whose normal still turns by more than opts.normal_tol_deg are refitted,
+    up to opts.max_profile_passes passes in all."""
     n = len(pts)
     nu, nv = pts.nu.copy(), pts.nv.copy()
     fu, fv = pts.u.copy(), pts.v.copy()
     ok = np.zeros(n, bool)
-    for _ in range(2):
-        fits = profile.fit_many(sub, pts.u, pts.v, nu, nv, radius_px, scene)
-        for i, f in enumerate(fits):
+    todo = np.arange(n)
+    tol = np.radians(opts.normal_tol_deg)
+    for _ in range(opts.max_profile_passes):
+        fits = profile.fit_many(sub, pts.u[todo], pts.v[todo], nu[todo], nv[todo], radius_px, scene)
+        for i, f in zip(todo, fits):
             ok[i] = f.ok and f.rms <= opts.max_profile_rms
             if ok[i]:
                 fu[i], fv[i] = f.u, f.v
-        tnu, tnv = curve_normals(fu[ok], fv[ok], nu[ok], nv[ok])
+        tnu, tnv = curve_normals(fu[ok], fv[ok], nu[ok], nv[ok], radius_px=radius_px)
+        turn = np.zeros(n)
+        turn[ok] = np.abs(np.arctan2(nu[ok] * tnv - nv[ok] * tnu, nu[ok] * tnu + nv[ok] * tnv))
         nu[ok], nv[ok] = tnu, tnv
+        todo = np.nonzero(ok & (turn > tol))[0]
+        if len(todo) == 0:
+            break
     pts.rejected["profile"] = int((~ok).sum())
     out = _select(pts, ok)
     out.u, out.v = fu[ok], fv[ok]
@@ -210,29 +230,47 @@ def _profile_refine(sub: np.ndarray, pts: LimbPoints, scene, radius_px: float,
 
 
 def curve_normals(u: np.ndarray, v: np.ndarray, nu: np.ndarray, nv: np.ndarray,
-                  reach_px: float = 6.0) -> tuple[np.ndarray, np.ndarray]:
+                  reach_px: float = 6.0, radius_px: float | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Unit normals of the curve through the points (u, v), oriented like (nu, nv).
 
-    For each point: its neighbours within reach_px, a local frame along their principal axis,
-    a quadratic fit v' = a + b u' + c u'^2 and its slope at the point. Points with fewer than 4
-    neighbours keep (nu, nv).
+    For each point: its neighbours within reach_px, a local frame along their principal axis
+    (y towards the side (nu, nv) points to), and a fit y' = a + b x' + c x'^2, whose slope at the
+    point gives the normal. With radius_px the curvature is the limb circle's, c = 1 / (2 R),
+    bending towards (nu, nv) (the profile model's own assumption), and only a, b are fitted: at
+    the ends of a chain (the cusps of a crescent) the neighbours lie on one side and a free
+    quadratic's slope there is poorly determined (degrees of error, tenths of a px of limb
+    error), and where the points thin out there the 4 nearest within 2.5 reach_px are used.
+    Points with fewer than 4 neighbours keep (nu, nv).
     """
     pts = np.stack([u, v], axis=1)
     out_u, out_v = nu.copy(), nv.copy()
     for i in range(len(pts)):
         d = np.hypot(*(pts - pts[i]).T)
         nb = pts[d <= reach_px]
+        if len(nb) < 4 and radius_px:
+            # Sparse ends (scan lines graze the limb near a cusp): the 4 nearest within 2.5 reach.
+            near = np.argsort(d)[:4]
+            nb = pts[near[d[near] <= 2.5 * reach_px]]
         if len(nb) < 4:  # the point and three neighbours at least
             continue
         c = nb - pts[i]
         _, _, vt = np.linalg.svd(c - c.mean(axis=0), full_matrices=False)
         t = vt[0]
+        perp = np.array([-t[1], t[0]])
+        if perp[0] * nu[i] + perp[1] * nv[i] < 0:
+            perp = -perp
         x = c @ t
-        y = c @ np.array([-t[1], t[0]])
-        a = np.stack([np.ones_like(x), x, x * x], axis=1)
-        coef, *_ = np.linalg.lstsq(a, y, rcond=None)
+        y = c @ perp
+        if radius_px:
+            # Without the point itself: its own error would turn its normal (self-feedback).
+            o = np.any(c != 0, axis=1)
+            a = np.stack([np.ones_like(x[o]), x[o]], axis=1)
+            coef, *_ = np.linalg.lstsq(a, y[o] - x[o] ** 2 / (2 * radius_px), rcond=None)
+        else:
+            a = np.stack([np.ones_like(x), x, x * x], axis=1)
+            coef, *_ = np.linalg.lstsq(a, y, rcond=None)
         slope = coef[1]  # at the point itself (x = 0)
-        tang = t + slope * np.array([-t[1], t[0]])
+        tang = t + slope * perp
         tang /= np.linalg.norm(tang)
         n = np.array([-tang[1], tang[0]])
         if n[0] * nu[i] + n[1] * nv[i] < 0:

@@ -249,7 +249,10 @@ def score(render: Render, opts: Options, log=print) -> tuple[pd.DataFrame, list[
             lo = opts.limb
             if psf > 0:
                 lo = limb.LimbOptions(**{**lo.__dict__, "ramp_halfwidth_px": lo.ramp_halfwidth_px + 1.66 * psf})
-            pts = limb.extract(image, bright.region, (bright.u, bright.v), sun_dir, bright.background,
+            # Radial scans (phase ~ 0) run towards the CoB; a body cut by the border has its
+            # CoB off its centre, so they run towards the predicted centre instead.
+            radial_centre = (pu, pv) if bright.touches_border and np.isfinite(pu) else (bright.u, bright.v)
+            pts = limb.extract(image, bright.region, radial_centre, sun_dir, bright.background,
                                bright.noise_sigma, lo, scene, pred_radius)
             if render.distorted and len(pts):
                 pts.u, pts.v = render.undistort(pts.u, pts.v)
