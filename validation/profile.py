@@ -115,19 +115,21 @@ def _cross_norm(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def _model(scene: Scene, pu: np.ndarray, pv: np.ndarray, cu: np.ndarray, cv: np.ndarray,
-           radius: float) -> np.ndarray:
+           radius: float, nu: np.ndarray, nv: np.ndarray) -> np.ndarray:
     """Pixel values (amplitude 1) of pixel centres (pu, pv) px, for a limb that is locally the
-    image circle of `radius` px about (cu, cv) px.
+    image circle of `radius` px about (cu, cv) px, its point on the strip's axis at
+    (cu, cv) - radius (nu, nv) ((nu, nv): the unit inward normal).
 
-    The 3-D sphere behind it is the one whose limb cone holds that circle, seen through the
-    camera: for an image point x the ray t, its angle alpha from the ray c through the circle's
-    centre and beta, the angle to the limb ray in the same direction, give q = sin alpha /
-    sin beta (the ray's distance from the sphere's centre in radii), the normal
-    N = q e - sqrt(1 - q^2) t with e the unit vector perpendicular to t pointing away from c,
-    mu = sqrt(1 - q^2), mu0 = N . sun and the local phase cos g = -t . sun. Under perspective
-    the limb ray is not the centre's line of sight: at zero phase mu0 at the limb is sin beta,
-    not 0 (a Lambert sphere 20 radii away ends in a step of 5 % of its peak, then the sqrt).
-    pu, pv: (..., n_pix); cu, cv: broadcastable to them. Returns pu's shape.
+    Behind the edge is a local sphere, tangent to the limb ray t_L through that point with the
+    surface normal the edge implies there (e_L: perpendicular to t_L and to the turn of the ray
+    along the edge's image tangent, pointing outwards) and the body's angular radius beta =
+    atan(radius / f): centre C = cos beta t_L - sin beta e_L, radius sin beta (units of the
+    centre's distance). Each quadrature ray t meets it at P, normal N = (P - C) / sin beta (the
+    closest approach where a ray grazes past), mu = -N . t, mu0 = N . sun, cos g = -t . sun. For
+    a sphere this is exact, on the boresight or off it. Under perspective the limb ray is not
+    the centre's line of sight: at zero phase mu0 at the limb is sin beta, not 0 (a Lambert
+    sphere 20 radii away ends in a step of 5 % of its peak, then the sqrt rise).
+    pu, pv: (..., n_pix); cu, cv, nu, nv: broadcastable to them. Returns pu's shape.
     """
     du, dv = pu - cu, pv - cv
     rho = np.hypot(du, dv)
@@ -138,9 +140,18 @@ def _model(scene: Scene, pu: np.ndarray, pv: np.ndarray, cu: np.ndarray, cv: np.
     sig = scene.psf_sigma_px
     h = (a + b) / 2 + 4 * sig
     cu_b, cv_b = np.broadcast_to(cu, rho.shape), np.broadcast_to(cv, rho.shape)
-    c_ray = scene.rays(cu_b, cv_b)[..., None, :]                       # (..., n_pix, 1, 3)
-    limb_ray = scene.rays(cu_b + radius * ru, cv_b + radius * rv)[..., None, :]
-    sin_beta = _cross_norm(limb_ray, c_ray)                             # (..., n_pix, 1)
+    # The local sphere, one per strip (shape of cu, with a trailing axis for the nodes).
+    lu, lv = np.asarray(cu, float) - radius * nu, np.asarray(cv, float) - radius * nv
+    t_l = scene.rays(lu, lv)
+    # The tangent plane holds t_l and the ray's turn along the image tangent (-nv, nu); the
+    # image normal does not map to a perpendicular direction off the boresight.
+    turn = scene.rays(lu - 0.5 * nv, lv + 0.5 * nu) - scene.rays(lu + 0.5 * nv, lv - 0.5 * nu)
+    e_l = np.cross(t_l, turn)
+    e_l /= np.linalg.norm(e_l, axis=-1, keepdims=True)
+    outward = scene.rays(lu - nu, lv - nv) - t_l
+    e_l *= np.where(np.sum(e_l * outward, axis=-1, keepdims=True) < 0, -1.0, 1.0)
+    beta = np.arctan(radius / (0.5 * (scene.k[0, 0] + scene.k[1, 1])))
+    centre = (np.cos(beta) * t_l - np.sin(beta) * e_l)[..., None, :]     # (..., 1, 1, 3)
     # Quadrature over delta in [max(0, delta_c - h), delta_c + h], split at the trapezoid kinks;
     # a piece that starts on the limb (delta = 0) is integrated in y = sqrt(delta - lo), which
     # takes the sqrt(delta) rise of a limb-darkened edge exactly enough with few nodes.
@@ -156,12 +167,12 @@ def _model(scene: Scene, pu: np.ndarray, pv: np.ndarray, cu: np.ndarray, cv: np.
     wq = wq.reshape(d.shape)
     t = scene.rays(cu_b[..., None] + (radius - d) * ru[..., None],
                    cv_b[..., None] + (radius - d) * rv[..., None])
-    cos_a = np.sum(t * c_ray, axis=-1)
-    sin_a = _cross_norm(t, c_ray)
-    q = np.clip(sin_a / np.maximum(sin_beta, 1e-300), 0.0, 1.0)
-    mu = np.sqrt(np.maximum(1 - q * q, 0.0))
-    e = (cos_a[..., None] * t - c_ray) / np.maximum(sin_a, 1e-300)[..., None]
-    normal = q[..., None] * e - mu[..., None] * t
+    along = np.sum(t * centre, axis=-1)                                   # t . C
+    off2 = _cross_norm(t, np.broadcast_to(centre, t.shape)) ** 2          # |t x C|^2
+    disc = np.maximum(np.sin(beta) ** 2 - off2, 0.0)
+    p_minus_c = (along - np.sqrt(disc))[..., None] * t - centre
+    normal = p_minus_c / np.linalg.norm(p_minus_c, axis=-1, keepdims=True)
+    mu = np.maximum(-np.sum(normal * t, axis=-1), 0.0)
     mu0 = normal @ scene.sun
     r = scene.law.reflectance(mu0, mu, -(t @ scene.sun))
     w = footprint(d - delta_c[..., None], a[..., None], b[..., None], sig)
@@ -169,12 +180,24 @@ def _model(scene: Scene, pu: np.ndarray, pv: np.ndarray, cu: np.ndarray, cv: np.
     return total
 
 
-def _vertex(c0: np.ndarray, c1: np.ndarray, c2: np.ndarray, step: float) -> np.ndarray:
-    """Offset of the vertex of the parabola through costs at -step, 0, +step (clamped to
-    +-step; 0 where the three do not curve upwards)."""
-    den = c0 - 2 * c1 + c2
-    off = np.where(den > 0, 0.5 * step * (c0 - c2) / np.where(den > 0, den, 1.0), 0.0)
-    return np.clip(off, -step, step)
+def _golden(cost, lo: np.ndarray, hi: np.ndarray, tol_px: float = 0.002) -> np.ndarray:
+    """Golden-section search of each point's minimum in [lo, hi] (px; one bracket per point),
+    to tol_px; cost(shifts (n, k)) -> (costs (n, k), ...). A bracketed search, not parabolas:
+    with an exact model the cost is sharply peaked and far from a parabola over a coarse step."""
+    r = (np.sqrt(5) - 1) / 2
+    a, b = lo.astype(float).copy(), hi.astype(float).copy()
+    x1, x2 = b - r * (b - a), a + r * (b - a)
+    f = cost(np.stack([x1, x2], axis=1))[0]
+    f1, f2 = f[:, 0], f[:, 1]
+    for _ in range(int(np.ceil(np.log(tol_px / np.max(b - a)) / np.log(r)))):
+        left = f1 < f2  # the minimum lies in [a, x2]
+        b = np.where(left, x2, b)
+        a = np.where(left, a, x1)
+        x_new = np.where(left, b - r * (b - a), a + r * (b - a))
+        f_new = cost(x_new[:, None])[0][:, 0]
+        x2, f2, x1, f1 = (np.where(left, x1, x_new), np.where(left, f1, f_new),
+                          np.where(left, x_new, x2), np.where(left, f_new, f2))
+    return np.where(f1 < f2, x1, x2)
 
 
 def fit(image: np.ndarray, u: float, v: float, nu: float, nv: float, radius_px: float,
@@ -192,7 +215,7 @@ def fit_many(image: np.ndarray, u: np.ndarray, v: np.ndarray, nu: np.ndarray, nv
 
     image: background-subtracted, float [v, u]. Returns the refined points on the limb. The
     points are fitted together (in batches), each over its own strip of pixels: a coarse grid of
-    shifts (0.5 px), then parabolas through three shifts 0.5, 0.1 and 0.02 px apart.
+    shifts (0.5 px), then a golden-section search about its minimum to 0.002 px.
     """
     h, w = image.shape
     u, v = np.asarray(u, float), np.asarray(v, float)
@@ -230,7 +253,8 @@ def fit_many(image: np.ndarray, u: np.ndarray, v: np.ndarray, nu: np.ndarray, nv
             # shifts (nb, n_s): the edge moves outwards by s, the centre by -s n_in.
             m = _model(scene, pu[:, None, :], pv[:, None, :],
                        (cu[:, None] - shifts * n_in[sel, 0:1])[..., None],
-                       (cv[:, None] - shifts * n_in[sel, 1:2])[..., None], radius_px) * wt[:, None, :]
+                       (cv[:, None] - shifts * n_in[sel, 1:2])[..., None], radius_px,
+                       n_in[sel, 0, None, None], n_in[sel, 1, None, None]) * wt[:, None, :]
             mm = np.sum(m * m, axis=-1)
             amp = np.maximum(np.sum(m * obs[:, None, :], axis=-1) / np.maximum(mm, 1e-300), 0.0)
             res = obs[:, None, :] - amp[..., None] * m
@@ -240,12 +264,7 @@ def fit_many(image: np.ndarray, u: np.ndarray, v: np.ndarray, nu: np.ndarray, nv
         c, _, _ = cost(np.broadcast_to(coarse, (nb, len(coarse))))
         j = np.argmin(c, axis=1)
         edge = (j == 0) | (j == len(coarse) - 1)
-        rows = np.arange(nb)
-        jj = np.clip(j, 1, len(coarse) - 2)
-        s = coarse[jj] + _vertex(c[rows, jj - 1], c[rows, jj], c[rows, jj + 1], 0.5)
-        for step in (0.1, 0.02):  # parabolas through three shifts about the estimate
-            c, _, _ = cost(s[:, None] + np.array([-step, 0.0, step])[None, :])
-            s = s + _vertex(c[:, 0], c[:, 1], c[:, 2], step)
+        s = _golden(cost, coarse[j] - 0.5, coarse[j] + 0.5)
         cs, amp, m = cost(s[:, None])
         n_obs = wt.sum(axis=1)
         scale = np.maximum(amp[:, 0] * m[:, 0].max(axis=-1), 1e-300)
