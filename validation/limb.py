@@ -15,6 +15,10 @@ Method (Christian 2017, and the scan-line limb search of NASA GIANT):
    edge's bright side faces along the scan (normal . scan >= min_normal_dot), it lies within
    `max_shift_px` of the coarse crossing, and its step is at least `min_step_ratio` of the
    sequence's typical step (a dim, photometrically soft edge is where the step model fails).
+4. Each kept point is refitted with the law's edge profile (profile.py; the step model is off by
+   up to ~0.9 px on limb-darkened edges), along the normal of the curve through the refined
+   points, until the normals settle (_profile_refine). (score.py aims radial scans at the
+   predicted centre when the body is cut by the image border: its CoB is then not its centre.)
 """
 from __future__ import annotations
 

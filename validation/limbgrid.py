@@ -76,6 +76,7 @@ class GridOptions:
     subdivisions: int = 7            # icosphere: chord sag 8e-6 R (0.003 px at R = 400 px)
     seed: int = 1
     keep_dir: str | None = None
+    thetas_deg: tuple | None = None  # windows: these limb angles instead of the tiling (a subset)
 
 
 @dataclass
@@ -129,6 +130,8 @@ def layout(cell: Cell, opts: GridOptions) -> dict:
     pp = [float(half - cell.radius_px * np.cos(w)), float(half - cell.radius_px * np.sin(w))]
     if cell.phase_deg < 1.0:
         thetas = [0.0]
+    elif opts.thetas_deg is not None:
+        thetas = [float(t) for t in opts.thetas_deg]
     else:
         span = np.degrees(side / cell.radius_px)
         n = int(np.ceil(180.0 / span))

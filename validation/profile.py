@@ -7,17 +7,23 @@ step estimate inwards or outwards by up to ~1 px. The fix is the one GIANT's lim
 (predicted illumination profiles correlated with the observed ones): predict the pixels across
 the edge with the scene's law and fit the edge position.
 
-Model for one edge point p with inward unit normal n (from the Zernike step) and local radius R
-(px): the limb is locally a sphere's outline, a circle of radius R about c = p + R n, seen from
-far. At image distance rho from c the surface normal is N = (rho / R) e - sqrt(1 - rho^2 / R^2) z,
-e the 3-D direction of the image vector (x - c) and z the line of sight, so mu = sqrt(1 - rho^2 /
-R^2) and mu0 = N . sun. The radiance is law(mu0, mu, g) inside, 0 outside (background removed).
+Model for one edge point p with inward unit normal n and local image radius R (px): the edge is
+locally the image circle of radius R about c = p + R n, and behind it a local sphere: tangent to
+the ray through p, with the surface normal that the edge's direction implies there, and the
+body's angular radius beta = atan(R / f) (see _model). Each quadrature ray is intersected with
+that sphere, under the camera's real perspective (K), so that mu, mu0 and the local phase are
+those of the ray, not of the body centre's line of sight. That matters: a sphere 20 radii away
+at zero phase has mu0 = sin(beta) = 0.05 at its limb, a 5 % step before the sqrt rise, and a
+model that leaves it out puts the limb 0.28 px too far out on a 183 px disk (issue 9). The
+radiance is the scene's law with its parameters (photometry.Law, from the manifest), 0 outside.
 Each pixel value is that radiance integrated over the pixel's square (the renderer's box filter),
 blurred by the Gaussian PSF when the scenario has one: a 1-D integral across the edge with the
-pixel's trapezoidal footprint (box x box, x Gaussian), evaluated by Gauss-Legendre quadrature
-between its kinks, so the model is smooth in the edge position. The fit moves the edge along n
-(shift s, px, positive outwards) and scales the radiance (amplitude A, linear least squares),
-over the pixels of a strip along the normal: [-inside_px, +outside_px] x [-half_width_px, ...].
+pixel's trapezoidal footprint (box x box, x Gaussian), by Gauss-Legendre quadrature between its
+kinks (the piece that starts on the limb in sqrt(distance), where a limb-darkened edge rises as a
+square root), so the model is smooth in the edge position. The fit moves the edge along n (shift
+s, px, positive outwards; coarse grid, then golden section) and scales the radiance (amplitude A,
+linear least squares), over the pixels of a strip along the normal: [-inside_px, +outside_px] x
+[-half_width_px, +half_width_px], all the points of a frame at once.
 
 Frames and units: image (u, v) = (column, row) px; 3-D vectors in the camera frame (OpenCV).
 """

@@ -1,8 +1,12 @@
-"""Comet 67P (the real shape model the project ships, models/67p.ply) over a short orbit: the suite
-runs end to end and writes well-formed outputs. No accuracy bound: the figures are printed.
+"""Comet 67P (the real shape model the project ships, models/67p.ply) over a short orbit (8
+frames, 192 x 192, 32 spp, Hapke preset 67p, the comet-like procedural family, fixed seeds):
+the suite runs end to end, writes well-formed outputs, and measures what the README's 67P table
+states, within a factor of 2 (README, "Validation"; docs/67p-validation-summary.md is this
+test's summary). The truth surface carries the comet family; the rendered correction renders
+the plain model, so a residual of about a pixel remains.
 
-The body is 67P with the comet-like procedural family (REGOLITH_67P_FAMILY overrides it;
-`none` renders the plain model).
+REGOLITH_67P_FAMILY overrides the family (`none`: the plain model) and REGOLITH_67P_MODEL the
+model; the README's figures are then not asserted (they belong to the default scene).
 """
 import os
 from pathlib import Path
@@ -13,9 +17,15 @@ import pytest
 
 from scenes import AU
 
-MODEL = Path(os.environ.get("REGOLITH_67P_MODEL", Path(__file__).resolve().parents[2] / "models" / "67p.ply"))
+DEFAULT_MODEL = Path(__file__).resolve().parents[2] / "models" / "67p.ply"
+MODEL = Path(os.environ.get("REGOLITH_67P_MODEL", DEFAULT_MODEL))
 FAMILY = os.environ.get("REGOLITH_67P_FAMILY", "comet")
 FRAMES = 8
+# README "Validation", the 67P table: mean / max centroid errors (px) over the frames, and the
+# pooled lit-limb figures.
+README = {"cob_mean_px": 24.8, "table_mean_px": 21.8, "rendered_mean_px": 0.99, "rendered_max_px": 4.45,
+          "ellipse_mean_px": 25.3, "limb_bias_px": -0.036, "limb_sigma_px": 0.169, "terminator_rate": 0.036,
+          "matched_fraction": 537 / 542}
 
 
 def test_67p_orbit_is_scored_end_to_end(render_seq, score_dir):
@@ -61,3 +71,27 @@ def test_67p_orbit_is_scored_end_to_end(render_seq, score_dir):
         assert pts[["u", "v"]].notna().all().all()
     for section in ["## Centroids", "## Lit limb", "## Per frame", "## What was run"]:
         assert section in summary
+    # The README's figures (the default scene only).
+    ok = r[r["status"] == "ok"]
+    pts = pd.concat([pd.read_csv(out / f"limb_{k:06d}.csv") for k in ok["frame"]])
+    lit = pts[pts["class"] == "lit"]["err_px"]
+    got = {"cob_mean_px": ok["cob_err_px"].mean(), "table_mean_px": ok["table_err_px"].mean(),
+           "rendered_mean_px": ok["rendered_err_px"].mean(), "rendered_max_px": ok["rendered_err_px"].max(),
+           "ellipse_mean_px": ok["ellipse_err_px"].mean(), "limb_bias_px": lit.mean(),
+           "limb_sigma_px": lit.std(ddof=1), "terminator_rate": ok["terminator_rate"].mean(),
+           "matched_fraction": len(lit) / len(pts)}
+    print("\nREADME figure: measured", {k: f"{README[k]}: {v:.4g}" for k, v in got.items()})
+    if FAMILY != "comet" or MODEL != DEFAULT_MODEL:
+        print(f"(family {FAMILY}, model {MODEL}: not the README's scene, figures not asserted)")
+        return
+    assert len(ok) == FRAMES
+    # The model-based correction: within twice the README's error.
+    assert got["rendered_mean_px"] <= 2 * README["rendered_mean_px"]
+    assert got["rendered_max_px"] <= 2 * README["rendered_max_px"]
+    # The sphere tables and the ellipse fail on 67P by tens of pixels: within a factor 2 either way.
+    for key in ("cob_mean_px", "table_mean_px", "ellipse_mean_px"):
+        assert README[key] / 2 <= got[key] <= 2 * README[key], (key, got[key])
+    assert abs(got["limb_bias_px"]) <= 2 * abs(README["limb_bias_px"])
+    assert got["limb_sigma_px"] <= 2 * README["limb_sigma_px"]
+    assert got["terminator_rate"] <= 2 * README["terminator_rate"]
+    assert got["matched_fraction"] >= 1 - 2 * (1 - README["matched_fraction"])

@@ -2,6 +2,8 @@
 Lommel-Seeliger at phases 0, 30, 60, 90, 120 deg: limb, phase-corrected centroids, raw CoB shift.
 
 The Sun lies in the image at 30 deg from +u towards +v, so no edge runs along the pixel grid.
+The bounds are twice the README's figures (README, "Validation"); the CoB offsets are analytic
+(below), checked against REFERENCE.md's values and, for Lambert, its closed form.
 """
 import json
 
@@ -12,14 +14,50 @@ import pytest
 from scenes import AU, fov_for_radius, sun_at_phase
 
 PHASES = [0, 30, 60, 90, 120]
-# REFERENCE.md: CoB offset from the centre of figure along the projected Sun direction, units of R.
+# REFERENCE.md: CoB offset from the centre of figure along the projected Sun direction, units of
+# R, to 3 digits (the analytic offsets below must round to them).
 REFERENCE = {
-    "lambert": {0: 0.0, 30: 0.199, 60: 0.400, 90: 0.589, 120: 0.745},
-    "lommel-seeliger": {0: 0.0, 30: 0.183, 60: 0.378, 90: 0.563, 120: 0.715},
+    "lambert": {10: 0.066, 30: 0.199, 60: 0.400, 90: 0.589, 120: 0.745},
+    "lommel-seeliger": {10: 0.059, 30: 0.183, 60: 0.378, 90: 0.563, 120: 0.715},
 }
+# README "Validation", spheres: limb bias and sigma (px), corrected centroid and raw CoB (R).
+LIMB_BIAS_PX, LIMB_SIGMA_PX, CENTROID_R, COB_R = 0.004, 0.008, 0.0005, 0.0003
 SIZE, RADIUS_PX, RANGE_KM = 160, 50.0, 1000.0
 # Full scale a little above the brightest radiance of each law at albedo 0.18 and 1 au.
 FULL_SCALE = {"lambert": 85.0, "lommel-seeliger": 250.0}
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(400)
+
+
+def cob_offset(law, phase_deg):
+    """CoB offset (units of R) of a sphere seen from afar, by reduction to 1-D integrals.
+
+    Orthographic view along -z, Sun at phase g in the x-z plane; a disk point (x, y) with
+    x = sqrt(1 - y^2) cos(phi) has mu = sqrt(1 - y^2) sin(phi) and mu0 = sqrt(1 - y^2)
+    sin(phi + g), lit for phi in [0, pi - g]. Lommel-Seeliger's mu0 / (mu0 + mu) then does not
+    depend on y and the y integrals are closed: k = (8 / 3 pi) I(cos) / I(1) with
+    I(w) = int_0^(pi - g) w(phi) sin(phi) r(phi) dphi; Lambert's mu0 brings one more
+    sqrt(1 - y^2): k = (9 pi / 32) I(cos) / I(1) with r = sin(phi + g).
+    """
+    g = np.radians(phase_deg)
+    if g <= 0:
+        return 0.0
+    phi = (np.pi - g) / 2 * (_GL_X + 1)
+    w = (np.pi - g) / 2 * _GL_W * np.sin(phi)
+    if law == "lambert":
+        r, c = np.sin(phi + g), 9 * np.pi / 32
+    else:
+        r, c = np.sin(phi + g) / (np.sin(phi + g) + np.sin(phi)), 8 / (3 * np.pi)
+    return float(c * np.sum(w * np.cos(phi) * r) / np.sum(w * r))
+
+
+def test_cob_offsets_match_reference_and_the_lambert_closed_form():
+    for law, table in REFERENCE.items():
+        for g, k in table.items():
+            assert abs(cob_offset(law, g) - k) <= 0.0005, (law, g, cob_offset(law, g))
+    for g in np.arange(1.0, 179.0, 7.3):
+        a = np.radians(g)
+        closed = 3 * np.pi / 16 * (1 + np.cos(a)) / ((np.pi - a) / np.tan(a) + 1)
+        assert abs(cob_offset("lambert", g) - closed) < 1e-10, g
 
 
 def sphere_rows(phases, image_angle_deg=30.0):
@@ -61,27 +99,28 @@ def test_sphere_limb_against_the_truth(spheres, law):
     _, r, _ = spheres[law]
     show(law, r)
     assert list(r["status"]) == ["ok"] * len(PHASES)
-    assert (r["limb_matched"] >= 60).all()
-    assert (r["limb_sigma_px"] <= 0.3).all(), r["limb_sigma_px"]
-    assert (r["limb_bias_px"].abs() <= 0.1).all(), r["limb_bias_px"]
+    assert (r["limb_matched"] >= 80).all()
+    assert (r["limb_sigma_px"] <= 2 * LIMB_SIGMA_PX).all(), r["limb_sigma_px"]
+    assert (r["limb_bias_px"].abs() <= 2 * LIMB_BIAS_PX).all(), r["limb_bias_px"]
     assert (r["terminator_rate"] <= 0.02).all(), r["terminator_rate"]
 
 
 @pytest.mark.parametrize("law", ["lambert", "lommel-seeliger"])
 def test_sphere_centroids(spheres, law):
     _, r, summary = spheres[law]
-    # Phase-corrected centroids within 1 % of the radius: the table for the law, and the render.
+    # Phase-corrected centroids: the table for the law, and the render.
     assert (r["table_law"] == law).all()
-    assert (r["table_err_r"] <= 0.01).all(), r["table_err_r"]
-    assert (r["rendered_err_r"] <= 0.01).all(), r["rendered_err_r"]
-    assert (r["centroid_method"] == "rendered").all() and (r["centroid_err_r"] <= 0.01).all()
-    # The raw CoB is shifted sunwards by the known offsets (REFERENCE.md) within 0.01 R.
+    assert (r["table_err_r"] <= 2 * CENTROID_R).all(), r["table_err_r"]
+    assert (r["rendered_err_r"] <= 2 * CENTROID_R).all(), r["rendered_err_r"]
+    assert (r["centroid_method"] == "rendered").all() and (r["centroid_err_r"] <= 2 * CENTROID_R).all()
+    # The raw CoB is shifted sunwards by the analytic offset ...
     for _, f in r.iterrows():
-        want = REFERENCE[law][int(round(f["phase_deg"]))]
+        want = cob_offset(law, f["phase_deg"])
         got = f["cob_shift_r"] if np.isfinite(f["cob_shift_r"]) else f["cob_err_r"]
-        assert abs(got - want) <= 0.01, (f["phase_deg"], got, want)
+        print(f"{law} phase {f['phase_deg']:.0f}: CoB shift {got:.5f} R, analytic {want:.5f} R")
+        assert abs(got - want) <= 2 * COB_R, (f["phase_deg"], got, want)
         # ... and along the Sun direction only.
-        assert np.sqrt(max(f["cob_err_r"] ** 2 - (got if f["phase_deg"] > 0 else 0) ** 2, 0)) <= 0.01
+        assert np.sqrt(max(f["cob_err_r"] ** 2 - (got if f["phase_deg"] > 0 else 0) ** 2, 0)) <= 2 * COB_R
     assert "CoB, rendered-model correction **(centroid_err_px)**" in summary
 
 
@@ -117,6 +156,7 @@ def test_eight_bit_auto_exposure_moves_the_cob_by_little(render_seq, score_dir, 
     diff = (r8["cob_shift_r"] - r16["cob_shift_r"]).abs()
     print("\n8-bit auto vs 16-bit fixed: CoB shift difference (R):", [f"{x:.5f}" for x in diff],
           "; limb bias 8-bit:", [f"{x:.4f}" for x in r8["limb_bias_px"]])
-    assert (diff <= 0.002).all()
-    assert (r8["table_err_r"] <= 0.01).all()
-    assert (r8["limb_bias_px"].abs() <= 0.1).all() and (r8["limb_sigma_px"] <= 0.3).all()
+    assert (diff <= 0.0005).all()
+    assert (r8["table_err_r"] <= 2 * CENTROID_R).all()
+    # 8 bits: the README's limb-grid figures (test_limb_grid.py holds the grid).
+    assert (r8["limb_bias_px"].abs() <= 0.02).all() and (r8["limb_sigma_px"] <= 0.04).all()

@@ -1,0 +1,35 @@
+"""The lit-limb bias grid (python3 -m validation limbgrid) on a subset of its cells: the worst
+ones of the full grid (zero phase on a large disk at 8 bits, for each law; the thin crescent of
+a small disk at 120 deg) and a spread of the others (full disk at 16 bits, windows at 12 bits).
+The issue's own case is here too: a Lambert sphere of 183 px at zero phase, 8-bit auto
+exposure (the step-model edge was 0.28 px out).
+
+Each cell renders a sphere 20 radii away (validation/limbgrid.py) and pools the signed errors
+of the extracted lit-limb points against limbs/NNNNNN.csv. The bounds are twice the README's
+figures for the whole grid (README, "Validation").
+"""
+import pytest
+
+from conftest import regolith_bin
+from validation import limbgrid
+
+# README "Validation": over the full grid, |bias| and sigma per cell are under these (px).
+GRID_BIAS_PX = 0.01
+GRID_SIGMA_PX = 0.02
+
+CELLS = [(law, 8, 400, 0) for law in limbgrid.LAWS] + [(law, 8, 20, 120) for law in limbgrid.LAWS] \
+    + [(law, 16, 100, 60) for law in limbgrid.LAWS] + [(law, 12, 400, 90) for law in limbgrid.LAWS] \
+    + [("lambert", 8, 183, 0)]
+
+
+@pytest.mark.parametrize("law,bits,radius,phase", CELLS)
+def test_limb_grid_cell(law, bits, radius, phase):
+    cell = limbgrid.Cell(law, bits, float(radius), float(phase))
+    # Three windows along a large disk's lit limb (the sub-solar point and near the cusps).
+    opts = limbgrid.GridOptions(thetas_deg=(-75.0, 0.0, 75.0))
+    r = limbgrid.run_cell(cell, opts, regolith_bin())
+    print(f"\n{law} {bits}-bit R {radius} px phase {phase}: {r.matched} points, bias {r.bias_px:+.4f} px, "
+          f"sigma {r.sigma_px:.4f} px, max {r.max_abs_px:.3f} px (Zernike alone {r.zernike_bias_px:+.3f} px)")
+    assert r.matched >= 30 and r.lit_rate >= 0.95, (r.matched, r.lit_rate)
+    assert abs(r.bias_px) <= 2 * GRID_BIAS_PX, r.bias_px
+    assert r.sigma_px <= 2 * GRID_SIGMA_PX, r.sigma_px
