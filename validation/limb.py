@@ -306,10 +306,11 @@ def fit_ellipse(u: np.ndarray, v: np.ndarray, method: str = "direct") -> Ellipse
     method 'direct': Fitzgibbon's direct least squares in the numerically stable form of Halir &
     Flusser (1998), in float64 on centred, scaled coordinates (fit_conic). 'cv-direct' and
     'cv-ams': cv2.fitEllipseDirect and cv2.fitEllipseAMS. OpenCV 4.12's two lose their accuracy
-    on near-circular arcs of more than ~100 points (a fixed singularity threshold on a design
-    matrix scaled by 1/n sends them into a random-perturbation fallback, opencv/opencv#28627):
-    on exact points of a 150 deg arc of radius 50 px they are off by ~0.2-0.3 px, where the
-    float64 fit is exact. The direct fit is repeated without points more than 4 robust sigmas
+    on near-circular arcs (a fixed singularity threshold on a design matrix scaled by 1/n sends
+    them into a random-perturbation fallback, opencv/opencv#28627): on 100 exact points of a
+    150 deg arc of radius 50 px they are off by 0.1-0.9 px (median ~0.23 px), differently at
+    each call unless cv2.setRNGSeed is set (score.py seeds it), where the float64 fit is exact
+    (tests/test_ellipse_fit.py). The direct fit is repeated without points more than 4 robust sigmas
     (and 0.05 px) off the ellipse, up to three times. rms_px: RMS Sampson distance of all the
     points to the fitted ellipse.
     """

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import cv2
 import numpy as np
 import pandas as pd
 
@@ -181,6 +182,9 @@ def score(render: Render, opts: Options, log=print) -> tuple[pd.DataFrame, list[
     psf = _psf_sigma(render)
     law = Law.from_config(render.scenario.get("photometry"))
     rng = np.random.default_rng(opts.seed)
+    # cv2.fitEllipseDirect / AMS fall back on random perturbations (limb.fit_ellipse): seeded,
+    # a report is the same at every run.
+    cv2.setRNGSeed(opts.seed)
     perturb = opts.perturb_position_km > 0 or opts.perturb_attitude_deg > 0
     if perturb:
         notes.append(f"predictions from perturbed poses: position sigma {opts.perturb_position_km} km, "
