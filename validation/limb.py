@@ -237,42 +237,61 @@ def curve_normals(u: np.ndarray, v: np.ndarray, nu: np.ndarray, nv: np.ndarray,
                   reach_px: float = 6.0, radius_px: float | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Unit normals of the curve through the points (u, v), oriented like (nu, nv).
 
-    For each point: its neighbours within reach_px, a local frame along their principal axis
-    (y towards the side (nu, nv) points to), and a fit y' = a + b x' + c x'^2, whose slope at the
-    point gives the normal. With radius_px the curvature is the limb circle's, c = 1 / (2 R),
-    bending towards (nu, nv) (the profile model's own assumption), and only a, b are fitted: at
-    the ends of a chain (the cusps of a crescent) the neighbours lie on one side and a free
-    quadratic's slope there is poorly determined (degrees of error, tenths of a px of limb
-    error), and where the points thin out there the 4 nearest within 2.5 reach_px are used.
-    Points with fewer than 4 neighbours keep (nu, nv).
+    For each point: its neighbours within reach_px (the 4 nearest within 2.5 reach_px where the
+    points thin out, as scan lines graze the limb near a cusp), the point itself left out (its
+    own error would turn its own normal), a local frame along their principal axis (y towards
+    the side (nu, nv) points to), and a fit y' = a + b x' + c x'^2 whose slope b at the point
+    gives the normal. Where the neighbours lie on one side only (the ends of a chain: a
+    crescent's cusps) a free quadratic's slope is poorly determined (degrees, and tenths of a px
+    of limb error in the profile fit there), so c is the limb circle's, 1 / (2 radius_px) (the
+    profile model's own assumption; without radius_px: the curvature fitted at the nearest
+    point with neighbours on both sides; a curvature borrowed from points near the cusp feeds
+    their errors back), and only a, b are fitted. Points with fewer than 3 neighbours keep
+    (nu, nv).
     """
     pts = np.stack([u, v], axis=1)
+    n_pts = len(pts)
     out_u, out_v = nu.copy(), nv.copy()
-    for i in range(len(pts)):
+    frames = [None] * n_pts
+    curv = np.full(n_pts, np.nan)    # fitted c of the points with neighbours on both sides
+    for i in range(n_pts):
         d = np.hypot(*(pts - pts[i]).T)
-        nb = pts[d <= reach_px]
-        if len(nb) < 4 and radius_px:
-            # Sparse ends (scan lines graze the limb near a cusp): the 4 nearest within 2.5 reach.
-            near = np.argsort(d)[:4]
-            nb = pts[near[d[near] <= 2.5 * reach_px]]
-        if len(nb) < 4:  # the point and three neighbours at least
+        sel = (d <= reach_px) & (d > 0)
+        if sel.sum() < 3:
+            near = np.argsort(d)[1:5]
+            sel = np.zeros(n_pts, bool)
+            sel[near[d[near] <= 2.5 * reach_px]] = True
+        if sel.sum() < 3:
             continue
-        c = nb - pts[i]
-        _, _, vt = np.linalg.svd(c - c.mean(axis=0), full_matrices=False)
+        c = pts[sel] - pts[i]
+        _, _, vt = np.linalg.svd(np.vstack([c, [0.0, 0.0]]) - np.vstack([c, [0.0, 0.0]]).mean(axis=0),
+                                 full_matrices=False)
         t = vt[0]
         perp = np.array([-t[1], t[0]])
         if perp[0] * nu[i] + perp[1] * nv[i] < 0:
             perp = -perp
-        x = c @ t
-        y = c @ perp
-        if radius_px:
-            # Without the point itself: its own error would turn its normal (self-feedback).
-            o = np.any(c != 0, axis=1)
-            a = np.stack([np.ones_like(x[o]), x[o]], axis=1)
-            coef, *_ = np.linalg.lstsq(a, y[o] - x[o] ** 2 / (2 * radius_px), rcond=None)
+        x, y = c @ t, c @ perp
+        frames[i] = (t, perp, x, y)
+        if (x < 0).sum() >= 2 and (x > 0).sum() >= 2:
+            coef, *_ = np.linalg.lstsq(np.stack([np.ones_like(x), x, x * x], axis=1), y, rcond=None)
+            curv[i] = coef[2]
+    two_sided = np.nonzero(np.isfinite(curv))[0]
+    for i in range(n_pts):
+        if frames[i] is None:
+            continue
+        t, perp, x, y = frames[i]
+        if np.isfinite(curv[i]):
+            c2 = curv[i]
+        elif radius_px:
+            c2 = 1.0 / (2 * radius_px)
+        elif len(two_sided):
+            c2 = curv[two_sided[np.argmin(np.hypot(*(pts[two_sided] - pts[i]).T))]]
         else:
-            a = np.stack([np.ones_like(x), x, x * x], axis=1)
-            coef, *_ = np.linalg.lstsq(a, y, rcond=None)
+            c2 = None
+        if c2 is None:
+            coef, *_ = np.linalg.lstsq(np.stack([np.ones_like(x), x, x * x], axis=1), y, rcond=None)
+        else:
+            coef, *_ = np.linalg.lstsq(np.stack([np.ones_like(x), x], axis=1), y - c2 * x * x, rcond=None)
         slope = coef[1]  # at the point itself (x = 0)
         tang = t + slope * perp
         tang /= np.linalg.norm(tang)

@@ -25,7 +25,8 @@ would have).
 Outputs (OUT, default ./limbgrid): limbgrid.csv (one row per cell: law, bits, radius_px,
 phase_deg, frames, points, matched, bias_px, sigma_px, max_abs_px, zernike_bias_px, lit_rate),
 limbgrid.md (the table and the per-law, per-bit-depth worst cells) and, with --keep, the
-renders. Frames and units: image (u, v) px as everywhere in the suite.
+renders (OUT/renders; a later --keep run with the same options scores them again without
+rendering). Frames and units: image (u, v) px as everywhere in the suite.
 """
 from __future__ import annotations
 
@@ -163,9 +164,15 @@ def render_cell(cell: Cell, opts: GridOptions, folder: Path, binary: Path) -> Pa
             "--set", f"model.subdivisions={opts.subdivisions}", "--set", f"sensor.bit_depth={cell.bits}"]
     if lay["pp"] is not None:
         args += ["--set", f"camera.principal_point=[{lay['pp'][0]!r}, {lay['pp'][1]!r}]"]
+    # A kept render of the same command is reused (re-scoring after an extractor change).
+    stamp = folder / "command.txt"
+    command = " ".join(args[1:])
+    if (out / "frames.csv").is_file() and stamp.is_file() and stamp.read_text() == command:
+        return out
     done = subprocess.run(args, capture_output=True, text=True)
     if done.returncode != 0:
         raise RuntimeError(f"{' '.join(args)} failed ({done.returncode}):\n{done.stderr}")
+    stamp.write_text(command)
     return out
 
 
