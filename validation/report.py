@@ -230,13 +230,16 @@ def summary_markdown(render: Render, report: pd.DataFrame, results, notes, opts,
         f"{lo.ramp_halfwidth_px} px; Christian 2017); kept when the edge's bright side faces the scan "
         f"(cos >= {lo.min_normal_dot}), within {lo.max_shift_px} px of the crossing, step >= "
         f"{lo.min_step_ratio} x the median; then "
-        + ("a photometric profile fit of the edge pixels (profile.py: the law's radiance across a "
-           "spherical limb, box pixel footprint, PSF) moves each point to the fitted limb."
+        + ("a photometric profile fit of the edge pixels (profile.py: the scene's own law with its "
+           "parameters across a local sphere tangent to the limb ray, under the camera's perspective, "
+           "box pixel footprint, PSF) moves each point to the fitted limb, along the normals of the "
+           f"curve through the fitted points (up to {lo.max_profile_passes} passes)."
            if lo.refine == "profile" else "no profile fit (Zernike positions are final)."),
         "- Ellipse: Fitzgibbon's direct least-squares fit in Halir & Flusser's stable form, float64 "
         "(`ellipse`), and cv2.fitEllipseDirect / cv2.fitEllipseAMS (`cvdirect`, `cvams`) on the same "
-        "points (points within 4 px of the image border left out). OpenCV 4.12's Direct and AMS lose "
-        "accuracy on near-circular arcs of more than ~100 points (opencv/opencv#28627): compare the rows.",
+        "points (points within 4 px of the image border left out). OpenCV 4.12's Direct and AMS fall "
+        "back on random perturbations on near-circular arcs and are off by tenths of a pixel there "
+        "(opencv/opencv#28627; seeded, so a report repeats): compare the rows.",
         f"- Limb scoring: signed distance to the nearest true lit-limb segment; matched within "
         f"{opts.match_px} px; points within {opts.match_px} px of a border segment skipped; terminator rate "
         f"= unmatched share of the rest; below {LIT_PHASE_DEG} deg of phase the whole outline counts as lit.",

@@ -3,10 +3,10 @@ OpenCV's cv2.fitEllipseDirect / cv2.fitEllipseAMS, which the report also carries
 
 validation/README.md states: on 100 exact points of a 150 deg arc of a circle of radius 50 px
 the float64 fit's centre is exact (to 1e-9 px) and OpenCV 4.12's two are off by tenths of a
-pixel, differently at each call (a random-perturbation fallback, opencv/opencv#28627; the
-suite seeds OpenCV's generator so that a report is reproducible). This holds that for the
-pinned OpenCV (validation/requirements.txt); a fixed OpenCV fails the second half, and the
-README should then say so.
+pixel (median of 20 calls 0.23 px), differently at each call (a random-perturbation fallback,
+opencv/opencv#28627; the suite seeds OpenCV's generator so that a report is reproducible).
+This holds that for the pinned OpenCV (validation/requirements.txt); a fixed OpenCV fails the
+second half, and the README should then say so.
 """
 import cv2
 import numpy as np
@@ -34,4 +34,4 @@ def test_float64_direct_fit_is_exact_where_opencv_drifts():
         for method in ("cv-direct", "cv-ams"):
             e = [np.hypot(f.u - 80.0, f.v - 70.0) for f in (limb.fit_ellipse(u, v, method) for _ in range(20))]
             print(f"{method}: 20 calls, median {np.median(e):.3f} px, max {np.max(e):.3f} px")
-            assert np.median(e) > 0.1, e
+            assert 0.23 / 2 <= np.median(e) <= 2 * 0.23, e  # validation/README.md: 0.23 px

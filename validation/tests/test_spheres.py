@@ -22,6 +22,8 @@ REFERENCE = {
 }
 # README "Validation", spheres: limb bias and sigma (px), corrected centroid and raw CoB (R).
 LIMB_BIAS_PX, LIMB_SIGMA_PX, CENTROID_R, COB_R = 0.004, 0.008, 0.0005, 0.0003
+# validation/README.md: the step (Zernike) model alone, at its worst on these spheres (phase, px).
+STEP_MODEL_BIAS = {"lambert": (0, -0.87), "lommel-seeliger": (120, 0.33)}
 SIZE, RADIUS_PX, RANGE_KM = 160, 50.0, 1000.0
 # Full scale a little above the brightest radiance of each law at albedo 0.18 and 1 au.
 FULL_SCALE = {"lambert": 85.0, "lommel-seeliger": 250.0}
@@ -103,6 +105,10 @@ def test_sphere_limb_against_the_truth(spheres, law):
     assert (r["limb_sigma_px"] <= 2 * LIMB_SIGMA_PX).all(), r["limb_sigma_px"]
     assert (r["limb_bias_px"].abs() <= 2 * LIMB_BIAS_PX).all(), r["limb_bias_px"]
     assert (r["terminator_rate"] <= 0.02).all(), r["terminator_rate"]
+    # What the profile fit removes: the step model's bias, within a factor 2 of the figure.
+    g, z = STEP_MODEL_BIAS[law]
+    got = float(r.loc[r["phase_deg"].round() == g, "zernike_bias_px"].iloc[0])
+    assert abs(z) / 2 <= abs(got) <= 2 * abs(z) and np.sign(got) == np.sign(z), got
 
 
 @pytest.mark.parametrize("law", ["lambert", "lommel-seeliger"])
