@@ -21,10 +21,13 @@ DEFAULT_MODEL = Path(__file__).resolve().parents[2] / "models" / "67p.ply"
 MODEL = Path(os.environ.get("REGOLITH_67P_MODEL", DEFAULT_MODEL))
 FAMILY = os.environ.get("REGOLITH_67P_FAMILY", "comet")
 FRAMES = 8
-# README "Validation", the 67P table: mean / max centroid errors (px) over the frames, and the
-# pooled lit-limb figures.
-README = {"cob_mean_px": 24.8, "table_mean_px": 21.8, "rendered_mean_px": 0.99, "rendered_max_px": 4.45,
-          "ellipse_mean_px": 25.3, "limb_bias_px": -0.036, "limb_sigma_px": 0.169, "terminator_rate": 0.036,
+# README "Validation", the 67P table: mean / median / max centroid errors (px) over the frames,
+# and the pooled lit-limb figures.
+README = {"cob_mean_px": 24.8, "cob_median_px": 28.7, "cob_max_px": 41.8,
+          "table_mean_px": 21.8, "table_median_px": 21.3, "table_max_px": 41.8,
+          "rendered_mean_px": 0.99, "rendered_median_px": 0.43, "rendered_max_px": 4.45,
+          "ellipse_mean_px": 25.3, "ellipse_median_px": 25.1, "ellipse_max_px": 41.3,
+          "limb_bias_px": -0.036, "limb_sigma_px": 0.168, "terminator_rate": 0.036,
           "matched_fraction": 537 / 542}
 
 
@@ -75,22 +78,26 @@ def test_67p_orbit_is_scored_end_to_end(render_seq, score_dir):
     ok = r[r["status"] == "ok"]
     pts = pd.concat([pd.read_csv(out / f"limb_{k:06d}.csv") for k in ok["frame"]])
     lit = pts[pts["class"] == "lit"]["err_px"]
-    got = {"cob_mean_px": ok["cob_err_px"].mean(), "table_mean_px": ok["table_err_px"].mean(),
-           "rendered_mean_px": ok["rendered_err_px"].mean(), "rendered_max_px": ok["rendered_err_px"].max(),
-           "ellipse_mean_px": ok["ellipse_err_px"].mean(), "limb_bias_px": lit.mean(),
-           "limb_sigma_px": lit.std(ddof=1), "terminator_rate": ok["terminator_rate"].mean(),
-           "matched_fraction": len(lit) / len(pts)}
+    got = {}
+    for method in ("cob", "table", "rendered", "ellipse"):
+        err = ok[f"{method}_err_px"].dropna()
+        got.update({f"{method}_mean_px": err.mean(), f"{method}_median_px": err.median(),
+                    f"{method}_max_px": err.max()})
+    got.update({"limb_bias_px": lit.mean(), "limb_sigma_px": lit.std(ddof=1),
+                "terminator_rate": ok["terminator_rate"].mean(), "matched_fraction": len(lit) / len(pts)})
     print("\nREADME figure: measured", {k: f"{README[k]}: {v:.4g}" for k, v in got.items()})
     if FAMILY != "comet" or MODEL != DEFAULT_MODEL:
         print(f"(family {FAMILY}, model {MODEL}: not the README's scene, figures not asserted)")
         return
     assert len(ok) == FRAMES
-    # The model-based correction: within twice the README's error.
-    assert got["rendered_mean_px"] <= 2 * README["rendered_mean_px"]
-    assert got["rendered_max_px"] <= 2 * README["rendered_max_px"]
+    # The model-based correction: within twice the README's errors.
+    for stat in ("mean", "median", "max"):
+        assert got[f"rendered_{stat}_px"] <= 2 * README[f"rendered_{stat}_px"], stat
     # The sphere tables and the ellipse fail on 67P by tens of pixels: within a factor 2 either way.
-    for key in ("cob_mean_px", "table_mean_px", "ellipse_mean_px"):
-        assert README[key] / 2 <= got[key] <= 2 * README[key], (key, got[key])
+    for method in ("cob", "table", "ellipse"):
+        for stat in ("mean", "median", "max"):
+            key = f"{method}_{stat}_px"
+            assert README[key] / 2 <= got[key] <= 2 * README[key], (key, got[key])
     assert abs(got["limb_bias_px"]) <= 2 * abs(README["limb_bias_px"])
     assert got["limb_sigma_px"] <= 2 * README["limb_sigma_px"]
     assert got["terminator_rate"] <= 2 * README["terminator_rate"]
