@@ -11,7 +11,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from scenes import AU, fov_for_radius, sun_at_phase
+from scenes import AU, fov_for_radius, rotated_camera, sun_at_phase
+from validation.pose import quat_to_matrix
 
 PHASES = [0, 30, 60, 90, 120]
 # REFERENCE.md: CoB offset from the centre of figure along the projected Sun direction, units of
@@ -150,6 +151,42 @@ def test_sphere_limb_truth_is_the_analytic_circle(spheres):
             inward = np.array([k[0, 2], k[1, 2]]) - p
             assert (step[:, 0] * inward[:, 1] - step[:, 1] * inward[:, 0] > 0).all()
     print(f"\nlimb truth vs analytic circle: max |d| = {worst:.5f} px")
+
+
+def test_limb_truth_of_an_off_axis_sphere_is_the_analytic_cone(render_seq):
+    """Off the boresight a sphere's outline is a conic, not a circle: every limbs/NNNNNN.csv
+    point's ray must make the angle asin(R / d) with the centre's direction. 3 radii away, the
+    centre 10 deg and 18 deg off axis; the angle error is converted to px with the local radial
+    image scale (f / cos^2 of the off-axis angle) and held to the contract's 0.05 px."""
+    cam = np.array([3.0, 0.0, 0.0])
+    rows = []
+    for k, (axis, ang) in enumerate([([0, 1, 0], 10.0), ([1, 1, 0], 18.0)]):
+        q = rotated_camera(cam, axis, ang)
+        s = sun_at_phase(cam, 40, 30.0, AU)
+        rows.append(dict(frame=k, cam_x=cam[0], cam_y=cam[1], cam_z=cam[2], sun_x=s[0], sun_y=s[1], sun_z=s[2],
+                         q_cam_w=q[0], q_cam_x=q[1], q_cam_y=q[2], q_cam_z=q[3]))
+    folder = render_seq("sphere-off-axis", rows, "--width", 192, "--height", 192, "--fov-deg", 70, "--spp", 1,
+                        "--set", "model.shape=sphere", "--set", "model.radius_km=1",
+                        "--set", "model.subdivisions=8")
+    k = np.array(json.loads((folder / "manifest.json").read_text())["camera"]["K"])
+    kinv = np.linalg.inv(k)
+    frames = pd.read_csv(folder / "frames.csv")
+    worst = 0.0
+    for _, f in frames.iterrows():
+        r = quat_to_matrix(f.q_cam_body_w, f.q_cam_body_x, f.q_cam_body_y, f.q_cam_body_z)
+        centre = -r @ np.array([f.cam_body_x, f.cam_body_y, f.cam_body_z])
+        c = centre / np.linalg.norm(centre)
+        beta = np.arcsin(1.0 / np.linalg.norm(centre))
+        t = pd.read_csv(folder / "limbs" / f"{int(f.frame):06d}.csv")
+        assert len(t) > 200 and (t.border == 0).all()
+        rays = np.stack([t.u, t.v, np.ones(len(t))], axis=1) @ kinv.T
+        rays /= np.linalg.norm(rays, axis=1, keepdims=True)
+        ang = np.arccos(np.clip(rays @ c, -1, 1)) - beta
+        px = ang * k[0, 0] / rays[:, 2] ** 2  # the radial image scale f / cos^2 (the larger one)
+        assert np.degrees(np.arccos(c[2])) > 8, c  # really off axis
+        worst = max(worst, float(np.abs(px).max()))
+    print(f"\noff-axis sphere: limb truth vs the analytic cone, worst {worst:.5f} px")
+    assert worst < 0.05
 
 
 def test_eight_bit_auto_exposure_moves_the_cob_by_little(render_seq, score_dir, spheres):
