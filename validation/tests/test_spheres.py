@@ -132,8 +132,8 @@ def test_sphere_centroids(spheres, law):
 
 
 def test_sphere_limb_truth_is_the_analytic_circle(spheres):
-    """Every limbs/NNNNNN.csv point within 0.05 px of the circle of radius f tan(asin(R / d))
-    about the principal point (the sphere is centred on the boresight)."""
+    """Every limbs/NNNNNN.csv point on the circle of radius f tan(asin(R / d)) about the
+    principal point (the sphere is centred on the boresight), to 0.002 px."""
     worst = 0.0
     for law, (folder, _, _) in spheres.items():
         k = np.array(json.loads((folder / "manifest.json").read_text())["camera"]["K"])
@@ -143,7 +143,8 @@ def test_sphere_limb_truth_is_the_analytic_circle(spheres):
             radius = 0.5 * (k[0, 0] + k[1, 1]) * np.tan(np.arcsin(1.0 / f.range_km))
             d = np.hypot(t.u - k[0, 2], t.v - k[1, 2]) - radius
             assert len(t) > 250 and (t.border == 0).all()
-            assert np.abs(d).max() < 0.05, (law, f.frame, np.abs(d).max())
+            # The contract's 0.05 px; measured under 0.001 px (validation/README.md), held at 2x.
+            assert np.abs(d).max() < 0.002, (law, f.frame, np.abs(d).max())
             worst = max(worst, float(np.abs(d).max()))
             # Ordered with the body on the left: cross(direction, towards the centre) > 0.
             p = t[["u", "v"]].to_numpy()
@@ -157,7 +158,7 @@ def test_limb_truth_of_an_off_axis_sphere_is_the_analytic_cone(render_seq):
     """Off the boresight a sphere's outline is a conic, not a circle: every limbs/NNNNNN.csv
     point's ray must make the angle asin(R / d) with the centre's direction. 3 radii away, the
     centre 10 deg and 18 deg off axis; the angle error is converted to px with the local radial
-    image scale (f / cos^2 of the off-axis angle) and held to the contract's 0.05 px."""
+    image scale (f / cos^2 of the off-axis angle), to 0.002 px."""
     cam = np.array([3.0, 0.0, 0.0])
     rows = []
     for k, (axis, ang) in enumerate([([0, 1, 0], 10.0), ([1, 1, 0], 18.0)]):
@@ -186,7 +187,7 @@ def test_limb_truth_of_an_off_axis_sphere_is_the_analytic_cone(render_seq):
         assert np.degrees(np.arccos(c[2])) > 8, c  # really off axis
         worst = max(worst, float(np.abs(px).max()))
     print(f"\noff-axis sphere: limb truth vs the analytic cone, worst {worst:.5f} px")
-    assert worst < 0.05
+    assert worst < 0.002  # the contract's 0.05 px; measured under 0.001 px, held at 2x
 
 
 def test_eight_bit_auto_exposure_moves_the_cob_by_little(render_seq, score_dir, spheres):
