@@ -44,6 +44,7 @@ import numpy as np
 import pandas as pd
 
 from .io import Render
+from .pose import sun_at_phase
 from .rendered import find_binary
 from .score import Options, score
 
@@ -100,24 +101,6 @@ class CellResult:
         return d
 
 
-def _look_at(cam: np.ndarray) -> np.ndarray:
-    """Rows: camera axes (OpenCV) in W for a camera at cam looking at the origin, image up +z_W
-    (the renderer's default without q_cam columns)."""
-    z = -cam / np.linalg.norm(cam)
-    up = np.array([0.0, 0.0, 1.0])
-    y = -(up - np.dot(up, z) * z)
-    y /= np.linalg.norm(y)
-    return np.stack([np.cross(y, z), y, z])
-
-
-def _sun(cam: np.ndarray, phase_deg: float, image_angle_deg: float) -> np.ndarray:
-    """Sun position (km, W) at phase_deg, in the image at image_angle_deg from +u towards +v."""
-    r = _look_at(cam)
-    c = cam / np.linalg.norm(cam)
-    a, p = np.radians(phase_deg), np.radians(image_angle_deg)
-    return AU_KM * (np.cos(a) * c + np.sin(a) * (np.cos(p) * r[0] + np.sin(p) * r[1]))
-
-
 def layout(cell: Cell, opts: GridOptions) -> dict:
     """Image size, field of view, principal point and the frames' Sun image angles of a cell."""
     beta = np.arcsin(1.0 / opts.range_radii)
@@ -148,7 +131,7 @@ def render_cell(cell: Cell, opts: GridOptions, folder: Path, binary: Path) -> Pa
     cam = np.array([opts.range_radii, 0.0, 0.0])
     rows = []
     for k, ang in enumerate(lay["sun_angles"]):
-        s = _sun(cam, cell.phase_deg, ang)
+        s = sun_at_phase(cam, cell.phase_deg, ang, AU_KM)
         rows.append(dict(frame=k, cam_x=cam[0], cam_y=cam[1], cam_z=cam[2], sun_x=s[0], sun_y=s[1], sun_z=s[2]))
     folder.mkdir(parents=True, exist_ok=True)
     traj = folder / "trajectory.csv"

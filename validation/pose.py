@@ -128,3 +128,25 @@ def apparent_radius_px(k: np.ndarray, range_km: float, radius_km: float) -> floa
     """f tan(asin(R / d)) with f the mean focal length, px (the renderer's definition)."""
     f = 0.5 * (k[0, 0] + k[1, 1])
     return float(f * np.tan(np.arcsin(min(1.0, radius_km / range_km))))
+
+
+def look_at(cam_w) -> np.ndarray:
+    """R (W -> camera, rows: the camera's OpenCV axes in W) of a camera at cam_w (km) looking at
+    the origin, image up towards +z_W: the renderer's default when a trajectory row has no q_cam
+    columns."""
+    z = -np.asarray(cam_w, float) / np.linalg.norm(cam_w)
+    up = np.array([0.0, 0.0, 1.0]) if abs(z[2]) < 0.999 else np.array([0.0, 1.0, 0.0])
+    y = -(up - np.dot(up, z) * z)
+    y /= np.linalg.norm(y)
+    x = np.cross(y, z)
+    return np.stack([x, y, z])
+
+
+def sun_at_phase(cam_w, phase_deg: float, image_angle_deg: float, distance_km: float = 1.495978707e8):
+    """Sun position (km, W) at `phase_deg` from the camera direction (seen from the body centre at
+    the origin), lying in the look_at camera's image at `image_angle_deg` from +u towards +v."""
+    r = look_at(cam_w)
+    c = np.asarray(cam_w, float) / np.linalg.norm(cam_w)
+    a, p = np.radians(phase_deg), np.radians(image_angle_deg)
+    return distance_km * (np.cos(a) * c + np.sin(a) * (np.cos(p) * r[0] + np.sin(p) * r[1]))
+

@@ -4,30 +4,9 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from validation.pose import axis_angle_matrix, matrix_to_quat
+from validation.pose import axis_angle_matrix, look_at, matrix_to_quat, sun_at_phase  # noqa: F401
 
 AU = 1.495978707e8
-
-
-def look_at(cam_w) -> np.ndarray:
-    """R (W -> camera) of a camera at cam_w looking at the origin, image up towards +z_W
-    (the renderer's default when a trajectory has no q_cam columns)."""
-    z = -np.asarray(cam_w, float) / np.linalg.norm(cam_w)
-    up = np.array([0.0, 0.0, 1.0]) if abs(z[2]) < 0.999 else np.array([0.0, 1.0, 0.0])
-    y = -(up - np.dot(up, z) * z)
-    y /= np.linalg.norm(y)
-    x = np.cross(y, z)
-    return np.stack([x, y, z])
-
-
-def sun_at_phase(cam_w, phase_deg: float, image_angle_deg: float, distance_km: float = AU):
-    """Sun position (km, W) at `phase_deg` from the camera direction, lying in the image at
-    `image_angle_deg` from +u towards +v (as seen from the body centre)."""
-    r = look_at(cam_w)
-    c = np.asarray(cam_w, float) / np.linalg.norm(cam_w)
-    a, p = np.radians(phase_deg), np.radians(image_angle_deg)
-    s = np.cos(a) * c + np.sin(a) * (np.cos(p) * r[0] + np.sin(p) * r[1])
-    return s * distance_km
 
 
 def write_trajectory(path, rows: list[dict]) -> None:
