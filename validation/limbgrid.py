@@ -224,22 +224,35 @@ def summary_markdown(table: pd.DataFrame, opts: GridOptions, seconds: float) -> 
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python3 -m validation limbgrid",
-                                description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(
+        prog="python3 -m validation limbgrid",
+        description="The lit-limb extractor's bias and sigma over photometric law x bit depth x "
+                    "apparent radius x phase: one regolith render of a sphere per cell, scored against "
+                    "its limb truth. Writes OUT/limbgrid.csv and OUT/limbgrid.md.",
+        epilog="The renderer: $REGOLITH_BIN, else target/release/regolith, else regolith on the PATH. "
+               "Exit status 0 done, 2 bad input or no renderer, 1 a render failed.")
     p.add_argument("--out", default="limbgrid", help="output folder (default ./limbgrid)")
-    p.add_argument("--laws", nargs="+", choices=list(LAWS), default=list(LAWS))
-    p.add_argument("--bits", nargs="+", type=int, choices=list(BITS), default=list(BITS))
-    p.add_argument("--radii", nargs="+", type=float, default=list(RADII), metavar="PX")
-    p.add_argument("--phases", nargs="+", type=float, default=list(PHASES), metavar="DEG")
-    p.add_argument("--spp", type=int, default=64)
-    p.add_argument("--range-radii", type=float, default=20.0, help="camera distance, body radii (default 20)")
-    p.add_argument("--window", type=int, default=96, help="window side for radii above 100 px (default 96)")
-    p.add_argument("--keep", action="store_true", help="keep the renders in OUT/renders")
-    p.add_argument("-q", "--quiet", action="store_true")
+    p.add_argument("--laws", nargs="+", choices=list(LAWS), default=list(LAWS),
+                   help="photometric laws (default all; hapke: the 67p preset)")
+    p.add_argument("--bits", nargs="+", type=int, choices=list(BITS), default=list(BITS),
+                   help="sensor.bit_depth values (default 8 12 16)")
+    p.add_argument("--radii", nargs="+", type=float, default=list(RADII), metavar="PX",
+                   help="apparent radii, px (default 20 50 100 200 400)")
+    p.add_argument("--phases", nargs="+", type=float, default=list(PHASES), metavar="DEG",
+                   help="phase angles, deg (default 0 30 60 90 120)")
+    p.add_argument("--spp", type=int, default=64, help="samples per pixel (default 64)")
+    p.add_argument("--range-radii", type=float, default=20.0, metavar="D",
+                   help="camera distance from the centre, body radii (default 20)")
+    p.add_argument("--window", type=int, default=96, metavar="PX",
+                   help="window side for radii above 100 px (default 96)")
+    p.add_argument("--keep", action="store_true",
+                   help="keep the renders in OUT/renders (a later --keep run scores them again without rendering)")
+    p.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
     args = p.parse_args(argv)
-    if any(r <= 0 for r in args.radii) or any(not 0 <= g < 180 for g in args.phases) or args.range_radii <= 1:
-        print("python3 -m validation limbgrid: error: radii > 0, phases in [0, 180), range > 1 radius",
-              file=sys.stderr)
+    if any(r <= 0 for r in args.radii) or any(not 0 <= g < 180 for g in args.phases) or args.range_radii <= 1 \
+            or args.spp < 1 or args.window < 16:
+        print("python3 -m validation limbgrid: error: expected radii > 0 px, phases in [0, 180) deg, "
+              "--range-radii > 1, --spp >= 1, --window >= 16 px", file=sys.stderr)
         return 2
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -254,7 +267,11 @@ def main(argv: list[str] | None = None) -> int:
     rows = []
     todo = cells(args.laws, args.bits, args.radii, args.phases)
     for i, c in enumerate(todo):
-        r = run_cell(c, opts, binary)
+        try:
+            r = run_cell(c, opts, binary)
+        except RuntimeError as e:
+            print(f"python3 -m validation limbgrid: {e}", file=sys.stderr)
+            return 1
         rows.append(r.row())
         if not args.quiet:
             print(f"[{i + 1}/{len(todo)}] {c.law} {c.bits}-bit R {c.radius_px:g} px phase {c.phase_deg:g}: "

@@ -8,9 +8,14 @@ Each cell renders a sphere 20 radii away (validation/limbgrid.py) and pools the 
 of the extracted lit-limb points against limbs/NNNNNN.csv. The bounds are twice the README's
 figures for the whole grid (README, "Validation").
 """
+import os
+import subprocess
+import sys
+
+import pandas as pd
 import pytest
 
-from conftest import regolith_bin
+from conftest import ROOT, regolith_bin
 from validation import limbgrid
 
 # README "Validation": over the full grid, |bias| and sigma per cell are under these (px).
@@ -33,3 +38,17 @@ def test_limb_grid_cell(law, bits, radius, phase):
     assert r.matched >= 30 and r.lit_rate >= 0.95, (r.matched, r.lit_rate)
     assert abs(r.bias_px) <= 2 * GRID_BIAS_PX, r.bias_px
     assert r.sigma_px <= 2 * GRID_SIGMA_PX, r.sigma_px
+
+
+def test_limbgrid_command_writes_its_table(tmp_path):
+    """The command end to end on two small cells; a bad option exits with status 2."""
+    env = {**os.environ, "REGOLITH_BIN": str(regolith_bin())}
+    cmd = [sys.executable, "-m", "validation", "limbgrid", "--laws", "lommel-seeliger", "--bits", "16",
+           "--radii", "20", "--phases", "0", "60", "--out", str(tmp_path / "grid"), "-q"]
+    done = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=ROOT)
+    assert done.returncode == 0, done.stderr
+    table = pd.read_csv(tmp_path / "grid" / "limbgrid.csv")
+    assert list(table["phase_deg"]) == [0, 60] and (table["matched"] > 30).all()
+    assert "| lommel-seeliger | 16 |" in (tmp_path / "grid" / "limbgrid.md").read_text()
+    bad = subprocess.run(cmd[:4] + ["--radii", "-1"], capture_output=True, text=True, env=env, cwd=ROOT)
+    assert bad.returncode == 2 and "expected radii" in bad.stderr
