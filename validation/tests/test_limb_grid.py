@@ -1,8 +1,9 @@
-"""The lit-limb bias grid (python3 -m validation limbgrid) on a subset of its cells: the worst
-ones of the full grid (zero phase on a large disk at 8 bits, for each law; the thin crescent of
-a small disk at 120 deg) and a spread of the others (full disk at 16 bits, windows at 12 bits).
-The issue's own case is here too: a Lambert sphere of 183 px at zero phase, 8-bit auto
-exposure (the step-model edge was 0.28 px out).
+"""The lit-limb bias grid (python3 -m validation limbgrid; docs/limb-grid.md) on a subset of its
+cells: the worst |bias| and the worst sigma of the full grid for each law (all on the 20 px
+disk), zero phase on the 400 px disk at 8 bits for each law (where the issue found the limb
+0.28 px out), a 400 px disk at 90 deg (three windows along its lit limb, 12 bits), the full
+100 px disk at 60 deg (16 bits), the thin crescent of the 20 px disk at 120 deg, and the issue's
+own case: a Lambert sphere of 183 px at zero phase, 8-bit auto exposure.
 
 Each cell renders a sphere 20 radii away (validation/limbgrid.py) and pools the signed errors
 of the extracted lit-limb points against limbs/NNNNNN.csv. The bounds are twice the README's
@@ -18,13 +19,15 @@ import pytest
 from conftest import ROOT, regolith_bin
 from validation import limbgrid
 
-# README "Validation": over the full grid, |bias| and sigma per cell are under these (px).
+# README "Validation": over the full grid (225 cells), |bias| and sigma per cell are under these
+# (px; measured 0.0082 and 0.0163).
 GRID_BIAS_PX = 0.01
 GRID_SIGMA_PX = 0.02
 
-CELLS = [(law, 8, 400, 0) for law in limbgrid.LAWS] + [(law, 8, 20, 120) for law in limbgrid.LAWS] \
-    + [(law, 16, 100, 60) for law in limbgrid.LAWS] + [(law, 12, 400, 90) for law in limbgrid.LAWS] \
-    + [("lambert", 8, 183, 0)]
+WORST = [("lambert", 8, 20, 30), ("lambert", 8, 20, 90), ("lommel-seeliger", 16, 20, 30),
+         ("lommel-seeliger", 12, 20, 0), ("hapke", 12, 20, 0), ("hapke", 16, 20, 30)]
+CELLS = WORST + [(law, 8, 400, 0) for law in limbgrid.LAWS] + [(law, 12, 400, 90) for law in limbgrid.LAWS] \
+    + [(law, 16, 100, 60) for law in limbgrid.LAWS] + [("lommel-seeliger", 8, 20, 120), ("lambert", 8, 183, 0)]
 
 
 @pytest.mark.parametrize("law,bits,radius,phase", CELLS)
