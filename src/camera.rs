@@ -168,6 +168,9 @@ pub struct CameraConfig {
     pub fov_deg: f64,
     pub focal_length_mm: f64,
     pub pixel_pitch_um: f64,
+    /// K's focal lengths (fx, fy), px, used instead of `fov_deg` or the focal length over the
+    /// pitch: a product's own optics (non-square pixels included), as `regolith import` writes.
+    pub focal_px: Option<[f64; 2]>,
     /// Principal point (cx, cy), px; absent: ((W-1)/2, (H-1)/2).
     pub principal_point: Option<[f64; 2]>,
     /// With a distorting lens, render the truth maps and limbs through a pinhole instead (the
@@ -185,6 +188,7 @@ impl Default for CameraConfig {
             fov_deg: 39.6,
             focal_length_mm: 0.0,
             pixel_pitch_um: 0.0,
+            focal_px: None,
             principal_point: None,
             undistorted_truth: false,
         }
@@ -195,7 +199,9 @@ impl CameraConfig {
     /// The intrinsics of this camera behind a lens with OpenCV `distortion` (k1, k2, p1, p2, k3):
     /// from the focal length and pixel pitch when both are set, else from the field of view.
     pub fn intrinsics(&self, distortion: [f64; 5]) -> Intrinsics {
-        let mut k = if self.focal_length_mm > 0.0 && self.pixel_pitch_um > 0.0 {
+        let mut k = if let Some([fx, fy]) = self.focal_px {
+            Intrinsics { fx, fy, ..Intrinsics::from_focal(self.width, self.height, 1.0, 1000.0) }
+        } else if self.focal_length_mm > 0.0 && self.pixel_pitch_um > 0.0 {
             Intrinsics::from_focal(self.width, self.height, self.focal_length_mm, self.pixel_pitch_um)
         } else {
             Intrinsics::from_fov(self.width, self.height, self.fov_deg)

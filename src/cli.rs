@@ -33,6 +33,9 @@ pub enum Command {
     Trajectory(TrajectoryArgs),
     /// Print performance figures (what ran: scene, resolution, samples, threads).
     Bench(crate::bench::BenchArgs),
+    /// Mission products (FITS, PDS3, SUMFILE, PNG with FITS text) to trajectory rows and a
+    /// scenario fragment that renders the same view.
+    Import(crate::mission::import::ImportArgs),
 }
 
 /// Options that override scenario keys (shared by the subcommands that read a scenario).
@@ -294,6 +297,7 @@ pub fn run(cli: Cli) -> Result<()> {
         }
         Command::Trajectory(args) => write_trajectory(&args),
         Command::Bench(args) => crate::bench::run(&args),
+        Command::Import(args) => args.run(),
     }
 }
 

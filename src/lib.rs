@@ -10,14 +10,15 @@
 //!
 //! error -> hash -> geometry -> trajectory -> accel -> body -> camera -> light -> photometry ->
 //! scene -> render -> optics -> detector -> sensor -> scenario -> imaging -> exposure -> output
-//! -> sequence -> bench -> cli
+//! -> mission -> sequence -> bench -> cli
 //!
 //! Two places differ from the pipeline: `accel` sits below `body`, because placing boulders
 //! casts rays at the surface's tree (the tree knows nothing of bodies); and `scenario` sits
 //! above the stages it configures, composing their own config types (`ModelConfig`,
 //! `CameraConfig`, `SunConfig`, `OpticsConfig`, ...), and below those that take a whole
 //! scenario (`imaging`, `exposure`, `output`). Stages get their inputs from the one that
-//! drives them as arguments; none reaches back up.
+//! drives them as arguments; none reaches back up. `mission` (real products in: `regolith
+//! import`, `trajectory spice`) writes trajectories and images through `output`.
 //! (`mod` lines below are in rustfmt's alphabetical order.)
 
 pub mod accel;
@@ -32,6 +33,7 @@ pub mod geometry;
 pub mod hash;
 pub mod imaging;
 pub mod light;
+pub mod mission;
 pub mod optics;
 pub mod output;
 pub mod photometry;

@@ -27,6 +27,7 @@ const LAYERS: &[&str] = &[
     "imaging",
     "exposure",
     "output",
+    "mission",
     "sequence",
     "bench",
     "cli",

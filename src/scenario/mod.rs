@@ -293,7 +293,13 @@ impl Resolved {
         check((1..=16384).contains(&c.width), "camera.width", format!("expected 1 to 16384 px, got {}", c.width))?;
         check((1..=16384).contains(&c.height), "camera.height", format!("expected 1 to 16384 px, got {}", c.height))?;
         let optics = c.focal_length_mm > 0.0 || c.pixel_pitch_um > 0.0;
-        if optics {
+        if let Some(f) = c.focal_px {
+            check(
+                f.iter().all(|v| *v > 0.0 && v.is_finite()),
+                "camera.focal_px",
+                format!("expected (fx, fy) > 0 px, got {f:?}"),
+            )?;
+        } else if optics {
             check(
                 c.focal_length_mm > 0.0 && c.focal_length_mm.is_finite(),
                 "camera.focal_length_mm",

@@ -1,0 +1,567 @@
+//! `regolith import FILE... -o CSV`: mission products to trajectory rows and a scenario
+//! fragment.
+//!
+//! Each product becomes an [`Observation`] (one file per format beside this one); a label and
+//! its data file, or a SUMFILE and the image it describes, are merged into one. The body
+//! attitude comes from the product's sub-spacecraft point and the pole of a rotation preset,
+//! or from the preset's full rotation model (J2000 products), or is the product's own
+//! (SUMFILEs are written in the body frame). Rows are written in the body frame (W = body,
+//! the contract's default) or, with `--frame j2000`, in J2000 with `q_body` per row.
+//!
+//! Outputs, all computed before any is written (a bad input writes nothing):
+//! - `CSV`: the rows, with `x_source` and `x_attitude` columns;
+//! - `CSV` with `.toml`: camera (size, K, distortion), sensor and photometric presets and the
+//!   trajectory file: `regolith render CSV.toml --model M` renders the same view;
+//! - `CSV` with `.import.json`: sources, attitude used, the redundant checks;
+//! - `--image-out DIR`: each real frame in display order, as the render lays it out:
+//!   `DIR/NNNNNN.png` (16-bit, linear: value = offset + scale * DN16, in `DIR/real.csv`) and
+//!   `DIR/NNNNNN.exr` (float32 `Y`, the product's physical values, NaN where it has none).
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use glam::{DMat3, DQuat, DVec3};
+
+use super::observation::{Camera, Check, Frame, Observation, RealImage, angle_deg};
+use super::rotation::{self, RotationModel};
+use crate::error::{Error, Result};
+use crate::geometry::frames::AU_KM;
+use crate::hash::sha256_hex;
+use crate::output::frame_writer::write_atomic;
+use crate::trajectory::{TimeTag, Trajectory, TrajectoryRow, csv as traj_csv};
+
+/// Which frame the rows are written in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RowFrame {
+    /// W = the body-fixed frame (no q_body columns).
+    Body,
+    /// W = J2000, q_body per row (stars can then be drawn).
+    J2000,
+}
+
+/// Where the body attitude of a J2000 product comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum AttitudeChoice {
+    /// The sub-spacecraft point where the product has one, else the rotation model.
+    Auto,
+    /// The rotation model: pole and W(t).
+    Model,
+    /// The product's sub-spacecraft point with the model's pole (W fitted per image).
+    Ssp,
+}
+
+#[derive(Debug, Clone)]
+pub struct ImportOptions {
+    pub files: Vec<PathBuf>,
+    pub out: PathBuf,
+    pub frame: RowFrame,
+    pub attitude: AttitudeChoice,
+    /// A rotation preset name instead of the one the target's name picks.
+    pub rotation: Option<String>,
+    pub image_out: Option<PathBuf>,
+    /// Bin the camera and the exported image n x n (1: as is).
+    pub bin: u32,
+    pub quiet: bool,
+}
+
+/// How a frame's body attitude was found.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Attitude {
+    /// The product is written in the body frame (SUMFILE).
+    Product,
+    /// The preset's rotation model at the frame's time.
+    Model { preset: String, w_deg: f64 },
+    /// The preset's pole and the product's sub-spacecraft longitude.
+    SubSpacecraft { preset: String, w_deg: f64 },
+}
+
+impl Attitude {
+    pub fn label(&self) -> String {
+        match self {
+            Attitude::Product => "product".into(),
+            Attitude::Model { preset, .. } => format!("model:{preset}"),
+            Attitude::SubSpacecraft { preset, .. } => format!("ssp:{preset}"),
+        }
+    }
+}
+
+/// One imported frame: the row and what it was made from.
+#[derive(Debug, Clone)]
+pub struct ImportedFrame {
+    pub obs: Observation,
+    pub attitude: Attitude,
+    /// body_from_j2000 where known.
+    pub body_from_j2000: Option<DMat3>,
+    pub row: TrajectoryRow,
+    pub camera: Camera,
+}
+
+/// Reads one product file into an observation (format by content, then extension).
+pub fn read_product(path: &Path) -> Result<Observation> {
+    let bytes = std::fs::read(path).map_err(|e| Error::read(path, e))?;
+    let src = path.display().to_string();
+    let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+    if bytes.starts_with(b"SIMPLE  =") {
+        let header = super::fits::Header::parse(&bytes, 0, &src)?;
+        if super::navcam::is_navcam(&header) {
+            return super::navcam::read(&header, &bytes);
+        }
+        return Err(Error::input_at(
+            &src,
+            "keyword INSTRUME",
+            "a FITS file without a geometry this importer knows (Rosetta NavCam); for NEAR MSI give its PDS3 label (.lbl)",
+        ));
+    }
+    Err(Error::input(
+        &src,
+        format!("not a product this importer reads (FITS, PDS3 label, SUMFILE, PNG with FITS text); extension `{ext}`"),
+    ))
+}
+
+/// Imports every file and builds the rows; nothing is written.
+pub fn build(opts: &ImportOptions) -> Result<Vec<ImportedFrame>> {
+    if opts.files.is_empty() {
+        return Err(Error::input("regolith import", "expected at least one product file"));
+    }
+    if opts.bin == 0 {
+        return Err(Error::input("--bin", "expected a bin size of at least 1"));
+    }
+    let mut observations = Vec::new();
+    for f in &opts.files {
+        observations.push(read_product(f)?);
+    }
+    let observations = merge_companions(observations);
+    let mut frames = Vec::new();
+    for obs in observations {
+        frames.push(to_frame(obs, opts)?);
+    }
+    frames.sort_by(|a, b| a.obs.et_s.partial_cmp(&b.obs.et_s).unwrap_or(std::cmp::Ordering::Equal));
+    for (i, f) in frames.iter_mut().enumerate() {
+        f.row.frame = i as u64;
+    }
+    Ok(frames)
+}
+
+/// Observations of one image from two files (a SUMFILE and the image's own header) become one:
+/// the body-frame geometry of the one, time, exposure and pixels of the other.
+fn merge_companions(obs: Vec<Observation>) -> Vec<Observation> {
+    let mut out: Vec<Observation> = Vec::new();
+    for o in obs {
+        let partner = out.iter().position(|p| {
+            p.instrument == o.instrument
+                && p.frame != o.frame
+                && matches!((p.et_s, o.et_s), (Some(a), Some(b)) if (a - b).abs() < 1.0)
+        });
+        match partner {
+            Some(i) => {
+                let p = out.remove(i);
+                out.push(super::merge(p, o));
+            }
+            None => out.push(o),
+        }
+    }
+    out
+}
+
+fn need<T: Copy>(v: Option<T>, o: &Observation, what: &str) -> Result<T> {
+    v.ok_or_else(|| Error::input(o.sources.join(" + "), format!("has no {what}")))
+}
+
+/// The model for an observation: `--rotation`, else by target name.
+fn rotation_for(o: &Observation, opts: &ImportOptions) -> Result<RotationModel> {
+    if let Some(name) = &opts.rotation {
+        return RotationModel::preset(name).ok_or_else(|| {
+            Error::input("--rotation", format!("unknown preset `{name}`; expected one of: {}", rotation::PRESETS.join(", ")))
+        });
+    }
+    let target = o.target.clone().unwrap_or_default();
+    RotationModel::for_target(&target).ok_or_else(|| {
+        Error::input(
+            o.sources.join(" + "),
+            format!(
+                "no rotation preset for target `{target}`; give --rotation {}",
+                rotation::PRESETS.join("|")
+            ),
+        )
+    })
+}
+
+fn to_frame(mut obs: Observation, opts: &ImportOptions) -> Result<ImportedFrame> {
+    let sc_target = need(obs.sc_to_target_km, &obs, "spacecraft-to-target vector")?;
+    let sc_sun = need(obs.sc_to_sun_km, &obs, "Sun position")?;
+    let cam_from_frame = need(obs.cam_from_frame, &obs, "camera attitude")?;
+    let camera = need(obs.camera, &obs, "camera model")?;
+    let (attitude, body_from_j2000) = match obs.frame {
+        Frame::Body => {
+            let b = if opts.frame == RowFrame::J2000 || opts.rotation.is_some() {
+                let m = rotation_for(&obs, opts)?;
+                Some(m.body_from_j2000(need(obs.et_s, &obs, "time")?))
+            } else {
+                None
+            };
+            (Attitude::Product, b)
+        }
+        Frame::J2000 => {
+            let model = rotation_for(&obs, opts)?;
+            let use_ssp = match opts.attitude {
+                AttitudeChoice::Auto => obs.ssp_deg.is_some(),
+                AttitudeChoice::Ssp => true,
+                AttitudeChoice::Model => false,
+            };
+            if use_ssp {
+                let (lat, lon) = obs.ssp_deg.ok_or_else(|| {
+                    Error::input(obs.sources.join(" + "), "has no sub-spacecraft point for --attitude ssp")
+                })?;
+                let (w, lat_implied) =
+                    rotation::w_from_subspacecraft(model.pole_ra_deg, model.pole_dec_deg, -sc_target, lon);
+                obs.checks.push(Check::new(
+                    &format!("sub-spacecraft latitude from the {} pole", model.name),
+                    lat,
+                    lat_implied,
+                    "deg",
+                    1.0,
+                    "checks the preset's pole against the product's attitude (the mission's own kernels)",
+                ));
+                let b = rotation::iau_body_from_j2000(model.pole_ra_deg, model.pole_dec_deg, w);
+                (Attitude::SubSpacecraft { preset: model.name.clone(), w_deg: w }, Some(b))
+            } else {
+                let et = need(obs.et_s, &obs, "time (for the rotation model)")?;
+                let b = model.body_from_j2000(et);
+                if let Some((lat, lon)) = obs.ssp_deg {
+                    let (clat, clon) = rotation::lat_lon_deg(b * -sc_target);
+                    let note = "the rotation model's prediction against the product's own sub-spacecraft point";
+                    obs.checks.push(Check::new("sub-spacecraft latitude (model)", lat, clat, "deg", 1.0, note));
+                    obs.checks.push(Check::new("sub-spacecraft longitude (model)", lon, clon, "deg", 1.0, note));
+                }
+                (Attitude::Model { preset: model.name.clone(), w_deg: model.w_deg(et) }, Some(b))
+            }
+        }
+    };
+    let (cam_w, sun_w, cam_from_w, body_from_w) = match (obs.frame, opts.frame) {
+        (Frame::J2000, RowFrame::J2000) => {
+            (-sc_target, sc_sun - sc_target, cam_from_frame, body_from_j2000)
+        }
+        (Frame::J2000, RowFrame::Body) => {
+            let b = body_from_j2000.expect("J2000 products always get an attitude");
+            (b * -sc_target, b * (sc_sun - sc_target), cam_from_frame * b.transpose(), None)
+        }
+        (Frame::Body, RowFrame::Body) => (-sc_target, sc_sun - sc_target, cam_from_frame, None),
+        (Frame::Body, RowFrame::J2000) => {
+            let b = body_from_j2000.expect("set above for --frame j2000");
+            let j = b.transpose();
+            (j * -sc_target, j * (sc_sun - sc_target), cam_from_frame * b, Some(b))
+        }
+    };
+    let camera = if opts.bin > 1 { camera.binned(opts.bin) } else { camera };
+    let time = match (&obs.time_utc, obs.et_s) {
+        (Some(t), Some(_)) => Some(TimeTag::from_iso(t).map_err(|m| Error::input(obs.sources.join(" + "), m))?),
+        (None, Some(et)) => Some(TimeTag::Et(et)),
+        _ => None,
+    };
+    let quat = |m: DMat3| DQuat::from_mat3(&m).normalize();
+    let row = TrajectoryRow {
+        frame: 0,
+        line: 0,
+        time,
+        cam_w_km: cam_w,
+        sun_w_km: sun_w,
+        cam_from_w: Some(quat(cam_from_w)),
+        body_from_w: body_from_w.map(quat),
+        exposure_s: obs.exposure_s,
+        extras: vec![
+            obs.sources.iter().map(|s| file_name(s)).collect::<Vec<_>>().join("+"),
+            attitude.label(),
+        ],
+    };
+    Ok(ImportedFrame { obs, attitude, body_from_j2000, row, camera })
+}
+
+fn file_name(s: &str) -> String {
+    Path::new(s).file_name().map_or_else(|| s.to_string(), |n| n.to_string_lossy().into_owned())
+}
+
+/// Phase angle at the body centre, deg (Sun - body - camera).
+pub fn phase_deg(f: &ImportedFrame) -> f64 {
+    angle_deg(f.row.sun_w_km, f.row.cam_w_km)
+}
+
+/// Runs the import: builds everything, then writes the CSV, the fragment, the JSON record and
+/// the images. Prints the checks unless quiet.
+pub fn run(opts: &ImportOptions) -> Result<Vec<ImportedFrame>> {
+    let frames = build(opts)?;
+    let cameras: Vec<Camera> = frames.iter().map(|f| f.camera).collect();
+    if cameras.windows(2).any(|w| w[0] != w[1]) {
+        return Err(Error::input(
+            "regolith import",
+            "the products have different cameras (size or K): import each instrument into its own CSV",
+        ));
+    }
+    let traj = Trajectory {
+        source: "regolith import".into(),
+        rows: frames.iter().map(|f| f.row.clone()).collect(),
+        extra_columns: vec!["x_source".into(), "x_attitude".into()],
+    };
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let mut csv = format!("# written by regolith {}: regolith {}\n", env!("CARGO_PKG_VERSION"), args.join(" ")).into_bytes();
+    csv.extend(comment_lines(&frames, opts));
+    traj_csv::write_csv(&traj, &mut csv).map_err(|e| Error::other(e.to_string()))?;
+    let toml_path = opts.out.with_extension("toml");
+    let json_path = opts.out.with_extension("import.json");
+    let fragment = fragment(&frames, opts);
+    let mut images = Vec::new();
+    if let Some(dir) = &opts.image_out {
+        for f in &frames {
+            if let Some(img) = &f.obs.image {
+                let img = if opts.bin > 1 { img.binned(opts.bin as usize) } else { img.clone() };
+                images.push((f.row.frame, img));
+            }
+        }
+        if images.is_empty() {
+            return Err(Error::input("--image-out", "none of the products carries pixels"));
+        }
+        let _ = dir;
+    }
+    let record = record_json(&frames, opts);
+
+    write_atomic(&opts.out, &csv)?;
+    write_atomic(&toml_path, fragment.as_bytes())?;
+    write_atomic(&json_path, &record)?;
+    if let Some(dir) = &opts.image_out {
+        std::fs::create_dir_all(dir).map_err(|e| Error::write(dir, e))?;
+        let mut table = String::from("frame,png,exr,unit,png_offset,png_scale,source\n");
+        for (frame, img) in &images {
+            let (png, offset, scale) = png16(img)?;
+            let exr = crate::output::encode::exr_y(
+                &img.data.iter().map(|&v| v as f32).collect::<Vec<_>>(),
+                img.width as u32,
+                img.height as u32,
+            )?;
+            let name = format!("{frame:06}");
+            write_atomic(&dir.join(format!("{name}.png")), &png)?;
+            write_atomic(&dir.join(format!("{name}.exr")), &exr)?;
+            let source = &frames[*frame as usize].row.extras[0];
+            table.push_str(&format!("{frame},{name}.png,{name}.exr,{},{offset:e},{scale:e},{source}\n", img.unit));
+        }
+        write_atomic(&dir.join("real.csv"), table.as_bytes())?;
+    }
+    if !opts.quiet {
+        print_report(&frames, opts);
+    }
+    Ok(frames)
+}
+
+/// A 16-bit PNG of the image, linear between its finite minimum and maximum; NaN is 0.
+fn png16(img: &RealImage) -> Result<(Vec<u8>, f64, f64)> {
+    let finite = img.data.iter().copied().filter(|v| v.is_finite());
+    let (lo, hi) = finite.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+    let (lo, hi) = if lo.is_finite() { (lo, hi.max(lo + f64::MIN_POSITIVE)) } else { (0.0, 1.0) };
+    let scale = (hi - lo) / 65535.0;
+    let dn: Vec<u16> =
+        img.data.iter().map(|&v| if v.is_finite() { ((v - lo) / scale).round().clamp(0.0, 65535.0) as u16 } else { 0 }).collect();
+    let png = crate::output::encode::png_grey(&dn, img.width as u32, img.height as u32, 16)?;
+    Ok((png, lo, scale))
+}
+
+fn comment_lines(frames: &[ImportedFrame], opts: &ImportOptions) -> Vec<u8> {
+    let mut s = String::new();
+    match opts.frame {
+        RowFrame::Body => s.push_str("# W = the body-fixed frame of the target (no q_body columns)\n"),
+        RowFrame::J2000 => s.push_str("# W = J2000 (EME2000); q_body = body_from_j2000\n"),
+    }
+    for f in frames {
+        s.push_str(&format!("# frame {}: {} ({}), attitude {}\n", f.row.frame, f.row.extras[0], f.obs.instrument.name(), describe(&f.attitude)));
+    }
+    s.into_bytes()
+}
+
+fn describe(a: &Attitude) -> String {
+    match a {
+        Attitude::Product => "from the product (body-frame geometry)".into(),
+        Attitude::Model { preset, w_deg } => format!("rotation model `{preset}`, W = {w_deg:.4} deg"),
+        Attitude::SubSpacecraft { preset, w_deg } => {
+            format!("pole of `{preset}` + the product's sub-spacecraft longitude, W = {w_deg:.4} deg")
+        }
+    }
+}
+
+/// The scenario fragment: `regolith render CSV.toml --model M` renders the frames' view.
+fn fragment(frames: &[ImportedFrame], opts: &ImportOptions) -> String {
+    let f = &frames[0];
+    let c = f.camera;
+    let csv_name = file_name(&opts.out.display().to_string());
+    let mut s = String::new();
+    s.push_str(&format!("# Scenario fragment written by regolith import (regolith {}) beside {csv_name}.\n", env!("CARGO_PKG_VERSION")));
+    s.push_str("# Sources:\n");
+    for fr in frames {
+        s.push_str(&format!("#   frame {}: {} -- attitude {}\n", fr.row.frame, fr.obs.sources.join(" + "), describe(&fr.attitude)));
+    }
+    s.push_str("# Render it with the shape model:  regolith render THIS.toml --model MODEL.ply --out DIR\n");
+    s.push_str("# The camera is the product's own: size and K in display order (row 0 at the top).\n");
+    let target = f.obs.target.clone().unwrap_or_default();
+    s.push_str(&format!("name = \"import {}\"\n\n", target.replace('"', "'")));
+    s.push_str(&format!("[trajectory]\nfile = \"{csv_name}\"\n\n"));
+    s.push_str(&format!(
+        "[camera]\nwidth = {}\nheight = {}\nfocal_px = [{:?}, {:?}]\nprincipal_point = [{:?}, {:?}]\n\n",
+        c.width, c.height, c.fx, c.fy, c.cx, c.cy
+    ));
+    s.push_str(&format!("[optics]\ndistortion = [{}]\n", c.distortion.map(|v| format!("{v:?}")).join(", ")));
+    if let Some(p) = f.obs.instrument.sensor_preset() {
+        s.push_str(&format!("\n[sensor]\npreset = \"{p}\"\n"));
+    }
+    if let Some(m) = RotationModel::for_target(&target)
+        && crate::photometry::PhotometryConfig::PRESETS.contains(&m.name.as_str())
+    {
+        s.push_str(&format!("\n[photometry]\npreset = \"{}\"\n", m.name));
+    }
+    if opts.frame == RowFrame::J2000 {
+        s.push_str("\n# W is J2000: the star field can be drawn.\n[stars]\nenabled = true\n");
+    }
+    s
+}
+
+fn record_json(frames: &[ImportedFrame], opts: &ImportOptions) -> Vec<u8> {
+    let mut sources = BTreeMap::new();
+    for f in &frames[..] {
+        for s in &f.obs.sources {
+            if let Ok(b) = std::fs::read(s) {
+                sources.insert(s.clone(), sha256_hex(&b));
+            }
+        }
+    }
+    let frames_json: Vec<serde_json::Value> = frames
+        .iter()
+        .map(|f| {
+            let (w_deg, preset) = match &f.attitude {
+                Attitude::Product => (None, None),
+                Attitude::Model { preset, w_deg } | Attitude::SubSpacecraft { preset, w_deg } => {
+                    (Some(*w_deg), Some(preset.clone()))
+                }
+            };
+            serde_json::json!({
+                "frame": f.row.frame,
+                "sources": f.obs.sources,
+                "instrument": f.obs.instrument.name(),
+                "target": f.obs.target,
+                "time": f.obs.time_utc,
+                "et": f.obs.et_s,
+                "exposure_s": f.obs.exposure_s,
+                "attitude": f.attitude.label(),
+                "rotation_preset": preset,
+                "w_deg": w_deg,
+                "body_from_j2000_wxyz": f.body_from_j2000.map(|b| crate::geometry::frames::quat_to_wxyz(DQuat::from_mat3(&b).normalize())),
+                "range_km": f.row.cam_w_km.length(),
+                "phase_deg": phase_deg(f),
+                "camera": {"width": f.camera.width, "height": f.camera.height, "fx": f.camera.fx, "fy": f.camera.fy,
+                           "cx": f.camera.cx, "cy": f.camera.cy, "distortion": f.camera.distortion},
+                "checks": f.obs.checks.iter().map(|c| serde_json::json!({
+                    "name": c.name, "stated": c.stated, "computed": c.computed, "difference": c.difference(),
+                    "unit": c.unit, "tolerance": c.tolerance, "passes": c.passes(), "note": c.note,
+                })).collect::<Vec<_>>(),
+                "notes": f.obs.notes,
+            })
+        })
+        .collect();
+    let v = serde_json::json!({
+        "software": format!("regolith {}", env!("CARGO_PKG_VERSION")),
+        "rows_frame": match opts.frame { RowFrame::Body => "body", RowFrame::J2000 => "J2000" },
+        "bin": opts.bin,
+        "sources_sha256": sources,
+        "frames": frames_json,
+    });
+    let mut out = serde_json::to_vec_pretty(&v).expect("JSON of plain values");
+    out.push(b'\n');
+    out
+}
+
+fn print_report(frames: &[ImportedFrame], opts: &ImportOptions) {
+    for f in frames {
+        println!(
+            "frame {}: {} ({}), {}, range {:.3} km, phase {:.3} deg, attitude {}",
+            f.row.frame,
+            f.row.extras[0],
+            f.obs.instrument.name(),
+            f.obs.time_utc.as_deref().unwrap_or("no time"),
+            f.row.cam_w_km.length(),
+            phase_deg(f),
+            describe(&f.attitude)
+        );
+        for c in &f.obs.checks {
+            println!(
+                "  check {:<48} stated {:>14.6} computed {:>14.6} diff {:>+11.6} {} {}",
+                c.name,
+                c.stated,
+                c.computed,
+                c.difference(),
+                c.unit,
+                if c.passes() { "ok".to_string() } else { format!("OUTSIDE {} {}", c.tolerance, c.unit) }
+            );
+        }
+    }
+    println!(
+        "wrote {} row(s) to {} and {}{}",
+        frames.len(),
+        opts.out.display(),
+        opts.out.with_extension("toml").display(),
+        opts.image_out.as_ref().map_or(String::new(), |d| format!(", real frames in {}", d.display()))
+    );
+}
+
+/// Sun distance used when a product gives only the Sun's direction, km.
+pub const DEFAULT_SUN_KM: f64 = AU_KM;
+
+#[allow(dead_code)]
+fn unit(v: DVec3) -> DVec3 {
+    v.normalize()
+}
+
+/// `regolith import` on the command line.
+#[derive(clap::Args, Debug)]
+pub struct ImportArgs {
+    /// Mission products: FITS (Rosetta NavCam), PDS3 labels (attached or detached), Gaskell
+    /// SUMFILEs, PNGs with FITS text chunks (OSIRIS-REx MapCam).
+    #[arg(required = true)]
+    pub files: Vec<PathBuf>,
+    /// Trajectory CSV to write; the scenario fragment goes beside it (same name, .toml).
+    #[arg(long, short)]
+    pub out: PathBuf,
+    /// Frame of the rows: body (W = body-fixed, the default) or j2000 (with q_body per row).
+    #[arg(long, value_parser = ["body", "j2000"], default_value = "body")]
+    pub frame: String,
+    /// Body attitude of J2000 products: auto (sub-spacecraft point if the product has one,
+    /// else the rotation model), model, or ssp.
+    #[arg(long, value_parser = ["auto", "model", "ssp"], default_value = "auto")]
+    pub attitude: String,
+    /// Rotation preset instead of the one the target name picks (67p, eros, bennu, ryugu, itokawa).
+    #[arg(long)]
+    pub rotation: Option<String>,
+    /// Write each real frame here in the render's orientation (NNNNNN.png 16-bit, NNNNNN.exr
+    /// float, real.csv).
+    #[arg(long = "image-out")]
+    pub image_out: Option<PathBuf>,
+    /// Bin camera and exported frames n x n (quick looks, small tests).
+    #[arg(long, default_value_t = 1)]
+    pub bin: u32,
+    /// Print nothing but errors.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+impl ImportArgs {
+    pub fn run(&self) -> Result<()> {
+        let opts = ImportOptions {
+            files: self.files.clone(),
+            out: self.out.clone(),
+            frame: if self.frame == "j2000" { RowFrame::J2000 } else { RowFrame::Body },
+            attitude: match self.attitude.as_str() {
+                "model" => AttitudeChoice::Model,
+                "ssp" => AttitudeChoice::Ssp,
+                _ => AttitudeChoice::Auto,
+            },
+            rotation: self.rotation.clone(),
+            image_out: self.image_out.clone(),
+            bin: self.bin,
+            quiet: self.quiet,
+        };
+        run(&opts).map(|_| ())
+    }
+}

@@ -1,0 +1,77 @@
+//! Rosetta NavCam FITS products (`ROS_CAM1_*`, ESA PSA): the geometry is in the primary
+//! header, computed by ESA from the SPICE kernels it lists (`SP_KERN0..8`).
+//!
+//! - `IMG-TIME`: mid-exposure UTC (`DATE-OBS` + `EXPTIME` / 2); `EXPTIME` s.
+//! - `SC-COM_X/Y/Z`: spacecraft to comet centre, `SC-SUN_X/Y/Z`: spacecraft to Sun, J2000, km.
+//! - WCS `CRVAL1/2`, `CRPIX1/2`, `CD1_1..CD2_2`: the camera attitude and scale
+//!   ([`camera_from_wcs`]); det CD < 0, so the rows run bottom-up (FITS's convention).
+//! - `SSP_LAT/LON`: sub-spacecraft point on 67P, deg (Cheops frame).
+//! - Redundant: `TARGDIST` (= |SC-COM|), `SUNANGLE` (Sun to boresight, deg).
+
+use glam::DVec3;
+
+use super::fits::{FitsImage, Header};
+use super::observation::{Check, Frame, Instrument, Observation, RealImage, angle_deg, camera_from_wcs};
+use crate::error::{Error, Result};
+
+/// Whether a FITS header is a NavCam product's.
+pub fn is_navcam(h: &Header) -> bool {
+    h.opt_text("INSTRUME").is_some_and(|i| i.to_ascii_uppercase().starts_with("ROSETTA-NAVCAM"))
+}
+
+fn vec3(h: &Header, prefix: &str) -> Result<DVec3> {
+    Ok(DVec3::new(h.f64(&format!("{prefix}X"))?, h.f64(&format!("{prefix}Y"))?, h.f64(&format!("{prefix}Z"))?))
+}
+
+/// The observation of a NavCam FITS file (header and pixels).
+pub fn read(h: &Header, bytes: &[u8]) -> Result<Observation> {
+    let src = h.source.clone();
+    let mut o = Observation::new(&src, Instrument::RosettaNavcam, Frame::J2000);
+    o.target = h.opt_text("OBJECT");
+    let time = h.text("IMG-TIME")?;
+    o.et_s = Some(
+        crate::trajectory::parse_iso_utc(&time)
+            .map_err(|m| Error::input_at(&src, "keyword IMG-TIME", m))?,
+    );
+    o.time_utc = Some(time);
+    o.exposure_s = Some(h.f64("EXPTIME")?);
+    let sc_com = vec3(h, "SC-COM_")?;
+    let sc_sun = vec3(h, "SC-SUN_")?;
+    o.sc_to_target_km = Some(sc_com);
+    o.sc_to_sun_km = Some(sc_sun);
+    let (w, hgt) = (h.int("NAXIS1")?, h.int("NAXIS2")?);
+    if w <= 0 || hgt <= 0 {
+        return Err(Error::input_at(&src, "keyword NAXIS1", format!("expected an image size, got {w} x {hgt}")));
+    }
+    for (k, want) in [("CTYPE1", "RA---TAN"), ("CTYPE2", "DEC--TAN")] {
+        let t = h.text(k)?;
+        if t != want {
+            return Err(Error::input_at(&src, format!("keyword {k}"), format!("expected '{want}', got '{t}'")));
+        }
+    }
+    let cd = [[h.f64("CD1_1")?, h.f64("CD1_2")?], [h.f64("CD2_1")?, h.f64("CD2_2")?]];
+    let (cam_from_j2000, camera, skew) = camera_from_wcs(
+        &src,
+        [h.f64("CRVAL1")?, h.f64("CRVAL2")?],
+        [h.f64("CRPIX1")?, h.f64("CRPIX2")?],
+        cd,
+        [w as u32, hgt as u32],
+    )?;
+    o.cam_from_frame = Some(cam_from_j2000);
+    o.camera = Some(camera);
+    o.ssp_deg = Some((h.f64("SSP_LAT")?, h.f64("SSP_LON")?));
+
+    // The product's own redundant values. TARGDIST is written to 1 m and each SC-COM
+    // component to 1 m, so they agree to about 1 m.
+    o.checks.push(Check::new("|SC-COM| = TARGDIST", h.f64("TARGDIST")?, sc_com.length(), "km", 0.0015, "both written to 1 m"));
+    let boresight = cam_from_j2000.row(2);
+    o.checks.push(Check::new("Sun to boresight = SUNANGLE", h.f64("SUNANGLE")?, angle_deg(sc_sun, boresight), "deg", 0.01, ""));
+    o.checks.push(Check::new("WCS skew (CD columns from perpendicular)", 0.0, skew, "deg", 0.01, ""));
+
+    let img = FitsImage::read(h, bytes)?;
+    o.image = Some(RealImage { width: img.width, height: img.height, data: img.rows_top_down(), unit: "DN".into() });
+    o.notes.push(
+        "NavCam: camera from the FITS WCS, rows bottom-up (det CD < 0); positions SC-COM, SC-SUN (J2000, km)".into(),
+    );
+    Ok(o)
+}
