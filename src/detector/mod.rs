@@ -94,7 +94,8 @@ pub struct DetectorConfig {
     /// `"ideal"` (default: linear full-scale-radiance mapping, no noise) | `"ccd"` | `"cmos"`
     /// (as `ccd` without blooming).
     pub model: String,
-    /// `""` (none, default) | `"rosetta-navcam"` | `"hayabusa2-onc-t"`.
+    /// `""` (none, default) | `"rosetta-navcam"` | `"hayabusa2-onc-t"` | `"osirisrex-mapcam"` |
+    /// `"near-msi"`.
     pub preset: String,
     /// 8 (default), 12 or 16 bits; 12 is stored in a 16-bit PNG, unscaled.
     pub bit_depth: u8,
@@ -258,6 +259,71 @@ focal_length_mm = 121.1
 pixel_pitch_um = 13.0
 "#;
 
+/// OSIRIS-REx MapCam (OCAMS), panchromatic. Optics from the product itself (Gaskell SUMFILE
+/// M605862153F5: MMFL 125.196 mm, K-MATRIX 117.647 / 117.636 px/mm, i.e. 8.5 um pixels and
+/// f 14,729 px; REFERENCE.md: 1024 x 1024, 8.5 um, f 125.2 mm, 67.7 urad/px) and Rizk et al.
+/// 2018 (Space Sci. Rev. 214, 26): f/3.3, so a 37.9 mm aperture.
+///
+/// Assumed, not from a mission document: 16-bit storage of the 14-bit data, gain 10 e-/DN,
+/// read noise 15 e-, bias 200 DN, full well 100 ke-, QE 0.3 (the solar-spectrum share of a
+/// front-illuminated CCD), transmission 0.8, dark current 5 e-/s.
+const PRESET_OSIRISREX_MAPCAM: &str = r#"
+[sensor]
+model = "ccd"
+bit_depth = 16
+aperture_mm = 37.9
+f_number = 0.0
+transmission = 0.8
+quantum_efficiency = 0.3
+wavelength_nm = 650.0
+gain_e_per_dn = 10.0
+read_noise_e = 15.0
+bias_dn = 200.0
+dark_current_e_per_s = 5.0
+full_well_e = 100000.0
+
+[camera]
+width = 1024
+height = 1024
+focal_length_mm = 125.196
+pixel_pitch_um = 8.5
+focal_px = [14728.9, 14727.6]
+"#;
+
+/// NEAR MSI. 537 x 244 rectangular pixels, 16 um along a line and 27 um across (5:3 in
+/// angle): 0.005443 x 0.009225 deg per pixel (95.0 x 161.0 urad; Murchie and Hawkins 1995,
+/// APL memo on the MSI field; Hawkins et al. 1997, Space Sci. Rev. 82, 31: FOV 2.93 x 2.26
+/// deg, 96 x 162 urad), so K has fx = 10,526 px and fy = 6,211 px and the frame is rendered at
+/// its own 537 x 244 with non-square pixels (never resampled). f/3.4 with f = 168.4 mm (16 um
+/// over 95.0 urad): a 49.5 mm aperture; the pixel's solid angle is the product of the two
+/// IFOVs, so the pitch given is their geometric mean, 20.78 um. 12-bit ADC (Hawkins 1997).
+///
+/// Assumed: gain 30 e-/DN, read noise 100 e- (the NSSDC figure: "noise less than 150 e-"),
+/// bias 50 DN, full well 120 ke-, QE 0.25, transmission 0.7, dark current 100 e-/s (a warm
+/// CCD at -30 C).
+const PRESET_NEAR_MSI: &str = r#"
+[sensor]
+model = "ccd"
+bit_depth = 12
+aperture_mm = 49.5
+f_number = 0.0
+transmission = 0.7
+quantum_efficiency = 0.25
+wavelength_nm = 700.0
+gain_e_per_dn = 30.0
+read_noise_e = 100.0
+bias_dn = 50.0
+dark_current_e_per_s = 100.0
+full_well_e = 120000.0
+
+[camera]
+width = 537
+height = 244
+focal_length_mm = 168.4
+pixel_pitch_um = 20.785
+focal_px = [10526.5, 6210.9]
+"#;
+
 type CheckResult = Result<(), (String, String)>;
 
 /// `Ok` if `ok`, else the error for `sensor.<key>` with "expected <what>, got <value>".
@@ -266,7 +332,7 @@ fn need(ok: bool, key: &str, what: &str, value: f64) -> CheckResult {
 }
 
 impl DetectorConfig {
-    pub const PRESETS: &'static [&'static str] = &["rosetta-navcam", "hayabusa2-onc-t"];
+    pub const PRESETS: &'static [&'static str] = &["rosetta-navcam", "hayabusa2-onc-t", "osirisrex-mapcam", "near-msi"];
 
     /// A preset as a TOML table of the top-level sections it fills: `sensor`, `camera` (width,
     /// height, focal length, pixel pitch) and, where known, `optics` (`psf_sigma_px`). The
@@ -275,6 +341,8 @@ impl DetectorConfig {
         let src = match name {
             "rosetta-navcam" => PRESET_ROSETTA_NAVCAM,
             "hayabusa2-onc-t" => PRESET_HAYABUSA2_ONC_T,
+            "osirisrex-mapcam" => PRESET_OSIRISREX_MAPCAM,
+            "near-msi" => PRESET_NEAR_MSI,
             _ => return None,
         };
         // The sources are constants of this file; a test parses every one of them.
@@ -964,7 +1032,13 @@ mod tests {
 
     #[test]
     fn presets_parse_and_pass_their_checks() {
-        assert_eq!(DetectorConfig::PRESETS, ["rosetta-navcam", "hayabusa2-onc-t"]);
+        assert_eq!(DetectorConfig::PRESETS, ["rosetta-navcam", "hayabusa2-onc-t", "osirisrex-mapcam", "near-msi"]);
+        for name in ["osirisrex-mapcam", "near-msi"] {
+            let table = DetectorConfig::preset_table(name).unwrap();
+            let cfg: DetectorConfig = table["sensor"].clone().try_into().unwrap();
+            DetectorConfig { preset: name.into(), ..cfg }.check().unwrap();
+            assert_eq!(table["camera"]["focal_px"].as_array().unwrap().len(), 2);
+        }
         for (name, focal, k) in [("rosetta-navcam", 152.5, 39_444.06), ("hayabusa2-onc-t", 121.1, 33_636.2)] {
             let table = DetectorConfig::preset_table(name).unwrap();
             let cfg: DetectorConfig = table["sensor"].clone().try_into().unwrap();
@@ -1000,7 +1074,7 @@ mod tests {
         assert_eq!(err(DetectorConfig { read_noise_e: -1.0, ..Default::default() }).0, "sensor.read_noise_e");
         let e = err(DetectorConfig { preset: "vesta".into(), ..Default::default() });
         assert_eq!(e.0, "sensor.preset");
-        assert!(e.1.contains("rosetta-navcam, hayabusa2-onc-t"), "{}", e.1);
+        assert!(e.1.contains("rosetta-navcam, hayabusa2-onc-t, osirisrex-mapcam, near-msi"), "{}", e.1);
         let e = err(DetectorConfig { model: "eye".into(), ..Default::default() });
         assert_eq!(e.0, "sensor.model");
         assert!(e.1.contains("ideal, ccd, cmos"));

@@ -169,6 +169,10 @@ impl Header {
         let mut cards = Vec::new();
         for (k, field) in pairs {
             let keyword = k.to_ascii_uppercase();
+            if matches!(keyword.as_str(), "COMMENT" | "HISTORY" | "") {
+                cards.push(Card { keyword, value: Value::None, comment: field.trim().to_string() });
+                continue;
+            }
             let (value, comment) = parse_value(field)
                 .map_err(|m| Error::input_at(source, format!("keyword {keyword}"), format!("expected {m}")))?;
             cards.push(Card { keyword, value, comment });

@@ -112,6 +112,15 @@ pub fn read_product(path: &Path) -> Result<Observation> {
             "a FITS file without a geometry this importer knows (Rosetta NavCam); for NEAR MSI give its PDS3 label (.lbl)",
         ));
     }
+    if super::mapcam::has_fits_text(&bytes) {
+        return super::mapcam::read(path, &bytes);
+    }
+    if super::sumfile::is_sumfile(&bytes) {
+        return super::sumfile::read(path, &bytes);
+    }
+    if super::pds3::is_label(&bytes) {
+        return super::pds3::read(path, &bytes);
+    }
     Err(Error::input(
         &src,
         format!("not a product this importer reads (FITS, PDS3 label, SUMFILE, PNG with FITS text); extension `{ext}`"),
@@ -193,7 +202,9 @@ fn to_frame(mut obs: Observation, opts: &ImportOptions) -> Result<ImportedFrame>
     let camera = need(obs.camera, &obs, "camera model")?;
     let (attitude, body_from_j2000) = match obs.frame {
         Frame::Body => {
-            let b = if opts.frame == RowFrame::J2000 || opts.rotation.is_some() {
+            let b = if let Some(b) = obs.body_from_j2000 {
+                Some(b)
+            } else if opts.frame == RowFrame::J2000 || opts.rotation.is_some() {
                 let m = rotation_for(&obs, opts)?;
                 Some(m.body_from_j2000(need(obs.et_s, &obs, "time")?))
             } else {
@@ -204,7 +215,7 @@ fn to_frame(mut obs: Observation, opts: &ImportOptions) -> Result<ImportedFrame>
         Frame::J2000 => {
             let model = rotation_for(&obs, opts)?;
             let use_ssp = match opts.attitude {
-                AttitudeChoice::Auto => obs.ssp_deg.is_some(),
+                AttitudeChoice::Auto => obs.ssp_deg.is_some() && obs.ssp_in_model_frame,
                 AttitudeChoice::Ssp => true,
                 AttitudeChoice::Model => false,
             };

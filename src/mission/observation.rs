@@ -167,6 +167,14 @@ pub struct Observation {
     pub camera: Option<Camera>,
     /// Sub-spacecraft point, planetocentric latitude and east longitude, deg.
     pub ssp_deg: Option<(f64, f64)>,
+    /// Whether `ssp_deg` is in the frame of the rotation presets (and shape models); false: it
+    /// is only checked against the model (OSIRIS labels use an older IAU_67P frame).
+    pub ssp_in_model_frame: bool,
+    /// The body attitude the products themselves imply (a SUMFILE's camera axes with the
+    /// image header's J2000 attitude), if known.
+    pub body_from_j2000: Option<DMat3>,
+    /// Spacecraft to target direction, J2000, where the product gives it without a range.
+    pub target_dir_j2000: Option<DVec3>,
     pub checks: Vec<Check>,
     pub image: Option<RealImage>,
     /// Facts about the geometry worth carrying into the output (conventions assumed).
@@ -188,6 +196,9 @@ impl Observation {
             cam_from_frame: None,
             camera: None,
             ssp_deg: None,
+            ssp_in_model_frame: true,
+            body_from_j2000: None,
+            target_dir_j2000: None,
             checks: Vec::new(),
             image: None,
             notes: Vec::new(),
