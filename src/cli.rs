@@ -156,7 +156,7 @@ pub struct TrajectoryArgs {
     /// Orbit inclination from W's x-y plane, deg (ascending node on +x).
     #[arg(long = "inclination-deg", default_value_t = 0.0)]
     pub inclination_deg: f64,
-    /// Orbit: seconds between frames.
+    /// Orbit and spice: seconds between frames.
     #[arg(long = "step-s", default_value_t = 60.0)]
     pub step_s: f64,
     /// Flyby closest approach, km.
@@ -176,6 +176,8 @@ pub struct TrajectoryArgs {
     /// Approach: range spacing.
     #[arg(long, value_enum, default_value_t = SpacingArg::Geometric)]
     pub spacing: SpacingArg,
+    #[command(flatten)]
+    pub spice: crate::mission::spice::SpiceArgs,
 }
 
 #[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
@@ -183,6 +185,9 @@ pub enum TrajectoryKind {
     Orbit,
     Flyby,
     Approach,
+    /// From SPICE kernels (--kernels, --observer, --target, --body-frame, --camera-frame,
+    /// --start, --stop, --step-s).
+    Spice,
 }
 
 #[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
@@ -334,6 +339,7 @@ fn write_trajectory(a: &TrajectoryArgs) -> Result<()> {
             sun_distance_au: a.sun_distance_au,
             start_et_s: a.start_et_s,
         }),
+        TrajectoryKind::Spice => crate::mission::spice::trajectory(&a.spice, a.step_s),
     }?;
     // Provenance first: a comment line the reader skips.
     let args: Vec<String> = std::env::args().skip(1).collect();

@@ -467,9 +467,41 @@ theta_bar_deg = 26.0
 porosity_k = 1.0
 "#;
 
+/// Asteroid (433) Eros from NEAR MSI: Hapke after Clark et al. (1999, Icarus 140, 53) and
+/// Li et al. (2004, Icarus 172, 415), 760 nm: w = 0.33, single-term HG asymmetry -0.25,
+/// shadow-hiding B0 = 1.4 and h = 0.022, roughness 28 deg. Taken as those papers are usually
+/// quoted, not re-derived here (the import test renders Eros with it; the brightness scale is
+/// fitted there, not asserted).
+const PRESET_EROS: &str = r#"
+law = "hapke"
+w = 0.33
+hg_b = 0.25
+hg_c = 1.0
+b0_sh = 1.4
+h_sh = 0.022
+b0_cb = 0.0
+theta_bar_deg = 28.0
+porosity_k = 1.0
+"#;
+
+/// Asteroid (162173) Ryugu from Hayabusa2 ONC-T v band: Hapke after Tatsumi et al. (2020,
+/// A&A 639, A83): w = 0.040, single-term HG asymmetry -0.35, B0 = 0.98, h = 0.11, roughness
+/// 28 deg (geometric albedo about 0.04). As usually quoted, not re-derived here.
+const PRESET_RYUGU: &str = r#"
+law = "hapke"
+w = 0.040
+hg_b = 0.35
+hg_c = 1.0
+b0_sh = 0.98
+h_sh = 0.11
+b0_cb = 0.0
+theta_bar_deg = 28.0
+porosity_k = 1.0
+"#;
+
 impl PhotometryConfig {
     /// Names of the presets, for error messages.
-    pub const PRESETS: &'static [&'static str] = &["67p", "bennu", "itokawa"];
+    pub const PRESETS: &'static [&'static str] = &["67p", "bennu", "itokawa", "eros", "ryugu"];
 
     /// The preset as a TOML table of `[photometry]` keys (e.g. `{"law": "hapke", "w": 0.034,
     /// ...}`); None for an unknown name. The scenario layer puts it UNDER the user's own keys,
@@ -479,6 +511,8 @@ impl PhotometryConfig {
             "67p" => PRESET_67P,
             "bennu" => PRESET_BENNU,
             "itokawa" => PRESET_ITOKAWA,
+            "eros" => PRESET_EROS,
+            "ryugu" => PRESET_RYUGU,
             _ => return None,
         };
         // The sources are constants of this file; a test parses every one of them.
@@ -1025,7 +1059,7 @@ mod tests {
 
     #[test]
     fn presets_deserialize_and_resolve_to_their_laws() {
-        assert_eq!(PhotometryConfig::PRESETS, ["67p", "bennu", "itokawa"]);
+        assert_eq!(PhotometryConfig::PRESETS, ["67p", "bennu", "itokawa", "eros", "ryugu"]);
         for name in PhotometryConfig::PRESETS {
             assert!(merged(name, "").resolve().is_ok(), "{name}");
         }

@@ -237,6 +237,30 @@ impl Header {
         }
     }
 
+    /// The camera of the header's TAN WCS (`CTYPE`, `CRVAL`, `CRPIX`, `CD`, `NAXIS1/2`):
+    /// `cam_from_j2000`, K and the skew of the CD columns (deg), as
+    /// [`camera_from_wcs`](super::observation::camera_from_wcs) gives them.
+    pub fn wcs_camera(&self) -> Result<(glam::DMat3, crate::camera::Intrinsics, f64)> {
+        for (k, want) in [("CTYPE1", "RA---TAN"), ("CTYPE2", "DEC--TAN")] {
+            let t = self.text(k)?;
+            if t != want {
+                return Err(Error::input_at(&self.source, format!("keyword {k}"), format!("expected '{want}', got '{t}'")));
+            }
+        }
+        let (w, h) = (self.int("NAXIS1")?, self.int("NAXIS2")?);
+        if !(1..=65536).contains(&w) || !(1..=65536).contains(&h) {
+            return Err(Error::input_at(&self.source, "keyword NAXIS1", format!("expected an image size, got {w} x {h}")));
+        }
+        let cd = [[self.f64("CD1_1")?, self.f64("CD1_2")?], [self.f64("CD2_1")?, self.f64("CD2_2")?]];
+        super::observation::camera_from_wcs(
+            &self.source,
+            [self.f64("CRVAL1")?, self.f64("CRVAL2")?],
+            [self.f64("CRPIX1")?, self.f64("CRPIX2")?],
+            cd,
+            [w as u32, h as u32],
+        )
+    }
+
     pub fn opt_text(&self, keyword: &str) -> Option<String> {
         match self.get(keyword) {
             Some(Value::Text(t)) => Some(t.clone()),

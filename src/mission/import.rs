@@ -20,12 +20,11 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use glam::{DMat3, DQuat, DVec3};
+use glam::{DMat3, DQuat};
 
 use super::observation::{Camera, Check, Frame, Observation, RealImage, angle_deg};
 use super::rotation::{self, RotationModel};
 use crate::error::{Error, Result};
-use crate::geometry::frames::AU_KM;
 use crate::hash::sha256_hex;
 use crate::output::frame_writer::write_atomic;
 use crate::trajectory::{TimeTag, Trajectory, TrajectoryRow, csv as traj_csv};
@@ -196,6 +195,12 @@ fn rotation_for(o: &Observation, opts: &ImportOptions) -> Result<RotationModel> 
 }
 
 fn to_frame(mut obs: Observation, opts: &ImportOptions) -> Result<ImportedFrame> {
+    if obs.sc_to_target_km.is_none() && obs.target_dir_j2000.is_some() {
+        return Err(Error::input(
+            obs.sources.join(" + "),
+            "keyword BENNURA/BENNUDEC: the header gives the direction to the target but no range; import it with its SUMFILE (or use regolith trajectory spice)",
+        ));
+    }
     let sc_target = need(obs.sc_to_target_km, &obs, "spacecraft-to-target vector")?;
     let sc_sun = need(obs.sc_to_sun_km, &obs, "Sun position")?;
     let cam_from_frame = need(obs.cam_from_frame, &obs, "camera attitude")?;
@@ -263,7 +268,7 @@ fn to_frame(mut obs: Observation, opts: &ImportOptions) -> Result<ImportedFrame>
             (j * -sc_target, j * (sc_sun - sc_target), cam_from_frame * b, Some(b))
         }
     };
-    let camera = if opts.bin > 1 { camera.binned(opts.bin) } else { camera };
+    let camera = if opts.bin > 1 { super::observation::binned(&camera, opts.bin) } else { camera };
     let time = match (&obs.time_utc, obs.et_s) {
         (Some(t), Some(_)) => Some(TimeTag::from_iso(t).map_err(|m| Error::input(obs.sources.join(" + "), m))?),
         (None, Some(et)) => Some(TimeTag::Et(et)),
@@ -330,7 +335,6 @@ pub fn run(opts: &ImportOptions) -> Result<Vec<ImportedFrame>> {
         if images.is_empty() {
             return Err(Error::input("--image-out", "none of the products carries pixels"));
         }
-        let _ = dir;
     }
     let record = record_json(&frames, opts);
 
@@ -515,14 +519,6 @@ fn print_report(frames: &[ImportedFrame], opts: &ImportOptions) {
         opts.out.with_extension("toml").display(),
         opts.image_out.as_ref().map_or(String::new(), |d| format!(", real frames in {}", d.display()))
     );
-}
-
-/// Sun distance used when a product gives only the Sun's direction, km.
-pub const DEFAULT_SUN_KM: f64 = AU_KM;
-
-#[allow(dead_code)]
-fn unit(v: DVec3) -> DVec3 {
-    v.normalize()
 }
 
 /// `regolith import` on the command line.

@@ -13,7 +13,7 @@ use std::path::Path;
 use glam::{DMat3, DQuat, DVec3};
 
 use super::fits::Header;
-use super::observation::{Check, Frame, Instrument, Observation, RealImage, camera_from_wcs, rotation_between_deg};
+use super::observation::{Check, Frame, Instrument, Observation, RealImage, rotation_between_deg};
 use super::rotation::{from_rows, radec_unit};
 use crate::error::{Error, Result};
 
@@ -82,14 +82,7 @@ pub fn read(path: &Path, bytes: &[u8]) -> Result<Observation> {
             format!("the header says {w} x {hgt}, the PNG is {} x {}", image.width, image.height),
         ));
     }
-    let cd = [[h.f64("CD1_1")?, h.f64("CD1_2")?], [h.f64("CD2_1")?, h.f64("CD2_2")?]];
-    let (cam_from_j2000, camera, skew) = camera_from_wcs(
-        &src,
-        [h.f64("CRVAL1")?, h.f64("CRVAL2")?],
-        [h.f64("CRPIX1")?, h.f64("CRPIX2")?],
-        cd,
-        [w as u32, hgt as u32],
-    )?;
+    let (cam_from_j2000, camera, skew) = h.wcs_camera()?;
     o.cam_from_frame = Some(cam_from_j2000);
     o.camera = Some(camera);
     o.checks.push(Check::new("WCS skew (CD columns from perpendicular)", 0.0, skew, "deg", 0.01, ""));

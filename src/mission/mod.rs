@@ -3,7 +3,7 @@
 //!
 //! One file per format: [`fits`] (FITS headers and arrays), [`navcam`] (Rosetta NavCam FITS), [`odl`] (PDS3
 //! labels) and [`pds3`] (OSIRIS, NEAR MSI), [`sumfile`] (Gaskell SUMFILEs), [`mapcam`] (PNGs
-//! with FITS text chunks);
+//! with FITS text chunks); [`spice`] is `regolith trajectory spice`.
 //! [`observation`] is what every product becomes, [`rotation`] the body attitude (rotation
 //! presets, sub-spacecraft point), [`import`] the `regolith import` command.
 
@@ -15,6 +15,7 @@ pub mod observation;
 pub mod odl;
 pub mod pds3;
 pub mod rotation;
+pub mod spice;
 pub mod sumfile;
 
 use observation::{Frame, Observation};

@@ -11,7 +11,7 @@
 use glam::DVec3;
 
 use super::fits::{FitsImage, Header};
-use super::observation::{Check, Frame, Instrument, Observation, RealImage, angle_deg, camera_from_wcs};
+use super::observation::{Check, Frame, Instrument, Observation, RealImage, angle_deg};
 use crate::error::{Error, Result};
 
 /// Whether a FITS header is a NavCam product's.
@@ -39,24 +39,7 @@ pub fn read(h: &Header, bytes: &[u8]) -> Result<Observation> {
     let sc_sun = vec3(h, "SC-SUN_")?;
     o.sc_to_target_km = Some(sc_com);
     o.sc_to_sun_km = Some(sc_sun);
-    let (w, hgt) = (h.int("NAXIS1")?, h.int("NAXIS2")?);
-    if w <= 0 || hgt <= 0 {
-        return Err(Error::input_at(&src, "keyword NAXIS1", format!("expected an image size, got {w} x {hgt}")));
-    }
-    for (k, want) in [("CTYPE1", "RA---TAN"), ("CTYPE2", "DEC--TAN")] {
-        let t = h.text(k)?;
-        if t != want {
-            return Err(Error::input_at(&src, format!("keyword {k}"), format!("expected '{want}', got '{t}'")));
-        }
-    }
-    let cd = [[h.f64("CD1_1")?, h.f64("CD1_2")?], [h.f64("CD2_1")?, h.f64("CD2_2")?]];
-    let (cam_from_j2000, camera, skew) = camera_from_wcs(
-        &src,
-        [h.f64("CRVAL1")?, h.f64("CRVAL2")?],
-        [h.f64("CRPIX1")?, h.f64("CRPIX2")?],
-        cd,
-        [w as u32, hgt as u32],
-    )?;
+    let (cam_from_j2000, camera, skew) = h.wcs_camera()?;
     o.cam_from_frame = Some(cam_from_j2000);
     o.camera = Some(camera);
     o.ssp_deg = Some((h.f64("SSP_LAT")?, h.f64("SSP_LON")?));

@@ -10,6 +10,7 @@
 
 use glam::{DMat3, DVec3};
 
+use crate::camera::Intrinsics;
 use crate::error::{Error, Result};
 
 use super::rotation::{from_rows, radec_unit};
@@ -53,32 +54,21 @@ pub enum Frame {
     Body,
 }
 
-/// A pinhole camera in display order, px: K = [[fx, 0, cx], [0, fy, cy], [0, 0, 1]], OpenCV
-/// distortion (k1, k2, p1, p2, k3).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Camera {
-    pub width: u32,
-    pub height: u32,
-    pub fx: f64,
-    pub fy: f64,
-    pub cx: f64,
-    pub cy: f64,
-    pub distortion: [f64; 5],
-}
+/// The camera of a product: [`Intrinsics`] (px, OpenCV) for the image in display order.
+pub type Camera = Intrinsics;
 
-impl Camera {
-    /// The same optics binned `n x n` (whole bins only; the pixel edges scale).
-    pub fn binned(&self, n: u32) -> Camera {
-        let s = 1.0 / n as f64;
-        Camera {
-            width: self.width / n,
-            height: self.height / n,
-            fx: self.fx * s,
-            fy: self.fy * s,
-            cx: (self.cx + 0.5) * s - 0.5,
-            cy: (self.cy + 0.5) * s - 0.5,
-            distortion: self.distortion,
-        }
+/// The same optics binned `n x n` (whole bins only, as [`RealImage::binned`]; pixel edges
+/// scale, so the principal point moves with them).
+pub fn binned(k: &Camera, n: u32) -> Camera {
+    let s = 1.0 / n as f64;
+    Intrinsics {
+        width: k.width / n,
+        height: k.height / n,
+        fx: k.fx * s,
+        fy: k.fy * s,
+        cx: (k.cx + 0.5) * s - 0.5,
+        cy: (k.cy + 0.5) * s - 0.5,
+        distortion: k.distortion,
     }
 }
 
@@ -250,7 +240,7 @@ pub fn camera_from_wcs(
     let z = b;
     let x = (x - z * z.dot(x)).normalize();
     let y = z.cross(x);
-    let cam = Camera {
+    let cam = Intrinsics {
         width: size[0],
         height: size[1],
         fx: 1.0 / sx,

@@ -23,8 +23,9 @@ use std::path::{Path, PathBuf};
 use glam::{DMat3, DVec3};
 
 use super::fits::Header;
-use super::observation::{Camera, Check, Frame, Instrument, Observation, RealImage, angle_deg, camera_from_clock_angle};
+use super::observation::{Check, Frame, Instrument, Observation, RealImage, angle_deg, camera_from_clock_angle};
 use super::odl::{self, Label, Value};
+use crate::camera::Intrinsics;
 use crate::error::{Error, Result};
 
 /// Whether the bytes start a PDS3 label.
@@ -219,7 +220,7 @@ fn near_msi(path: &Path, label: &Label) -> Result<Observation> {
     let turn = glam::DQuat::from_rotation_arc(cam_q.row(2), bore);
     let cam_from_j2000 = cam_q * DMat3::from_quat(turn).transpose();
     o.cam_from_frame = Some(cam_from_j2000);
-    o.camera = Some(Camera {
+    o.camera = Some(Intrinsics {
         width: MSI_SIZE[0],
         height: MSI_SIZE[1],
         fx: 1.0 / MSI_IFOV_RAD[0],
@@ -325,7 +326,7 @@ fn osiris(path: &Path, bytes: &[u8], label: &Label) -> Result<Observation> {
         pointed_file(label, path, "^IMAGE", f)?;
     }
     let img = image(label, bytes, ioff, "W m^-2 sr^-1 nm^-1", display_up(label))?;
-    o.camera = Some(Camera {
+    o.camera = Some(Intrinsics {
         width: img.width as u32,
         height: img.height as u32,
         fx: f_px,

@@ -24,8 +24,9 @@ use std::path::Path;
 
 use glam::DVec3;
 
-use super::observation::{Camera, Frame, Instrument, Observation};
+use super::observation::{Frame, Instrument, Observation};
 use super::rotation::from_rows;
+use crate::camera::Intrinsics;
 use crate::error::{Error, Result};
 use crate::geometry::frames::AU_KM;
 
@@ -120,7 +121,7 @@ pub fn read(path: &Path, bytes: &[u8]) -> Result<Observation> {
             format!("expected K11 > 0 and K22 < 0 (lines counted bottom-up), got {} and {}", k[0], k[4]),
         ));
     }
-    let mut camera = Camera {
+    let mut camera = Intrinsics {
         width: npx as u32,
         height: nln as u32,
         fx: mmfl * k[0],

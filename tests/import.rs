@@ -1,0 +1,250 @@
+//! `regolith import` on every real product in data/real: the rows against the headers' own
+//! numbers, the redundant checks, the fragment rendering the same camera; and bad input of each
+//! format (exit 2, the file and the keyword named, nothing written).
+
+mod common;
+
+use std::path::{Path, PathBuf};
+
+use common::*;
+
+fn data(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("data/real").join(name)
+}
+
+/// Imports `files` into `dir/t.csv`; returns the record (import.json) and the first data row.
+fn import(dir: &Path, files: &[PathBuf], extra: &[&str]) -> (serde_json::Value, Vec<(String, String)>) {
+    let out = dir.join("t.csv");
+    let mut args: Vec<String> = vec!["import".into()];
+    args.extend(files.iter().map(|f| f.display().to_string()));
+    args.extend(["-o".into(), out.display().to_string(), "-q".into()]);
+    args.extend(extra.iter().map(|s| s.to_string()));
+    let o = regolith(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let record: serde_json::Value = serde_json::from_slice(&std::fs::read(dir.join("t.import.json")).unwrap()).unwrap();
+    let text = std::fs::read_to_string(&out).unwrap();
+    let mut lines = text.lines().filter(|l| !l.starts_with('#'));
+    let header: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
+    let row: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
+    (record, header.into_iter().zip(row).collect())
+}
+
+fn field(row: &[(String, String)], k: &str) -> String {
+    row.iter().find(|(h, _)| h == k).unwrap_or_else(|| panic!("no column {k}")).1.clone()
+}
+
+fn num(row: &[(String, String)], k: &str) -> f64 {
+    field(row, k).parse().unwrap()
+}
+
+/// The check named (prefix) in a record: (difference, passes).
+fn check(record: &serde_json::Value, prefix: &str) -> (f64, bool) {
+    let c = record["frames"][0]["checks"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["name"].as_str().unwrap().starts_with(prefix))
+        .unwrap_or_else(|| panic!("no check {prefix}: {record}"));
+    (c["difference"].as_f64().unwrap(), c["passes"].as_bool().unwrap())
+}
+
+fn range(row: &[(String, String)]) -> f64 {
+    (num(row, "cam_x").powi(2) + num(row, "cam_y").powi(2) + num(row, "cam_z").powi(2)).sqrt()
+}
+
+#[test]
+fn navcam_fits_rows_and_checks() {
+    let dir = scratch("import-navcam");
+    let (rec, row) = import(&dir, &[data("ROS_CAM1_20141024T113435F.FIT")], &["--image-out", dir.join("real").to_str().unwrap()]);
+    assert_eq!(field(&row, "time"), "2014-10-24T11:34:35.924");
+    assert_eq!(num(&row, "exposure_s"), 6.01);
+    // |SC-COM| = (7.928, 1.457, 5.621) km, rotated into the body frame: the length stays.
+    let want = (7.928f64.powi(2) + 1.457f64.powi(2) + 5.621f64.powi(2)).sqrt();
+    assert!((range(&row) - want).abs() < 1e-9, "{}", range(&row));
+    let (d, ok) = check(&rec, "|SC-COM| = TARGDIST");
+    assert!(ok && d.abs() < 1e-3, "{d}");
+    let (d, ok) = check(&rec, "Sun to boresight = SUNANGLE");
+    assert!(ok && d.abs() < 0.01, "{d}");
+    // The 67P pole against the product's own sub-spacecraft latitude (the CATT attitude).
+    let (d, _) = check(&rec, "sub-spacecraft latitude from the 67p pole");
+    assert!(d.abs() < 0.1, "{d}");
+    assert_eq!(field(&row, "x_attitude"), "ssp:67p");
+    // With SSP attitude the camera sees the sub-spacecraft point straight below.
+    let (lat, lon) = {
+        let (x, y, z) = (num(&row, "cam_x"), num(&row, "cam_y"), num(&row, "cam_z"));
+        (z.atan2(x.hypot(y)).to_degrees(), y.atan2(x).to_degrees())
+    };
+    assert!((lon - 85.364304).abs() < 1e-6, "{lon}");
+    assert!((lat + 44.296).abs() < 0.01, "{lat}");
+    // The fragment: the WCS scale as K, the NavCam preset.
+    let toml = std::fs::read_to_string(dir.join("t.toml")).unwrap();
+    assert!(toml.contains("preset = \"rosetta-navcam\"") && toml.contains("preset = \"67p\""), "{toml}");
+    assert!(toml.contains("principal_point = [511.5, 511.5]") && toml.contains("focal_px = [11734.17"), "{toml}");
+    assert!(dir.join("real/000000.png").exists() && dir.join("real/000000.exr").exists());
+    // The model attitude (the 67p preset's W0 is this frame's) gives the same rows.
+    let d2 = scratch("import-navcam-model");
+    let (_, row2) = import(&d2, &[data("ROS_CAM1_20141024T113435F.FIT")], &["--attitude", "model"]);
+    let far: f64 = ["cam_x", "cam_y", "cam_z"].iter().map(|k| (num(&row, k) - num(&row2, k)).abs()).fold(0.0, f64::max);
+    // Same W; the model's pole is the preset's, the SSP fit puts the longitude exactly.
+    assert!(far < 0.05, "{far}");
+}
+
+#[test]
+fn near_msi_detached_label_rows_and_checks() {
+    let dir = scratch("import-msi");
+    let (rec, row) = import(&dir, &[data("m0126865998f4_2p_iof.lbl")], &[]);
+    assert_eq!(field(&row, "time"), "2000-02-25T05:16:12.656");
+    assert!((num(&row, "exposure_s") - 0.089).abs() < 1e-12);
+    assert_eq!(field(&row, "x_attitude"), "model:eros");
+    let (d, ok) = check(&rec, "|target - spacecraft|");
+    assert!(ok && d.abs() < 0.05, "{d}");
+    // The label's roll (clock angle, in its mirrored display) against the quaternion's.
+    let (d, ok) = check(&rec, "roll:");
+    assert!(ok && d.abs() < 0.001, "{d}");
+    let (d, _) = check(&rec, "boresight:");
+    assert!(d.abs() < 0.1, "{d}");
+    let (d, _) = check(&rec, "phase at the body centre");
+    assert!((0.3..0.45).contains(&d), "{d}");
+    let toml = std::fs::read_to_string(dir.join("t.toml")).unwrap();
+    assert!(toml.contains("width = 537") && toml.contains("height = 244") && toml.contains("near-msi"), "{toml}");
+    let cam = &rec["frames"][0]["camera"];
+    // Rectangular pixels: 95.0 x 161.0 urad.
+    assert!((cam["fx"].as_f64().unwrap() - 10526.5).abs() < 1.0 && (cam["fy"].as_f64().unwrap() - 6210.9).abs() < 1.0);
+}
+
+#[test]
+fn mapcam_png_with_its_sumfile() {
+    let dir = scratch("import-mapcam");
+    let png = data("ocams20190314t190123s972_map_iofl2pan_77236.png");
+    let (rec, row) = import(&dir, &[png.clone(), data("M605862153F5.SUM")], &[]);
+    // SCOBJ (1.4379, 3.5948, 0.1647) km: the camera is at -SCOBJ in the body frame.
+    assert!((num(&row, "cam_x") + 1.4378777439).abs() < 1e-9 && (num(&row, "cam_z") + 0.16471213851).abs() < 1e-9);
+    assert_eq!(field(&row, "time"), "2019-03-14T19:01:23.973");
+    assert!((num(&row, "exposure_s") - 0.002554475).abs() < 1e-15);
+    // The Bennu preset agrees with the products' own attitude to 0.001 deg.
+    let (d, ok) = check(&rec, "body attitude (SUMFILE axes + header WCS)");
+    assert!(ok && d.abs() < 0.001, "{d}");
+    assert!(check(&rec, "SZ vs the header's Sun direction").0.abs() < 1e-4);
+    assert!(check(&rec, "SCOBJ direction vs the header's target").0.abs() < 0.01);
+    assert!(check(&rec, "INST_QA..QZ vs the WCS attitude").0.abs() < 1e-4);
+    // The Sun's distance from the header (SUNSCRNG 152,499,351.5 km), not 1 au.
+    let sun = (num(&row, "sun_x").powi(2) + num(&row, "sun_y").powi(2) + num(&row, "sun_z").powi(2)).sqrt();
+    assert!((sun - 152_499_351.5).abs() < 10.0, "{sun}");
+    // J2000 rows with q_body from the products.
+    let d2 = scratch("import-mapcam-j2000");
+    let (_, row2) = import(&d2, &[png, data("M605862153F5.SUM")], &["--frame", "j2000"]);
+    assert!(field(&row2, "q_body_w").parse::<f64>().is_ok());
+    assert!((range(&row2) - 3.875).abs() < 1e-3);
+    let toml = std::fs::read_to_string(d2.join("t.toml")).unwrap();
+    assert!(toml.contains("[stars]") && toml.contains("osirisrex-mapcam") && toml.contains("preset = \"bennu\""), "{toml}");
+}
+
+#[test]
+fn osiris_attached_label() {
+    let dir = scratch("import-osiris");
+    let (rec, row) = import(&dir, &[data("N20140320T204855543ID20F22.IMG")], &[]);
+    assert_eq!(field(&row, "time"), "2014-03-20T20:49:59.690");
+    assert!((range(&row) - 5_091_360.1807).abs() < 0.01);
+    // The label's SSP is in its own older IAU_67P frame: checked against the model, not used.
+    assert_eq!(field(&row, "x_attitude"), "model:67p");
+    let (d, ok) = check(&rec, "|SC_TARGET_POSITION_VECTOR|");
+    assert!(ok && d.abs() < 0.002, "{d}");
+    // The label's PHASE_ANGLE is not the one its own vectors give (0.245 deg less), nor its
+    // SOLAR_ELONGATION (0.025 deg): held here as measured, so a change shows.
+    let (d, ok) = check(&rec, "phase (Sun-target-spacecraft)");
+    assert!(!ok && (d + 0.24504).abs() < 1e-4, "{d}");
+    let (d, _) = check(&rec, "solar elongation");
+    assert!((d - 0.024664).abs() < 1e-4, "{d}");
+    let toml = std::fs::read_to_string(dir.join("t.toml")).unwrap();
+    assert!(toml.contains("width = 128") && toml.contains("height = 2048"), "{toml}");
+}
+
+/// Runs an import expected to fail on bad input: exit 2, every `needles` in the message,
+/// nothing written.
+fn refused(name: &str, files: &[PathBuf], needles: &[&str]) {
+    let dir = scratch(name);
+    let out = dir.join("t.csv");
+    let mut args: Vec<String> = vec!["import".into()];
+    args.extend(files.iter().map(|f| f.display().to_string()));
+    args.extend(["-o".into(), out.display().to_string(), "--image-out".into(), dir.join("real").display().to_string()]);
+    let o = regolith(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    let msg = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{name}: {msg}");
+    for n in needles {
+        assert!(msg.contains(n), "{name}: `{n}` not in: {msg}");
+    }
+    assert!(!out.exists() && !dir.join("t.toml").exists() && !dir.join("real").exists(), "{name}: something was written");
+}
+
+#[test]
+fn bad_fits_inputs_exit_2_naming_file_and_keyword() {
+    let dir = scratch("bad-fits");
+    let fits = std::fs::read(data("ROS_CAM1_20141024T113435F.FIT")).unwrap();
+    let write = |name: &str, bytes: &[u8]| {
+        let p = dir.join(name);
+        std::fs::write(&p, bytes).unwrap();
+        p
+    };
+    // Truncated inside the data.
+    let p = write("truncated.FIT", &fits[..100_000]);
+    refused("fits-truncated", &[p], &["truncated.FIT", "truncated"]);
+    // A header with no END card (the whole header, END blanked, nothing after it).
+    let end = fits.chunks(80).position(|c| c.starts_with(b"END ")).unwrap();
+    let mut no_end = fits[..(end + 1) * 80].to_vec();
+    no_end[end * 80..end * 80 + 3].copy_from_slice(b"   ");
+    let p = write("noend.FIT", &no_end);
+    refused("fits-no-end", &[p], &["noend.FIT", "END"]);
+    // A keyword missing, a keyword that does not parse.
+    let card = |key: &str| fits.chunks(80).position(|c| c.starts_with(key.as_bytes())).unwrap();
+    let mut missing = fits.clone();
+    let i = card("TARGDIST");
+    missing[i * 80..i * 80 + 8].copy_from_slice(b"XARGDIST");
+    let p = write("missing.FIT", &missing);
+    refused("fits-missing", &[p], &["missing.FIT", "TARGDIST", "missing"]);
+    let mut bad = fits.clone();
+    let i = card("SC-COM_Y");
+    bad[i * 80 + 10..i * 80 + 30].copy_from_slice(b"           1.4.57 / ");
+    let p = write("bad.FIT", &bad);
+    refused("fits-bad-value", &[p], &["bad.FIT", "SC-COM_Y", "1.4.57"]);
+}
+
+#[test]
+fn bad_labels_sumfiles_and_pngs_exit_2() {
+    let dir = scratch("bad-pds");
+    // A detached label whose FITS file is absent.
+    let lbl = dir.join("m0126865998f4_2p_iof.lbl");
+    std::fs::copy(data("m0126865998f4_2p_iof.lbl"), &lbl).unwrap();
+    refused("pds-absent", &[lbl.clone()], &["m0126865998f4_2p_iof.lbl", "^HEADER", "M0126865998F4_2P_IOF.FIT"]);
+    // A label with a broken statement and one missing a keyword.
+    let text = std::fs::read_to_string(&lbl).unwrap();
+    let broken = dir.join("broken.lbl");
+    std::fs::write(&broken, text.replace("TARGET_CENTER_DISTANCE        =", "TARGET_CENTER_DISTANCE        ")).unwrap();
+    refused("pds-broken", &[broken], &["broken.lbl", "line 67", "expected `=`"]);
+    std::fs::copy(data("m0126865998f4_2p_iof.fit"), dir.join("m0126865998f4_2p_iof.fit")).unwrap();
+    let missing = dir.join("missing.lbl");
+    std::fs::write(&missing, text.replace("CELESTIAL_NORTH_CLOCK_ANGLE", "CELESTIAL_NORTH_CLOCK_ANGL")).unwrap();
+    refused("pds-missing", &[missing], &["missing.lbl", "CELESTIAL_NORTH_CLOCK_ANGLE"]);
+    // An attached label cut short.
+    let img = std::fs::read(data("N20140320T204855543ID20F22.IMG")).unwrap();
+    let cut = dir.join("cut.IMG");
+    std::fs::write(&cut, &img[..15_000]).unwrap();
+    refused("pds-cut", &[cut], &["cut.IMG", "END"]);
+    // A SUMFILE without SCOBJ numbers, and one with an unparsable line.
+    let sum = std::fs::read_to_string(data("M605862153F5.SUM")).unwrap();
+    let s1 = dir.join("a.SUM");
+    std::fs::write(&s1, sum.replace("1.6471213851e-01  SCOBJ", "x.y  SCOBJ")).unwrap();
+    refused("sum-bad", &[s1], &["a.SUM", "SCOBJ", "expected 3 numbers"]);
+    let s2 = dir.join("b.SUM");
+    std::fs::write(&s2, sum.replace("2019 MAR 14", "2019 MAX 14")).unwrap();
+    refused("sum-time", &[s2], &["b.SUM", "line 2"]);
+    // The MapCam PNG alone has no range to Bennu.
+    refused(
+        "png-alone",
+        &[data("ocams20190314t190123s972_map_iofl2pan_77236.png")],
+        &["ocams20190314t190123s972_map_iofl2pan_77236.png", "BENNURA", "SUMFILE"],
+    );
+    // Not a product at all.
+    let junk = dir.join("junk.bin");
+    std::fs::write(&junk, b"hello").unwrap();
+    refused("junk", &[junk], &["junk.bin"]);
+}
