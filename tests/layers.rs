@@ -164,5 +164,5 @@ fn the_scanner_sees_every_form_of_path() {
     assert_eq!(violations("body", "use crate::geometry::Mesh;\nlet k = crate::sequence::intrinsics(s);").len(), 1);
     assert!(violations("body", "use crate::{accel::Bvh, scenario::Resolved};")[0].contains("crate::scenario"));
     assert_eq!(violations("camera", "use crate::nowhere::X;").len(), 1);
-    assert_eq!(violations("mission", "").len(), 1);
+    assert_eq!(violations("unplaced", "").len(), 1);
 }

@@ -325,7 +325,7 @@ pub fn run(opts: &ImportOptions) -> Result<Vec<ImportedFrame>> {
     let json_path = opts.out.with_extension("import.json");
     let fragment = fragment(&frames, opts);
     let mut images = Vec::new();
-    if let Some(dir) = &opts.image_out {
+    if opts.image_out.is_some() {
         for f in &frames {
             if let Some(img) = &f.obs.image {
                 let img = if opts.bin > 1 { img.binned(opts.bin as usize) } else { img.clone() };

@@ -109,8 +109,8 @@ pub fn trajectory(a: &SpiceArgs, step_s: f64) -> Result<Trajectory> {
                 let m = spice
                     .pxform(body_frame, cf, et)
                     .map_err(|e| Error::input("--camera-frame", format!("{}: SPICE: {e}", at(cf))))?;
-                // SPICE's matrices are rows-first arrays: m[i][j] is row i.
-                let r = DMat3::from_cols(v(m[0]), v(m[1]), v(m[2])).transpose();
+                // rsspice keeps Fortran's layout: m[j] is column j of the matrix.
+                let r = DMat3::from_cols(v(m[0]), v(m[1]), v(m[2]));
                 Some((turn * DQuat::from_mat3(&r)).normalize())
             }
             None => None,

@@ -2,12 +2,14 @@
 scenario fragment with the body's shape model, and the real frame (as `--image-out` lays it out)
 against the render.
 
-Orientation proof: the real frame's silhouette (body against sky; for the NavCam frame, which the
-comet fills, the lit surface against shadow) is thresholded by Otsu's rule on a Gaussian-blurred
-copy (sigma 2 px), the render's the same way; after translation-only registration (OpenCV phase
-correlation of the two masks, Hanning window) the IoU of the chosen orientation must be far above
-that of the three other flips (rows, columns, both), and the shift a pointing error's size.
-Frames are binned 4 x 4 (MSI 2 x 2) to keep the renders small."""
+Orientation proof, for the chosen orientation and the three other flips of the real frame (rows,
+columns, both): both images are blurred (Gaussian, sigma 1 px) and scaled by their maximum, the
+translation between them found by OpenCV phase correlation (Hanning window), and over the overlap
+the silhouette IoU (Otsu's threshold on each blurred image: body against sky, or for the NavCam
+frame, which the comet fills, lit surface against shadow) and the NCC of the blurred images are
+measured. The chosen orientation must clear the floors, beat every other flip's NCC by 0.15 and
+its IoU, with a shift of a pointing error's size. Frames are binned 4 x 4 (MSI 2 x 2) to keep the
+renders small."""
 import csv
 import json
 import os
@@ -24,10 +26,10 @@ DATA = ROOT / "data" / "real"
 MODELS = ROOT / "models"
 
 PRODUCTS = {
-    # name: (files, model, bin, IoU floor of the chosen orientation, largest shift px, binned)
-    "navcam-67p": (["ROS_CAM1_20141024T113435F.FIT"], "67p.ply", 4, 0.30, 20.0),
-    "msi-eros": (["m0126865998f4_2p_iof.lbl"], "eros.ply", 2, 0.80, 5.0),
-    "mapcam-bennu": (["ocams20190314t190123s972_map_iofl2pan_77236.png", "M605862153F5.SUM"], "bennu.ply", 4, 0.90, 5.0),
+    # name: (files, model, bin, IoU floor, NCC floor, largest shift in binned px)
+    "navcam-67p": (["ROS_CAM1_20141024T113435F.FIT"], "67p.ply", 4, 0.65, 0.75, 5.0),
+    "msi-eros": (["m0126865998f4_2p_iof.lbl"], "eros.ply", 2, 0.85, 0.95, 5.0),
+    "mapcam-bennu": (["ocams20190314t190123s972_map_iofl2pan_77236.png", "M605862153F5.SUM"], "bennu.ply", 4, 0.93, 0.95, 5.0),
 }
 
 
@@ -37,22 +39,33 @@ def run(*args):
     return done
 
 
+SIGMA = 1.0
+
+
+def smooth(img):
+    x = img.astype(np.float64)
+    return cv2.GaussianBlur(x / max(x.max(), 1e-12), (0, 0), SIGMA)
+
+
 def mask(img):
-    x = cv2.GaussianBlur(img.astype(np.float64), (0, 0), 2)
-    x = cv2.normalize(x, None, 0, 255, cv2.NORM_MINMAX).astype(np.uint8)
+    x = cv2.normalize(smooth(img), None, 0, 255, cv2.NORM_MINMAX).astype(np.uint8)
     _, m = cv2.threshold(x, 0, 1, cv2.THRESH_BINARY + cv2.THRESH_OTSU)
     return m.astype(np.float64)
 
 
-def registered_iou(real_mask, render_mask):
-    """IoU after the translation that phase correlation finds, over the overlap; and the shift."""
-    win = cv2.createHanningWindow(real_mask.shape[::-1], cv2.CV_64F)
-    (dx, dy), _ = cv2.phaseCorrelate(render_mask, real_mask, win)
+def registered(real, render):
+    """(IoU, NCC, (du, dv)) of the real frame against the render after the translation that phase
+    correlation of the blurred images finds, over their overlap."""
+    a, b = smooth(real), smooth(render)
+    (dx, dy), _ = cv2.phaseCorrelate(b, a, cv2.createHanningWindow(a.shape[::-1], cv2.CV_64F))
     m = np.float64([[1, 0, -dx], [0, 1, -dy]])
-    moved = cv2.warpAffine(real_mask, m, real_mask.shape[::-1], flags=cv2.INTER_NEAREST, borderValue=-1)
-    valid = moved >= 0
-    a, b = (moved > 0.5) & valid, (render_mask > 0.5) & valid
-    return (a & b).sum() / max((a | b).sum(), 1), (dx, dy)
+    moved = cv2.warpAffine(a, m, a.shape[::-1], borderValue=np.nan)
+    moved_mask = cv2.warpAffine(mask(real), m, a.shape[::-1], flags=cv2.INTER_NEAREST, borderValue=-1)
+    valid = np.isfinite(moved) & (moved_mask >= 0)
+    p, q = (moved_mask > 0.5) & valid, (mask(render) > 0.5) & valid
+    x, y = moved[valid] - moved[valid].mean(), b[valid] - b[valid].mean()
+    ncc = float((x * y).sum() / np.sqrt((x * x).sum() * (y * y).sum())) if valid.sum() > 100 else -1.0
+    return (p & q).sum() / max((p | q).sum(), 1), ncc, (dx, dy)
 
 
 FLIPS = {"chosen": lambda a: a, "rows": lambda a: a[::-1], "columns": lambda a: a[:, ::-1],
@@ -75,7 +88,7 @@ def views(tmp_path_factory):
 @pytest.mark.parametrize("name", list(PRODUCTS))
 def test_orientation_of_the_real_frame_against_a_render(views, name):
     d = views[name]
-    _files, _model, _bin, floor, max_shift = PRODUCTS[name]
+    _files, _model, _bin, iou_floor, ncc_floor, max_shift = PRODUCTS[name]
     real = cv2.imread(str(d / "real" / "000000.png"), cv2.IMREAD_UNCHANGED)
     render = cv2.imread(str(d / "render" / "images" / "000000.png"), cv2.IMREAD_UNCHANGED)
     # Pixel-comparable: same size; the render's K is the fragment's.
@@ -85,13 +98,12 @@ def test_orientation_of_the_real_frame_against_a_render(views, name):
     k = manifest["camera"]["K"]
     assert abs(k[0][0] - record["fx"]) < 1e-6 and abs(k[1][1] - record["fy"]) < 1e-6
     assert abs(k[0][2] - record["cx"]) < 1e-9 and abs(k[1][2] - record["cy"]) < 1e-9
-    rm = mask(render)
-    scores = {f: registered_iou(mask(flip(real)), rm) for f, flip in FLIPS.items()}
-    iou, (dx, dy) = scores["chosen"]
-    others = max(v[0] for f, v in scores.items() if f != "chosen")
-    print(name, {f: (round(v[0], 3), round(v[1][0], 1), round(v[1][1], 1)) for f, v in scores.items()})
-    assert iou > floor, scores
-    assert iou > 2.0 * others, scores
+    scores = {f: registered(np.ascontiguousarray(flip(real)), render) for f, flip in FLIPS.items()}
+    iou, ncc, (dx, dy) = scores["chosen"]
+    print(name, {f: (round(v[0], 3), round(v[1], 3), round(v[2][0], 1), round(v[2][1], 1)) for f, v in scores.items()})
+    others = [v for f, v in scores.items() if f != "chosen"]
+    assert iou > iou_floor and ncc > ncc_floor, scores
+    assert all(ncc > o[1] + 0.15 and iou > o[0] for o in others), scores
     assert abs(dx) < max_shift and abs(dy) < max_shift, scores
 
 

@@ -137,8 +137,9 @@ def test_rows_match_cspice(kernels, tmp_path):
 def test_meta_kernel_and_roll(kernels, tmp_path):
     d, ks = kernels
     mk = d / "test.tm"
-    names = ", ".join(f"'{k}'" for k in ks)
-    mk.write_text(f"KPL/MK\n\\begindata\nKERNELS_TO_LOAD = ( {names} )\n\\begintext\n")
+    # One file a line: text kernel lines end at 132 characters.
+    names = "\n".join(f"  '{k}'" for k in ks)
+    mk.write_text(f"KPL/MK\n\\begindata\nKERNELS_TO_LOAD = (\n{names} )\n\\begintext\n")
     a, b = tmp_path / "a.csv", tmp_path / "b.csv"
     assert run_spice(a, ks).returncode == 0
     assert run_spice(b, [mk]).returncode == 0
