@@ -228,7 +228,7 @@ fn bad_labels_sumfiles_and_pngs_exit_2() {
     let img = std::fs::read(data("N20140320T204855543ID20F22.IMG")).unwrap();
     let cut = dir.join("cut.IMG");
     std::fs::write(&cut, &img[..15_000]).unwrap();
-    refused("pds-cut", &[cut], &["cut.IMG", "END"]);
+    refused("pds-cut", &[cut], &["cut.IMG", "end of the file"]);
     // A SUMFILE without SCOBJ numbers, and one with an unparsable line.
     let sum = std::fs::read_to_string(data("M605862153F5.SUM")).unwrap();
     let s1 = dir.join("a.SUM");
