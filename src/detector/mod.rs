@@ -299,15 +299,17 @@ focal_px = [14728.9, 14727.6]
 /// IFOVs, so the pitch given is their geometric mean, 20.78 um. 12-bit ADC (Hawkins 1997).
 ///
 /// Assumed: gain 30 e-/DN, read noise 100 e- (the NSSDC figure: "noise less than 150 e-"),
-/// bias 50 DN, full well 120 ke-, QE 0.25, transmission 0.7, dark current 100 e-/s (a warm
-/// CCD at -30 C).
+/// bias 50 DN, full well 120 ke-, QE 0.25, dark current 100 e-/s (a warm CCD at -30 C). The
+/// transmission (0.00202, filter and optics: a narrow band passes a few per mille of the solar
+/// power) is set so that the shipped filter-4 frame's peak I/F, 0.0578 at 1.52 au in 89 ms,
+/// gives its raw peak, 1733 DN (header NEAR-053): other filters differ.
 const PRESET_NEAR_MSI: &str = r#"
 [sensor]
 model = "ccd"
 bit_depth = 12
 aperture_mm = 49.5
 f_number = 0.0
-transmission = 0.7
+transmission = 0.00202
 quantum_efficiency = 0.25
 wavelength_nm = 700.0
 gain_e_per_dn = 30.0
