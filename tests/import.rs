@@ -55,7 +55,8 @@ fn range(row: &[(String, String)]) -> f64 {
 #[test]
 fn navcam_fits_rows_and_checks() {
     let dir = scratch("import-navcam");
-    let (rec, row) = import(&dir, &[data("ROS_CAM1_20141024T113435F.FIT")], &["--image-out", dir.join("real").to_str().unwrap()]);
+    let (rec, row) =
+        import(&dir, &[data("ROS_CAM1_20141024T113435F.FIT")], &["--image-out", dir.join("real").to_str().unwrap()]);
     assert_eq!(field(&row, "time"), "2014-10-24T11:34:35.924");
     assert_eq!(num(&row, "exposure_s"), 6.01);
     // |SC-COM| = (7.928, 1.457, 5.621) km, rotated into the body frame: the length stays.
@@ -136,7 +137,10 @@ fn mapcam_png_with_its_sumfile() {
     assert!(field(&row2, "q_body_w").parse::<f64>().is_ok());
     assert!((range(&row2) - 3.875).abs() < 1e-3);
     let toml = std::fs::read_to_string(d2.join("t.toml")).unwrap();
-    assert!(toml.contains("[stars]") && toml.contains("osirisrex-mapcam") && toml.contains("preset = \"bennu\""), "{toml}");
+    assert!(
+        toml.contains("[stars]") && toml.contains("osirisrex-mapcam") && toml.contains("preset = \"bennu\""),
+        "{toml}"
+    );
 }
 
 #[test]
@@ -144,7 +148,7 @@ fn osiris_attached_label() {
     let dir = scratch("import-osiris");
     let (rec, row) = import(&dir, &[data("N20140320T204855543ID20F22.IMG")], &[]);
     assert_eq!(field(&row, "time"), "2014-03-20T20:49:59.690");
-    assert!((range(&row) - 5_091_360.1807).abs() < 0.01);
+    assert!((range(&row) - 5_091_360.180_7).abs() < 0.01);
     // The label's SSP is in its own older IAU_67P frame: checked against the model, not used.
     assert_eq!(field(&row, "x_attitude"), "model:67p");
     let (d, ok) = check(&rec, "|SC_TARGET_POSITION_VECTOR|");
@@ -173,7 +177,10 @@ fn refused(name: &str, files: &[PathBuf], needles: &[&str]) {
     for n in needles {
         assert!(msg.contains(n), "{name}: `{n}` not in: {msg}");
     }
-    assert!(!out.exists() && !dir.join("t.toml").exists() && !dir.join("real").exists(), "{name}: something was written");
+    assert!(
+        !out.exists() && !dir.join("t.toml").exists() && !dir.join("real").exists(),
+        "{name}: something was written"
+    );
 }
 
 #[test]
@@ -214,7 +221,7 @@ fn bad_labels_sumfiles_and_pngs_exit_2() {
     // A detached label whose FITS file is absent.
     let lbl = dir.join("m0126865998f4_2p_iof.lbl");
     std::fs::copy(data("m0126865998f4_2p_iof.lbl"), &lbl).unwrap();
-    refused("pds-absent", &[lbl.clone()], &["m0126865998f4_2p_iof.lbl", "^HEADER", "M0126865998F4_2P_IOF.FIT"]);
+    refused("pds-absent", std::slice::from_ref(&lbl), &["m0126865998f4_2p_iof.lbl", "^HEADER", "M0126865998F4_2P_IOF.FIT"]);
     // A label with a broken statement and one missing a keyword.
     let text = std::fs::read_to_string(&lbl).unwrap();
     let broken = dir.join("broken.lbl");

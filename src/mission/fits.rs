@@ -127,10 +127,7 @@ impl Header {
                 return Err(Error::input_at(
                     source,
                     format!("card {}", cards.len() + 1),
-                    format!(
-                        "the header ends at byte {} without an END card (truncated, or not FITS)",
-                        bytes.len()
-                    ),
+                    format!("the header ends at byte {} without an END card (truncated, or not FITS)", bytes.len()),
                 ));
             }
             let raw = &bytes[pos..pos + CARD];
@@ -144,14 +141,19 @@ impl Header {
             }
             let keyword = text[..8].trim_end().to_string();
             if index == 1 && keyword != "SIMPLE" {
-                return Err(Error::input_at(source, "card 1", format!("expected SIMPLE = T, got `{}`", text.trim_end())));
+                return Err(Error::input_at(
+                    source,
+                    "card 1",
+                    format!("expected SIMPLE = T, got `{}`", text.trim_end()),
+                ));
             }
             if keyword == "END" {
                 break;
             }
             let card = if &text[8..10] == "= " {
-                let (value, comment) = parse_value(&text[10..])
-                    .map_err(|m| Error::input_at(source, format!("card {index}, keyword {keyword}"), format!("expected {m}")))?;
+                let (value, comment) = parse_value(&text[10..]).map_err(|m| {
+                    Error::input_at(source, format!("card {index}, keyword {keyword}"), format!("expected {m}"))
+                })?;
                 Card { keyword, value, comment }
             } else {
                 Card { keyword, value: Value::None, comment: text[8..].trim_end().to_string() }
@@ -244,12 +246,20 @@ impl Header {
         for (k, want) in [("CTYPE1", "RA---TAN"), ("CTYPE2", "DEC--TAN")] {
             let t = self.text(k)?;
             if t != want {
-                return Err(Error::input_at(&self.source, format!("keyword {k}"), format!("expected '{want}', got '{t}'")));
+                return Err(Error::input_at(
+                    &self.source,
+                    format!("keyword {k}"),
+                    format!("expected '{want}', got '{t}'"),
+                ));
             }
         }
         let (w, h) = (self.int("NAXIS1")?, self.int("NAXIS2")?);
         if !(1..=65536).contains(&w) || !(1..=65536).contains(&h) {
-            return Err(Error::input_at(&self.source, "keyword NAXIS1", format!("expected an image size, got {w} x {h}")));
+            return Err(Error::input_at(
+                &self.source,
+                "keyword NAXIS1",
+                format!("expected an image size, got {w} x {h}"),
+            ));
         }
         let cd = [[self.f64("CD1_1")?, self.f64("CD1_2")?], [self.f64("CD2_1")?, self.f64("CD2_2")?]];
         super::observation::camera_from_wcs(
@@ -287,7 +297,11 @@ impl FitsImage {
         let bitpix = header.int("BITPIX")?;
         let naxis = header.int("NAXIS")?;
         if naxis != 2 {
-            return Err(Error::input_at(src, "keyword NAXIS", format!("expected a 2-D image (NAXIS = 2), got {naxis}")));
+            return Err(Error::input_at(
+                src,
+                "keyword NAXIS",
+                format!("expected a 2-D image (NAXIS = 2), got {naxis}"),
+            ));
         }
         let dim = |k: &str| -> Result<usize> {
             let v = header.int(k)?;
@@ -325,7 +339,11 @@ impl FitsImage {
         }
         let bzero = header.opt_f64("BZERO")?.unwrap_or(0.0);
         let bscale = header.opt_f64("BSCALE")?.unwrap_or(1.0);
-        let blank = if bitpix > 0 { header.get("BLANK").and_then(|v| if let Value::Integer(b) = v { Some(*b) } else { None }) } else { None };
+        let blank = if bitpix > 0 {
+            header.get("BLANK").and_then(|v| if let Value::Integer(b) = v { Some(*b) } else { None })
+        } else {
+            None
+        };
         let raw = &bytes[start..need];
         let data = (0..n)
             .map(|i| {
@@ -398,9 +416,17 @@ mod tests {
     fn header_reads_to_end_and_data_apply_bzero_bscale_bottom_up() {
         let data: Vec<u8> = [1i16, 2, 3, 4, 5, 6].iter().flat_map(|v| v.to_be_bytes()).collect();
         let bytes = fits_bytes(
-            &["SIMPLE  =                    T", "BITPIX  =                   16", "NAXIS   =                    2",
-              "NAXIS1  =                    3", "NAXIS2  =                    2", "BZERO   =                32768",
-              "BSCALE  =                  2.0", "OBJECT  = 'EROS    '           / target", "COMMENT free text"],
+            &[
+                "SIMPLE  =                    T",
+                "BITPIX  =                   16",
+                "NAXIS   =                    2",
+                "NAXIS1  =                    3",
+                "NAXIS2  =                    2",
+                "BZERO   =                32768",
+                "BSCALE  =                  2.0",
+                "OBJECT  = 'EROS    '           / target",
+                "COMMENT free text",
+            ],
             &data,
         );
         let h = Header::parse(&bytes, 0, "t.fits").unwrap();
@@ -429,8 +455,13 @@ mod tests {
         let e = h.f64("TARGDIST").unwrap_err().to_string();
         assert!(e.contains("g.fit") && e.contains("TARGDIST") && e.contains("missing"), "{e}");
         // Truncated data.
-        let cards = ["SIMPLE  =                    T", "BITPIX  =                  -32", "NAXIS   =                    2",
-                     "NAXIS1  =                  100", "NAXIS2  =                  100"];
+        let cards = [
+            "SIMPLE  =                    T",
+            "BITPIX  =                  -32",
+            "NAXIS   =                    2",
+            "NAXIS1  =                  100",
+            "NAXIS2  =                  100",
+        ];
         let mut short = fits_bytes(&cards, &[0u8; 400]);
         short.truncate(BLOCK + 400);
         let h = Header::parse(&short, 0, "short.fit").unwrap();

@@ -179,17 +179,17 @@ fn need<T: Copy>(v: Option<T>, o: &Observation, what: &str) -> Result<T> {
 fn rotation_for(o: &Observation, opts: &ImportOptions) -> Result<RotationModel> {
     if let Some(name) = &opts.rotation {
         return RotationModel::preset(name).ok_or_else(|| {
-            Error::input("--rotation", format!("unknown preset `{name}`; expected one of: {}", rotation::PRESETS.join(", ")))
+            Error::input(
+                "--rotation",
+                format!("unknown preset `{name}`; expected one of: {}", rotation::PRESETS.join(", ")),
+            )
         });
     }
     let target = o.target.clone().unwrap_or_default();
     RotationModel::for_target(&target).ok_or_else(|| {
         Error::input(
             o.sources.join(" + "),
-            format!(
-                "no rotation preset for target `{target}`; give --rotation {}",
-                rotation::PRESETS.join("|")
-            ),
+            format!("no rotation preset for target `{target}`; give --rotation {}", rotation::PRESETS.join("|")),
         )
     })
 }
@@ -254,9 +254,7 @@ fn to_frame(mut obs: Observation, opts: &ImportOptions) -> Result<ImportedFrame>
         }
     };
     let (cam_w, sun_w, cam_from_w, body_from_w) = match (obs.frame, opts.frame) {
-        (Frame::J2000, RowFrame::J2000) => {
-            (-sc_target, sc_sun - sc_target, cam_from_frame, body_from_j2000)
-        }
+        (Frame::J2000, RowFrame::J2000) => (-sc_target, sc_sun - sc_target, cam_from_frame, body_from_j2000),
         (Frame::J2000, RowFrame::Body) => {
             let b = body_from_j2000.expect("J2000 products always get an attitude");
             (b * -sc_target, b * (sc_sun - sc_target), cam_from_frame * b.transpose(), None)
@@ -284,10 +282,7 @@ fn to_frame(mut obs: Observation, opts: &ImportOptions) -> Result<ImportedFrame>
         cam_from_w: Some(quat(cam_from_w)),
         body_from_w: body_from_w.map(quat),
         exposure_s: obs.exposure_s,
-        extras: vec![
-            obs.sources.iter().map(|s| file_name(s)).collect::<Vec<_>>().join("+"),
-            attitude.label(),
-        ],
+        extras: vec![obs.sources.iter().map(|s| file_name(s)).collect::<Vec<_>>().join("+"), attitude.label()],
     };
     Ok(ImportedFrame { obs, attitude, body_from_j2000, row, camera })
 }
@@ -318,7 +313,8 @@ pub fn run(opts: &ImportOptions) -> Result<Vec<ImportedFrame>> {
         extra_columns: vec!["x_source".into(), "x_attitude".into()],
     };
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let mut csv = format!("# written by regolith {}: regolith {}\n", env!("CARGO_PKG_VERSION"), args.join(" ")).into_bytes();
+    let mut csv =
+        format!("# written by regolith {}: regolith {}\n", env!("CARGO_PKG_VERSION"), args.join(" ")).into_bytes();
     csv.extend(comment_lines(&frames, opts));
     traj_csv::write_csv(&traj, &mut csv).map_err(|e| Error::other(e.to_string()))?;
     let toml_path = opts.out.with_extension("toml");
@@ -371,8 +367,11 @@ fn png16(img: &RealImage) -> Result<(Vec<u8>, f64, f64)> {
     let (lo, hi) = finite.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
     let (lo, hi) = if lo.is_finite() { (lo, hi.max(lo + f64::MIN_POSITIVE)) } else { (0.0, 1.0) };
     let scale = (hi - lo) / 65535.0;
-    let dn: Vec<u16> =
-        img.data.iter().map(|&v| if v.is_finite() { ((v - lo) / scale).round().clamp(0.0, 65535.0) as u16 } else { 0 }).collect();
+    let dn: Vec<u16> = img
+        .data
+        .iter()
+        .map(|&v| if v.is_finite() { ((v - lo) / scale).round().clamp(0.0, 65535.0) as u16 } else { 0 })
+        .collect();
     let png = crate::output::encode::png_grey(&dn, img.width as u32, img.height as u32, 16)?;
     Ok((png, lo, scale))
 }
@@ -384,7 +383,13 @@ fn comment_lines(frames: &[ImportedFrame], opts: &ImportOptions) -> Vec<u8> {
         RowFrame::J2000 => s.push_str("# W = J2000 (EME2000); q_body = body_from_j2000\n"),
     }
     for f in frames {
-        s.push_str(&format!("# frame {}: {} ({}), attitude {}\n", f.row.frame, f.row.extras[0], f.obs.instrument.name(), describe(&f.attitude)));
+        s.push_str(&format!(
+            "# frame {}: {} ({}), attitude {}\n",
+            f.row.frame,
+            f.row.extras[0],
+            f.obs.instrument.name(),
+            describe(&f.attitude)
+        ));
     }
     s.into_bytes()
 }
@@ -405,10 +410,18 @@ fn fragment(frames: &[ImportedFrame], opts: &ImportOptions) -> String {
     let c = f.camera;
     let csv_name = file_name(&opts.out.display().to_string());
     let mut s = String::new();
-    s.push_str(&format!("# Scenario fragment written by regolith import (regolith {}) beside {csv_name}.\n", env!("CARGO_PKG_VERSION")));
+    s.push_str(&format!(
+        "# Scenario fragment written by regolith import (regolith {}) beside {csv_name}.\n",
+        env!("CARGO_PKG_VERSION")
+    ));
     s.push_str("# Sources:\n");
     for fr in frames {
-        s.push_str(&format!("#   frame {}: {} -- attitude {}\n", fr.row.frame, fr.obs.sources.join(" + "), describe(&fr.attitude)));
+        s.push_str(&format!(
+            "#   frame {}: {} -- attitude {}\n",
+            fr.row.frame,
+            fr.obs.sources.join(" + "),
+            describe(&fr.attitude)
+        ));
     }
     s.push_str("# Render it with the shape model:  regolith render THIS.toml --model MODEL.ply --out DIR\n");
     s.push_str("# The camera is the product's own: size and K in display order (row 0 at the top).\n");
@@ -436,7 +449,7 @@ fn fragment(frames: &[ImportedFrame], opts: &ImportOptions) -> String {
 
 fn record_json(frames: &[ImportedFrame], opts: &ImportOptions) -> Vec<u8> {
     let mut sources = BTreeMap::new();
-    for f in &frames[..] {
+    for f in frames {
         for s in &f.obs.sources {
             if let Ok(b) = std::fs::read(s) {
                 sources.insert(s.clone(), sha256_hex(&b));

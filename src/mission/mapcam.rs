@@ -87,8 +87,13 @@ pub fn read(path: &Path, bytes: &[u8]) -> Result<Observation> {
     o.camera = Some(camera);
     o.checks.push(Check::new("WCS skew (CD columns from perpendicular)", 0.0, skew, "deg", 0.01, ""));
     let q = |p: &str| -> Result<DQuat> {
-        Ok(DQuat::from_xyzw(h.f64(&format!("{p}X"))?, h.f64(&format!("{p}Y"))?, h.f64(&format!("{p}Z"))?, h.f64(&format!("{p}A"))?)
-            .normalize())
+        Ok(DQuat::from_xyzw(
+            h.f64(&format!("{p}X"))?,
+            h.f64(&format!("{p}Y"))?,
+            h.f64(&format!("{p}Z"))?,
+            h.f64(&format!("{p}A"))?,
+        )
+        .normalize())
     };
     // INST_Q rotates instrument vectors into J2000; the instrument's +z is the boresight, its
     // +y the image's right and its -x the image's down (display order).

@@ -28,7 +28,8 @@ pub fn merge(a: Observation, b: Observation) -> Observation {
     if let (Some(cb), Some(cj)) = (body.cam_from_frame, other.cam_from_frame) {
         let b = cb.transpose() * cj;
         body.body_from_j2000 = Some(b);
-        if let (Some(et), Some(m)) = (other.et_s, other.target.as_deref().and_then(rotation::RotationModel::for_target)) {
+        if let (Some(et), Some(m)) = (other.et_s, other.target.as_deref().and_then(rotation::RotationModel::for_target))
+        {
             body.checks.push(observation::Check::new(
                 &format!("body attitude (SUMFILE axes + header WCS) vs the `{}` preset", m.name),
                 0.0,

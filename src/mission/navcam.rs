@@ -29,10 +29,7 @@ pub fn read(h: &Header, bytes: &[u8]) -> Result<Observation> {
     let mut o = Observation::new(&src, Instrument::RosettaNavcam, Frame::J2000);
     o.target = h.opt_text("OBJECT");
     let time = h.text("IMG-TIME")?;
-    o.et_s = Some(
-        crate::trajectory::parse_iso_utc(&time)
-            .map_err(|m| Error::input_at(&src, "keyword IMG-TIME", m))?,
-    );
+    o.et_s = Some(crate::trajectory::parse_iso_utc(&time).map_err(|m| Error::input_at(&src, "keyword IMG-TIME", m))?);
     o.time_utc = Some(time);
     o.exposure_s = Some(h.f64("EXPTIME")?);
     let sc_com = vec3(h, "SC-COM_")?;
@@ -46,9 +43,23 @@ pub fn read(h: &Header, bytes: &[u8]) -> Result<Observation> {
 
     // The product's own redundant values. TARGDIST is written to 1 m and each SC-COM
     // component to 1 m, so they agree to about 1 m.
-    o.checks.push(Check::new("|SC-COM| = TARGDIST", h.f64("TARGDIST")?, sc_com.length(), "km", 0.0015, "both written to 1 m"));
+    o.checks.push(Check::new(
+        "|SC-COM| = TARGDIST",
+        h.f64("TARGDIST")?,
+        sc_com.length(),
+        "km",
+        0.0015,
+        "both written to 1 m",
+    ));
     let boresight = cam_from_j2000.row(2);
-    o.checks.push(Check::new("Sun to boresight = SUNANGLE", h.f64("SUNANGLE")?, angle_deg(sc_sun, boresight), "deg", 0.01, ""));
+    o.checks.push(Check::new(
+        "Sun to boresight = SUNANGLE",
+        h.f64("SUNANGLE")?,
+        angle_deg(sc_sun, boresight),
+        "deg",
+        0.01,
+        "",
+    ));
     o.checks.push(Check::new("WCS skew (CD columns from perpendicular)", 0.0, skew, "deg", 0.01, ""));
 
     let img = FitsImage::read(h, bytes)?;

@@ -223,7 +223,7 @@ pub fn camera_from_wcs(
     let d_p1 = (e * cd_deg[0][0] + n * cd_deg[1][0]) * deg;
     let d_p2 = (e * cd_deg[0][1] + n * cd_deg[1][1]) * deg;
     let det = cd_deg[0][0] * cd_deg[1][1] - cd_deg[0][1] * cd_deg[1][0];
-    if !(det < 0.0) {
+    if det.is_nan() || det >= 0.0 {
         return Err(Error::input_at(
             source,
             "keyword CD1_1..CD2_2",

@@ -84,9 +84,18 @@ impl Value {
 /// One `name = value` statement, or a block.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Statement {
-    Attribute { name: String, value: Value, line: usize },
+    Attribute {
+        name: String,
+        value: Value,
+        line: usize,
+    },
     /// `OBJECT = name` / `GROUP = name` and what they hold.
-    Block { kind: BlockKind, name: String, body: Vec<Statement>, line: usize },
+    Block {
+        kind: BlockKind,
+        name: String,
+        body: Vec<Statement>,
+        line: usize,
+    },
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -371,7 +380,9 @@ impl Parser<'_> {
                                     c as char
                                 )));
                             }
-                            None => return Err(self.err(format!("expected `{}`, got the end of the file", close as char))),
+                            None => {
+                                return Err(self.err(format!("expected `{}`, got the end of the file", close as char)));
+                            }
                         }
                     }
                 }
@@ -402,7 +413,9 @@ impl Parser<'_> {
                     self.bump();
                 }
                 let word = String::from_utf8_lossy(&self.s[start..self.i]).into_owned();
-                scalar(&word).ok_or_else(|| self.err(format!("expected a number, date, identifier or quoted text, got `{word}`")))?
+                scalar(&word).ok_or_else(|| {
+                    self.err(format!("expected a number, date, identifier or quoted text, got `{word}`"))
+                })?
             }
             Some(c) => return Err(self.err(format!("expected a value, got `{}`", c as char))),
             None => return Err(self.err("expected a value, got the end of the file")),

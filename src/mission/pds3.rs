@@ -48,7 +48,11 @@ pub fn read(path: &Path, bytes: &[u8]) -> Result<Observation> {
     match instrument.as_str() {
         "MSI" | "MULTI-SPECTRAL IMAGER" => near_msi(path, &label),
         i if i.starts_with("OSINAC") || i.starts_with("OSIWAC") => osiris(path, bytes, &label),
-        _ => Err(Error::input_at(&src, "keyword INSTRUMENT_ID", format!("expected MSI or OSINAC/OSIWAC, got `{instrument}`"))),
+        _ => Err(Error::input_at(
+            &src,
+            "keyword INSTRUMENT_ID",
+            format!("expected MSI or OSINAC/OSIWAC, got `{instrument}`"),
+        )),
     }
 }
 
@@ -90,7 +94,13 @@ fn pointer(label: &Label, name: &str) -> Result<(Option<String>, usize)> {
             _ => Some(n.saturating_sub(1) * record_bytes),
         }
     };
-    let bad = || Error::input_at(&label.source, format!("keyword {name}"), format!("expected a record number, \"FILE\" or (\"FILE\", record), got {v:?}"));
+    let bad = || {
+        Error::input_at(
+            &label.source,
+            format!("keyword {name}"),
+            format!("expected a record number, \"FILE\" or (\"FILE\", record), got {v:?}"),
+        )
+    };
     match v.bare() {
         Value::Integer(_) => Ok((None, offset_of(v).ok_or_else(bad)?)),
         Value::Text(f) => Ok((Some(f.clone()), 0)),
@@ -138,7 +148,10 @@ fn image(label: &Label, data: &[u8], offset: usize, unit: &str, display_up: bool
         return Err(Error::input_at(
             src,
             "IMAGE",
-            format!("truncated: {samples} x {lines} samples at byte {offset} need {need} bytes, the data have {}", data.len()),
+            format!(
+                "truncated: {samples} x {lines} samples at byte {offset} need {need} bytes, the data have {}",
+                data.len()
+            ),
         ));
     }
     let mut px = Vec::with_capacity(lines * samples);
@@ -168,14 +181,19 @@ fn display_up(label: &Label) -> bool {
 
 fn time_of(label: &Label) -> Result<(String, f64)> {
     let t = label.text("START_TIME")?;
-    let et = crate::trajectory::parse_iso_utc(&t).map_err(|m| Error::input_at(&label.source, "keyword START_TIME", m))?;
+    let et =
+        crate::trajectory::parse_iso_utc(&t).map_err(|m| Error::input_at(&label.source, "keyword START_TIME", m))?;
     Ok((t, et))
 }
 
 /// Seconds of a duration with a unit (`<ms>`, `<s>`; none: s).
 fn seconds(label: &Label, name: &str) -> Result<f64> {
-    let v = label.get(name).ok_or_else(|| Error::input_at(&label.source, format!("keyword {name}"), "missing; expected a duration"))?;
-    let x = v.as_f64().ok_or_else(|| Error::input_at(&label.source, format!("keyword {name}"), format!("expected a number, got {v:?}")))?;
+    let v = label
+        .get(name)
+        .ok_or_else(|| Error::input_at(&label.source, format!("keyword {name}"), "missing; expected a duration"))?;
+    let x = v.as_f64().ok_or_else(|| {
+        Error::input_at(&label.source, format!("keyword {name}"), format!("expected a number, got {v:?}"))
+    })?;
     Ok(match v.unit().map(str::to_ascii_lowercase).as_deref() {
         Some("ms") => x / 1000.0,
         _ => x,
@@ -232,9 +250,23 @@ fn near_msi(path: &Path, label: &Label) -> Result<Observation> {
 
     // Redundant values.
     let range = label.f64("TARGET_CENTER_DISTANCE")?;
-    o.checks.push(Check::new("|target - spacecraft| = TARGET_CENTER_DISTANCE", range, (target - sc).length(), "km", 0.05, "written to 0.1 km"));
+    o.checks.push(Check::new(
+        "|target - spacecraft| = TARGET_CENTER_DISTANCE",
+        range,
+        (target - sc).length(),
+        "km",
+        0.05,
+        "written to 0.1 km",
+    ));
     let sun_sc = dvec(label.vec3("SUN_SC_POSITION_VECTOR")?);
-    o.checks.push(Check::new("SUN_SC_POSITION_VECTOR = NEAR-023..025 (distance apart)", 0.0, (sun_sc - (sc - sun)).length(), "km", 0.001, ""));
+    o.checks.push(Check::new(
+        "SUN_SC_POSITION_VECTOR = NEAR-023..025 (distance apart)",
+        0.0,
+        (sun_sc - (sc - sun)).length(),
+        "km",
+        0.001,
+        "",
+    ));
     o.checks.push(Check::new(
         "boresight: spacecraft +x (EMECL_SC_QUATERNION) vs RIGHT_ASCENSION/DECLINATION",
         0.0,
@@ -256,8 +288,22 @@ fn near_msi(path: &Path, label: &Label) -> Result<Observation> {
     ));
     let h_scale = label.f64("HORIZONTAL_PIXEL_SCALE")? / range * 1e6;
     let v_scale = label.f64("VERTICAL_PIXEL_SCALE")? / range * 1e6;
-    o.checks.push(Check::new("sample IFOV: HORIZONTAL_PIXEL_SCALE / range vs preset", h_scale, MSI_IFOV_RAD[0] * 1e6, "urad", 0.5, "label scales are given to 1 m at 363 km"));
-    o.checks.push(Check::new("line IFOV: VERTICAL_PIXEL_SCALE / range vs preset", v_scale, MSI_IFOV_RAD[1] * 1e6, "urad", 0.5, ""));
+    o.checks.push(Check::new(
+        "sample IFOV: HORIZONTAL_PIXEL_SCALE / range vs preset",
+        h_scale,
+        MSI_IFOV_RAD[0] * 1e6,
+        "urad",
+        0.5,
+        "label scales are given to 1 m at 363 km",
+    ));
+    o.checks.push(Check::new(
+        "line IFOV: VERTICAL_PIXEL_SCALE / range vs preset",
+        v_scale,
+        MSI_IFOV_RAD[1] * 1e6,
+        "urad",
+        0.5,
+        "",
+    ));
     let phase = angle_deg(sun - target, sc - target);
     o.checks.push(Check::new(
         "phase at the body centre vs PHASE_ANGLE",
@@ -280,7 +326,9 @@ fn near_msi(path: &Path, label: &Label) -> Result<Observation> {
     // the quaternion and the clock angle describe (its clock angle is measured in it): the
     // camera's view is the FITS rows top-down. The orientation test renders Eros to show it.
     if display_up(label) {
-        o.notes.push("NEAR MSI: LINE_DISPLAY_DIRECTION = UP is a mirrored view; the frame is used first row at the top".into());
+        o.notes.push(
+            "NEAR MSI: LINE_DISPLAY_DIRECTION = UP is a mirrored view; the frame is used first row at the top".into(),
+        );
     }
     o.image = Some(image(label, &ibytes, ioff, &unit, false)?);
     Ok(o)
@@ -338,10 +386,38 @@ fn osiris(path: &Path, bytes: &[u8], label: &Label) -> Result<Observation> {
     o.image = Some(img);
 
     let tgt = sc_target;
-    o.checks.push(Check::new("|SC_TARGET_POSITION_VECTOR| = TARGET_CENTER_DISTANCE", label.f64("TARGET_CENTER_DISTANCE")?, tgt.length(), "km", 0.002, "components written to 1 m"));
-    o.checks.push(Check::new("|SC_SUN_POSITION_VECTOR| = SPACECRAFT_SOLAR_DISTANCE", label.f64("SPACECRAFT_SOLAR_DISTANCE")?, sc_sun.length(), "km", 0.002, ""));
-    o.checks.push(Check::new("phase (Sun-target-spacecraft) = PHASE_ANGLE", label.f64("PHASE_ANGLE")?, angle_deg(sc_sun - tgt, -tgt), "deg", 0.001, "written to 1e-4 deg"));
-    o.checks.push(Check::new("solar elongation (Sun-spacecraft-target) = SOLAR_ELONGATION", label.f64("SOLAR_ELONGATION")?, angle_deg(sc_sun, tgt), "deg", 0.001, ""));
+    o.checks.push(Check::new(
+        "|SC_TARGET_POSITION_VECTOR| = TARGET_CENTER_DISTANCE",
+        label.f64("TARGET_CENTER_DISTANCE")?,
+        tgt.length(),
+        "km",
+        0.002,
+        "components written to 1 m",
+    ));
+    o.checks.push(Check::new(
+        "|SC_SUN_POSITION_VECTOR| = SPACECRAFT_SOLAR_DISTANCE",
+        label.f64("SPACECRAFT_SOLAR_DISTANCE")?,
+        sc_sun.length(),
+        "km",
+        0.002,
+        "",
+    ));
+    o.checks.push(Check::new(
+        "phase (Sun-target-spacecraft) = PHASE_ANGLE",
+        label.f64("PHASE_ANGLE")?,
+        angle_deg(sc_sun - tgt, -tgt),
+        "deg",
+        0.001,
+        "written to 1e-4 deg",
+    ));
+    o.checks.push(Check::new(
+        "solar elongation (Sun-spacecraft-target) = SOLAR_ELONGATION",
+        label.f64("SOLAR_ELONGATION")?,
+        angle_deg(sc_sun, tgt),
+        "deg",
+        0.001,
+        "",
+    ));
     o.notes.push("OSIRIS: NORTH_AZIMUTH taken as celestial north, clockwise from the 3 o'clock line of the displayed image; a door-closed frame cannot confirm the roll".into());
     Ok(o)
 }

@@ -9,6 +9,7 @@
 //!   OpenCV's (x right, y down, z boresight) after `--camera-roll-deg` (a turn about the
 //!   boresight, for instrument frames whose +y points elsewhere); no `--camera-frame`: no
 //!   q_cam columns (the camera looks at the body centre).
+//!
 //! Rows carry `et` (s past J2000 TDB). Kernels: any mix of LSK, SPK, PCK, FK, CK, SCLK or a
 //! meta-kernel, loaded in the order given.
 
@@ -48,6 +49,7 @@ pub struct SpiceArgs {
     pub abcorr: String,
 }
 
+#[cfg(feature = "spice")]
 fn need<'a>(v: &'a Option<String>, flag: &str) -> Result<&'a str> {
     v.as_deref().ok_or_else(|| Error::input(flag, "required by `regolith trajectory spice`"))
 }

@@ -66,10 +66,8 @@ pub fn read(path: &Path, bytes: &[u8]) -> Result<Observation> {
             .enumerate()
             .find(|(_, l)| l.trim_end().ends_with(label))
             .ok_or_else(|| Error::input_at(&src, format!("keyword {label}"), "missing"))?;
-        let nums: Vec<f64> = l
-            .split_whitespace()
-            .map_while(|t| t.replace(['D', 'd'], "E").parse::<f64>().ok())
-            .collect();
+        let nums: Vec<f64> =
+            l.split_whitespace().map_while(|t| t.replace(['D', 'd'], "E").parse::<f64>().ok()).collect();
         if nums.len() < count || nums.iter().any(|v| !v.is_finite()) {
             return Err(Error::input_at(
                 &src,
@@ -107,7 +105,11 @@ pub fn read(path: &Path, bytes: &[u8]) -> Result<Observation> {
         && cx.dot(cy).abs() < 1e-6
         && (cx.cross(cy) - cz).length() < 1e-6;
     if !axes_ok {
-        return Err(Error::input_at(&src, "keyword CX, CY, CZ", "expected a right-handed orthonormal triad (CX x CY = CZ)"));
+        return Err(Error::input_at(
+            &src,
+            "keyword CX, CY, CZ",
+            "expected a right-handed orthonormal triad (CX x CY = CZ)",
+        ));
     }
     o.cam_from_frame = Some(from_rows(cx, cy, cz));
     if k[1] != 0.0 || k[3] != 0.0 {
