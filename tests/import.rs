@@ -221,7 +221,11 @@ fn bad_labels_sumfiles_and_pngs_exit_2() {
     // A detached label whose FITS file is absent.
     let lbl = dir.join("m0126865998f4_2p_iof.lbl");
     std::fs::copy(data("m0126865998f4_2p_iof.lbl"), &lbl).unwrap();
-    refused("pds-absent", std::slice::from_ref(&lbl), &["m0126865998f4_2p_iof.lbl", "^HEADER", "M0126865998F4_2P_IOF.FIT"]);
+    refused(
+        "pds-absent",
+        std::slice::from_ref(&lbl),
+        &["m0126865998f4_2p_iof.lbl", "^HEADER", "M0126865998F4_2P_IOF.FIT"],
+    );
     // A label with a broken statement and one missing a keyword.
     let text = std::fs::read_to_string(&lbl).unwrap();
     let broken = dir.join("broken.lbl");
