@@ -1,4 +1,4 @@
-//! The command line: `render`, `body`, `trajectory`, `bench`. Options that set scenario keys
+//! The command line: `render`, `body`, `trajectory`, `merge`, `bench`. Options that set scenario keys
 //! become [`Override`]s in the order given; run controls go to [`RunOptions`]. Exit status 0
 //! on success, 2 on bad input (clap's own usage errors included), 1 otherwise.
 
@@ -31,6 +31,8 @@ pub enum Command {
     Body(BodyArgs),
     /// Write a trajectory CSV (all generated trajectories point the camera at the body).
     Trajectory(TrajectoryArgs),
+    /// Merge shard folders into one, byte for byte a single run's (refuses incomplete shards).
+    Merge(crate::merge::MergeArgs),
     /// Print performance figures (what ran: scene, resolution, samples, threads).
     Bench(crate::bench::BenchArgs),
 }
@@ -104,6 +106,10 @@ pub struct RenderArgs {
     /// Render shard I of N (1-based, rows taken round-robin).
     #[arg(long)]
     pub shard: Option<String>,
+    /// Take the shard from a Slurm job array (SLURM_ARRAY_TASK_ID, _COUNT, _MIN; or
+    /// REGOLITH_SHARDS) or a Kubernetes Indexed Job (JOB_COMPLETION_INDEX, REGOLITH_SHARDS).
+    #[arg(long = "shard-from-env", conflicts_with = "shard")]
+    pub shard_from_env: bool,
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
@@ -277,7 +283,11 @@ pub fn run(cli: Cli) -> Result<()> {
             let overrides = args.scenario.overrides()?;
             let opts = RunOptions {
                 frames: args.frames.as_deref().map(parse_frames).transpose()?,
-                shard: args.shard.as_deref().map(parse_shard).transpose()?,
+                shard: if args.shard_from_env {
+                    Some(crate::cluster::shard_from_env(|k| std::env::var(k).ok())?)
+                } else {
+                    args.shard.as_deref().map(parse_shard).transpose()?
+                },
                 force: args.force,
                 resume: args.resume,
                 quiet: args.quiet,
@@ -293,6 +303,7 @@ pub fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::Trajectory(args) => write_trajectory(&args),
+        Command::Merge(args) => crate::merge::run(&args),
         Command::Bench(args) => crate::bench::run(&args),
     }
 }

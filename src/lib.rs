@@ -10,7 +10,7 @@
 //!
 //! error -> hash -> geometry -> trajectory -> accel -> body -> camera -> light -> photometry ->
 //! scene -> render -> optics -> detector -> sensor -> scenario -> imaging -> exposure -> output
-//! -> sequence -> bench -> cli
+//! -> sequence -> merge -> cluster -> bench -> cli
 //!
 //! Two places differ from the pipeline: `accel` sits below `body`, because placing boulders
 //! casts rays at the surface's tree (the tree knows nothing of bodies); and `scenario` sits
@@ -25,6 +25,7 @@ pub mod bench;
 pub mod body;
 pub mod camera;
 pub mod cli;
+pub mod cluster;
 pub mod detector;
 pub mod error;
 pub mod exposure;
@@ -32,6 +33,7 @@ pub mod geometry;
 pub mod hash;
 pub mod imaging;
 pub mod light;
+pub mod merge;
 pub mod optics;
 pub mod output;
 pub mod photometry;

@@ -6,6 +6,7 @@
 //! one in parallel over tiles), written aside and renamed, and recorded so that `--resume`
 //! skips what is done and `--shard` runs can be merged.
 
+use std::collections::{BTreeSet, VecDeque};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -23,7 +24,9 @@ use crate::geometry::mesh::Mesh;
 use crate::hash::sha256_hex;
 use crate::imaging::{ExposureInfo, Imaging};
 use crate::output::encode;
-use crate::output::frame_writer::{self, FileRecord, FrameRecord, STATE_DIR};
+use crate::output::claim::{self, Attempt};
+use crate::output::folder::{self, Tables, Task};
+use crate::output::frame_writer::{self, FileRecord, STATE_DIR};
 use crate::output::frames_csv::{self, FrameRow};
 use crate::output::manifest::Manifest;
 use crate::render::{self, FrameView, MotionSlice, RenderSettings, Stream};
@@ -280,24 +283,33 @@ const OWN_ENTRIES: &[&str] = &[
     STATE_DIR,
 ];
 
-fn prepare_out_dir(out: &Path, opts: &RunOptions, digest: &str) -> Result<()> {
+fn prepare_out_dir(out: &Path, opts: &RunOptions, digest: &str, lease: Duration) -> Result<()> {
     let non_empty = std::fs::read_dir(out).map(|mut d| d.next().is_some()).unwrap_or(false);
     let run_file = out.join(STATE_DIR).join("run.json");
-    if non_empty && opts.resume {
-        let text = std::fs::read_to_string(&run_file).map_err(|_| {
-            Error::input(
+    let run = serde_json::json!({ "digest": digest, "version": env!("CARGO_PKG_VERSION") });
+    let run = serde_json::to_string_pretty(&run).expect("serialises");
+    if opts.resume {
+        // Several writers may start on one folder at once: the first to publish run.json
+        // makes it theirs, the others check that it is the same scenario.
+        let foreign = std::fs::read_dir(out)
+            .map(|d| d.flatten().any(|e| e.file_name() != STATE_DIR))
+            .unwrap_or(false);
+        if !run_file.exists() && foreign {
+            return Err(Error::input(
                 out.display().to_string(),
                 "--resume: not a regolith output folder (no .regolith/run.json); use --force to start over",
-            )
-        })?;
-        let v: serde_json::Value = serde_json::from_str(&text).unwrap_or_default();
-        if v["digest"] != digest {
+            ));
+        }
+        if !run_file.exists() && frame_writer::publish_once(&run_file, run.as_bytes())? {
+            return Ok(());
+        }
+        if folder::run_digest(out).as_deref() != Some(digest) {
             return Err(Error::input(
                 out.display().to_string(),
                 "--resume: this folder was rendered from a different scenario or version; use --force to start over",
             ));
         }
-        frame_writer::remove_partials(out);
+        frame_writer::remove_stale_partials(out, lease);
         return Ok(());
     }
     if non_empty && !opts.force {
@@ -318,8 +330,7 @@ fn prepare_out_dir(out: &Path, opts: &RunOptions, digest: &str) -> Result<()> {
         }
     }
     std::fs::create_dir_all(out.join(STATE_DIR)).map_err(|e| Error::write(out, e))?;
-    let run = serde_json::json!({ "digest": digest, "version": env!("CARGO_PKG_VERSION") });
-    frame_writer::write_atomic(&run_file, serde_json::to_string_pretty(&run).expect("serialises").as_bytes())
+    frame_writer::write_atomic(&run_file, run.as_bytes())
 }
 
 /// The camera and light of trajectory row `i`, with the instants of its exposure when motion
@@ -418,7 +429,6 @@ pub fn render_row(
     Ok((cells, files, film.rays))
 }
 
-/// Rewrites frames.csv and manifest.json from every frame recorded in the folder.
 /// The feature catalogues of a prepared body (none for a plain body): path and bytes.
 pub fn catalogue_files(p: &Prepared) -> Vec<(String, Vec<u8>)> {
     if p.craters.is_empty() && p.boulders.is_empty() {
@@ -430,17 +440,8 @@ pub fn catalogue_files(p: &Prepared) -> Vec<(String, Vec<u8>)> {
     ]
 }
 
-fn write_tables(p: &Prepared, out: &Path, exposure: &ExposureInfo, catalogue: &[(String, Vec<u8>)]) -> Result<()> {
-    let records: Vec<FrameRecord> = frame_writer::all_records(out)?;
-    let header = frames_csv::header(&p.trajectory.extra_columns);
-    let csv = frames_csv::render(&header, records.iter().map(|r| r.row.clone()));
-    frame_writer::write_atomic(&out.join("frames.csv"), &csv)?;
-    let mut files: Vec<FileRecord> = records.iter().flat_map(|r| r.files.iter().cloned()).collect();
-    files.push(FileRecord { path: "frames.csv".into(), sha256: sha256_hex(&csv), bytes: csv.len() as u64 });
-    for (path, bytes) in catalogue {
-        files.push(FileRecord { path: path.clone(), sha256: sha256_hex(bytes), bytes: bytes.len() as u64 });
-    }
-    files.sort_by(|a, b| a.path.cmp(&b.path));
+/// What makes frames.csv and manifest.json from the folder's frame records.
+fn tables(p: &Prepared, exposure: &ExposureInfo, catalogue: &[(String, Vec<u8>)]) -> Tables {
     let manifest = Manifest {
         scenario: &p.scenario,
         intrinsics: &p.intrinsics,
@@ -448,25 +449,42 @@ fn write_tables(p: &Prepared, out: &Path, exposure: &ExposureInfo, catalogue: &[
         body: &p.body,
         trajectory_source: &p.trajectory.source,
         undistorted_truth: p.undistorted_truth(),
-        frames: records.iter().map(|r| r.frame).collect(),
-        files,
     };
-    frame_writer::write_atomic(&out.join("manifest.json"), &manifest.to_json())
+    Tables {
+        header: frames_csv::header(&p.trajectory.extra_columns),
+        manifest_head: manifest.head(),
+        catalogue: catalogue
+            .iter()
+            .map(|(path, bytes)| FileRecord {
+                path: path.clone(),
+                sha256: sha256_hex(bytes),
+                bytes: bytes.len() as u64,
+            })
+            .collect(),
+    }
 }
 
-/// `regolith render`: the whole run.
+/// `regolith render`: the whole run. Safe beside other writers of the same folder (array tasks
+/// on a shared file system): each frame is claimed before it is rendered, frames another live
+/// writer holds are done last, after waiting for that writer to finish them or to die.
 pub fn run(resolved: &Resolved, opts: &RunOptions) -> Result<RunSummary> {
     let start = Instant::now();
+    let lease = claim::lease_from_env()?;
     let p = prepare(resolved)?;
     let chosen = select(&p.trajectory, opts)?;
+    let selection = select(&p.trajectory, &RunOptions { shard: None, ..opts.clone() })?;
     let out = PathBuf::from(&p.scenario.output.dir);
-    prepare_out_dir(&out, opts, &digest(&p.scenario))?;
+    prepare_out_dir(&out, opts, &digest(&p.scenario), lease)?;
+    let ids = |rows: &[usize]| rows.iter().map(|&i| p.trajectory.rows[i].frame).collect::<Vec<u64>>();
+    Task { selection: ids(&selection), shard: opts.shard, frames: ids(&chosen) }.save(&out)?;
     let catalogue = catalogue_files(&p);
     for (path, bytes) in &catalogue {
         frame_writer::write_atomic(&out.join(path), bytes)?;
     }
 
     let exposure_info = p.choose_exposure();
+    let tables = tables(&p, &exposure_info, &catalogue);
+    tables.save(&out)?;
 
     let (mut todo, mut skipped) = (Vec::new(), Vec::new());
     for &i in &chosen {
@@ -510,11 +528,37 @@ pub fn run(resolved: &Resolved, opts: &RunOptions) -> Result<RunSummary> {
     let mut rendered = Vec::new();
     let mut rays = 0u64;
     let mut last_tables = Instant::now();
-    for (n, &i) in todo.iter().enumerate() {
+    let total = todo.len();
+    let mut queue: VecDeque<usize> = todo.into();
+    let (mut busy_in_a_row, mut waited_for) = (0, BTreeSet::new());
+    while let Some(i) = queue.pop_front() {
         let frame = p.trajectory.rows[i].frame;
+        let _claim = match claim::try_claim(&out, frame, lease)? {
+            Attempt::Owned(c) => c,
+            Attempt::Busy(owner) => {
+                if waited_for.insert(frame) {
+                    let who = owner.map_or("another writer".to_string(), |o| o.to_string());
+                    log(format!("frame {frame:06} is being rendered by {who}; rendering it later if that writer stops"));
+                }
+                queue.push_back(i);
+                busy_in_a_row += 1;
+                if busy_in_a_row >= queue.len() {
+                    // Every frame left is held by others: wait for them to finish or to die.
+                    std::thread::sleep(CLAIM_POLL.min(lease / 4));
+                    busy_in_a_row = 0;
+                }
+                continue;
+            }
+        };
+        busy_in_a_row = 0;
+        if frame_writer::verified_record(&out, frame).is_some() {
+            skipped.push(frame); // another writer finished it meanwhile
+            continue;
+        }
         let t0 = Instant::now();
+        let n = rendered.len() + 1;
         if let Some(b) = &bar {
-            b.set_message(format!("frame {frame:06} ({}/{})", n + 1, todo.len()));
+            b.set_message(format!("frame {frame:06} ({n}/{total})"));
         }
         let inc = |k: u64| {
             if let Some(b) = &bar {
@@ -526,18 +570,15 @@ pub fn run(resolved: &Resolved, opts: &RunOptions) -> Result<RunSummary> {
         rays += frame_rays;
         rendered.push(frame);
         let dt = t0.elapsed().as_secs_f64();
-        log(format!(
-            "frame {frame:06} ({}/{}): {dt:.2} s, {:.2} M rays/s",
-            n + 1,
-            todo.len(),
-            frame_rays as f64 / dt / 1e6
-        ));
+        log(format!("frame {frame:06} ({n}/{total}): {dt:.2} s, {:.2} M rays/s", frame_rays as f64 / dt / 1e6));
         if last_tables.elapsed() > Duration::from_secs(15) {
-            write_tables(&p, &out, &exposure_info, &catalogue)?;
+            tables.rebuild(&out)?;
             last_tables = Instant::now();
         }
     }
-    write_tables(&p, &out, &exposure_info, &catalogue)?;
+    tables.rebuild(&out)?;
+    claim::sweep(&out, lease, |f| frame_writer::verified_record(&out, f).is_some());
+    frame_writer::remove_stale_partials(&out, lease);
     if let Some(b) = &bar {
         b.finish_and_clear();
     }
@@ -545,6 +586,9 @@ pub fn run(resolved: &Resolved, opts: &RunOptions) -> Result<RunSummary> {
     log(format!("regolith: {} frame(s) in {seconds:.1} s; outputs in {}", rendered.len(), out.display()));
     Ok(RunSummary { out, rendered, skipped, seconds, rays, exposure: exposure_info })
 }
+
+/// How often a writer whose remaining frames are all claimed by others looks again.
+const CLAIM_POLL: Duration = Duration::from_millis(500);
 
 /// `regolith body`: the refined body alone. Writes body.ply (the displaced mesh without
 /// boulders, binary PLY, km, body frame), craters.csv, boulders.csv, the rock library as

@@ -28,6 +28,8 @@ const LAYERS: &[&str] = &[
     "exposure",
     "output",
     "sequence",
+    "merge",
+    "cluster",
     "bench",
     "cli",
 ];

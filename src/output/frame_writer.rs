@@ -6,6 +6,10 @@
 //! `.regolith/frames/NNNNNN.json` with the SHA-256 of each file. A frame counts as finished
 //! when its record exists and every file still has the recorded hash: `--resume` re-renders
 //! everything else, so a kill at any instant loses at most the frame in flight.
+//!
+//! Several writers may share a folder (see [`super::claim`]): temporaries carry the writer's
+//! [`Owner::tag`], so no two writers ever stage under the same name, and only temporaries of
+//! writers that are dead (or silent for a whole lease) are swept.
 
 use std::fs;
 use std::io::Write;
@@ -14,6 +18,7 @@ use std::path::{Path, PathBuf};
 use crate::hash::sha256_hex;
 use serde::{Deserialize, Serialize};
 
+use super::claim::{Liveness, Owner};
 use crate::error::{Error, Result};
 
 /// Folder of the run's own bookkeeping inside the output folder.
@@ -47,9 +52,29 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     fs::rename(&tmp, path).map_err(|e| Error::write(path, e))
 }
 
+/// `.NAME.TAG.partial`: hidden, and this process's own.
 fn partial_name(path: &Path) -> PathBuf {
     let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    path.with_file_name(format!(".{name}{PARTIAL_SUFFIX}"))
+    path.with_file_name(format!(".{name}.{}{PARTIAL_SUFFIX}", Owner::me().tag()))
+}
+
+/// Puts `bytes` at `path` unless something is already there (then leaves it alone and returns
+/// false): staged aside, then hard-linked into place, which fails atomically if the name exists,
+/// on NFS too. File systems without hard links fall back to a rename (last writer wins).
+pub fn publish_once(path: &Path, bytes: &[u8]) -> Result<bool> {
+    let dir = path.parent().unwrap_or(Path::new("."));
+    fs::create_dir_all(dir).map_err(|e| Error::write(dir, e))?;
+    let tmp = partial_name(path);
+    let mut f = fs::File::create(&tmp).map_err(|e| Error::write(&tmp, e))?;
+    f.write_all(bytes).and_then(|_| f.sync_all()).map_err(|e| Error::write(&tmp, e))?;
+    let placed = match fs::hard_link(&tmp, path) {
+        Ok(()) => Ok(true),
+        Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => Ok(false),
+        Err(_) if !path.exists() => fs::rename(&tmp, path).map(|_| true).map_err(|e| Error::write(path, e)),
+        Err(_) => Ok(false),
+    };
+    let _ = fs::remove_file(&tmp);
+    placed
 }
 
 /// Path of a frame's record.
@@ -76,9 +101,14 @@ pub fn write_frame(out: &Path, frame: u64, row: Vec<String>, files: Vec<(String,
         fs::rename(&tmp, &path).map_err(|e| Error::write(&path, e))?;
     }
     let record = FrameRecord { frame, row, files: records };
-    let json = serde_json::to_vec_pretty(&record).expect("records serialise");
-    write_atomic(&record_path(out, frame), &json)?;
+    write_record(out, &record)?;
     Ok(record)
+}
+
+/// Writes a frame's record (its files must be in place).
+pub fn write_record(out: &Path, record: &FrameRecord) -> Result<()> {
+    let json = serde_json::to_vec_pretty(record).expect("records serialise");
+    write_atomic(&record_path(out, record.frame), &json)
 }
 
 /// The record of `frame` if it exists and every file it lists still has its hash.
@@ -109,18 +139,32 @@ pub fn all_records(out: &Path) -> Result<Vec<FrameRecord>> {
     Ok(records)
 }
 
-/// Removes temporaries a killed run left behind (anything named `.*.partial`), recursively.
-pub fn remove_partials(dir: &Path) {
+/// Removes, recursively, the temporaries (`.*.partial`) that writers which are gone left
+/// behind: those of dead processes on this host, those untouched for longer than `lease`
+/// (another host's), and untagged ones (older versions of regolith). A live writer's are kept.
+pub fn remove_stale_partials(dir: &Path, lease: std::time::Duration) {
     let Ok(entries) = fs::read_dir(dir) else { return };
     for entry in entries.flatten() {
         let path = entry.path();
         let name = entry.file_name().to_string_lossy().into_owned();
         if path.is_dir() {
-            remove_partials(&path);
-        } else if name.starts_with('.') && name.ends_with(PARTIAL_SUFFIX) {
+            remove_stale_partials(&path, lease);
+        } else if name.starts_with('.') && name.ends_with(PARTIAL_SUFFIX) && partial_is_stale(&entry, lease) {
             let _ = fs::remove_file(&path);
         }
     }
+}
+
+fn partial_is_stale(entry: &fs::DirEntry, lease: std::time::Duration) -> bool {
+    let name = entry.file_name().to_string_lossy().into_owned();
+    let stem = &name[..name.len() - PARTIAL_SUFFIX.len()];
+    // The tag is the last dot-separated part: `<host key>-<pid>-<start>`.
+    let tag = stem.rsplit('.').next().unwrap_or("");
+    if tag.split('-').count() != 3 {
+        return true;
+    }
+    let old = entry.metadata().and_then(|m| m.modified()).is_ok_and(|t| t.elapsed().unwrap_or_default() > lease);
+    Owner::liveness_of_tag(tag) == Liveness::Dead || old
 }
 
 #[cfg(test)]
@@ -136,15 +180,30 @@ mod tests {
         let rec = write_frame(&out, 7, vec!["7".into()], files).unwrap();
         assert_eq!(rec.files[1].sha256, sha256_hex(b"png"));
         assert_eq!(verified_record(&out, 7).unwrap(), rec);
-        assert!(!out.join("images/.000007.png.partial").exists());
+        assert!(!out.join(format!("images/.000007.png.{}.partial", Owner::me().tag())).exists());
         assert_eq!(all_records(&out).unwrap().len(), 1);
         // A damaged file makes the frame unfinished.
         fs::write(out.join("images/000007.png"), b"PNG").unwrap();
         assert!(verified_record(&out, 7).is_none());
         assert!(verified_record(&out, 8).is_none());
-        fs::write(out.join("images/.000009.png.partial"), b"half").unwrap();
-        remove_partials(&out);
-        assert!(!out.join("images/.000009.png.partial").exists());
+        // Temporaries: an old untagged one and a dead writer's go; a live writer's stays.
+        let lease = std::time::Duration::from_secs(60);
+        let dead = Owner { start_ticks: Owner::me().start_ticks + 1, ..Owner::me().clone() };
+        let names = [
+            ".000009.png.partial".to_string(),
+            format!(".000009.exr.{}.partial", dead.tag()),
+            format!(".000010.png.{}.partial", Owner::me().tag()),
+        ];
+        for n in &names {
+            fs::write(out.join("images").join(n), b"half").unwrap();
+        }
+        remove_stale_partials(&out, lease);
+        let left: Vec<bool> = names.iter().map(|n| out.join("images").join(n).exists()).collect();
+        assert_eq!(left, [false, false, true]);
+        // Publishing once: the first bytes stay.
+        assert!(publish_once(&out.join("run.json"), b"first").unwrap());
+        assert!(!publish_once(&out.join("run.json"), b"second").unwrap());
+        assert_eq!(fs::read(out.join("run.json")).unwrap(), b"first");
         let _ = fs::remove_dir_all(&out);
     }
 }

@@ -18,9 +18,6 @@ pub struct Manifest<'a> {
     pub trajectory_source: &'a str,
     /// Truth maps and limbs rendered through a pinhole although the lens distorts.
     pub undistorted_truth: bool,
-    pub frames: Vec<u64>,
-    /// Every file of the folder but the manifest itself, sorted by path.
-    pub files: Vec<FileRecord>,
 }
 
 fn conventions() -> Value {
@@ -41,13 +38,14 @@ fn conventions() -> Value {
 }
 
 impl Manifest<'_> {
-    pub fn to_json(&self) -> Vec<u8> {
+    /// Everything but the frames and the files: the same for every run and shard of a scenario.
+    pub fn head(&self) -> Value {
         let k = self.intrinsics;
         // The folder is where this manifest sits; leaving its path out keeps manifests of the
         // same scenario identical wherever they were rendered.
         let mut scenario = self.scenario.clone();
         scenario.output.dir = ".".into();
-        let doc = json!({
+        json!({
             "software": { "name": "regolith", "version": env!("CARGO_PKG_VERSION") },
             "scenario": serde_json::to_value(&scenario).expect("scenario serialises"),
             "camera": {
@@ -65,11 +63,17 @@ impl Manifest<'_> {
             "body": serde_json::to_value(self.body).expect("serialises"),
             "trajectory": self.trajectory_source,
             "conventions": conventions(),
-            "frames": self.frames,
-            "files": self.files,
-        });
-        let mut bytes = serde_json::to_vec_pretty(&doc).expect("serialises");
-        bytes.push(b'\n');
-        bytes
+        })
     }
+}
+
+/// manifest.json: `head` with the frame ids and every file of the folder but the manifest
+/// itself (sorted by path).
+pub fn assemble(head: &Value, frames: &[u64], files: &[FileRecord]) -> Vec<u8> {
+    let mut doc = head.clone();
+    doc["frames"] = json!(frames);
+    doc["files"] = json!(files);
+    let mut bytes = serde_json::to_vec_pretty(&doc).expect("serialises");
+    bytes.push(b'\n');
+    bytes
 }
