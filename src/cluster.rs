@@ -72,7 +72,9 @@ pub fn shard_from_env(var: impl Fn(&str) -> Option<String>) -> Result<(u32, u32)
             }
             None => {
                 let count = number(SLURM_COUNT)?.ok_or_else(|| {
-                    bad(format!("{SLURM_ID}={id} is set but {SLURM_COUNT} is not; set {SHARDS} to the number of shards"))
+                    bad(format!(
+                        "{SLURM_ID}={id} is set but {SLURM_COUNT} is not; set {SHARDS} to the number of shards"
+                    ))
                 })?;
                 let min = number(SLURM_MIN)?.unwrap_or(0);
                 let step = number(SLURM_STEP)?.unwrap_or(1).max(1);
@@ -134,7 +136,8 @@ mod tests {
         let from_one = env(&[(SLURM_ID, "3"), (SLURM_COUNT, "4"), (SLURM_MIN, "1"), (SLURM_MAX, "4")]);
         assert_eq!(shard_from_env(from_one).unwrap(), (3, 4));
         // A stepped array: 0, 2, 4.
-        let stepped = env(&[(SLURM_ID, "4"), (SLURM_COUNT, "3"), (SLURM_MIN, "0"), (SLURM_MAX, "4"), (SLURM_STEP, "2")]);
+        let stepped =
+            env(&[(SLURM_ID, "4"), (SLURM_COUNT, "3"), (SLURM_MIN, "0"), (SLURM_MAX, "4"), (SLURM_STEP, "2")]);
         assert_eq!(shard_from_env(stepped).unwrap(), (3, 3));
         // A rerun of task 3 alone, with the count pinned: the id is the index.
         let rerun = env(&[(SLURM_ID, "3"), (SLURM_COUNT, "1"), (SLURM_MIN, "3"), (SLURM_MAX, "3"), (SHARDS, "6")]);
@@ -155,10 +158,15 @@ mod tests {
         assert!(err(&[(K8S_INDEX, "x"), (SHARDS, "4")]).contains("JOB_COMPLETION_INDEX=`x`"));
         assert!(err(&[(SLURM_ID, "1"), (K8S_INDEX, "1")]).contains("both"));
         assert!(err(&[(SLURM_ID, "1")]).contains(SLURM_COUNT));
-        assert!(err(&[(SLURM_ID, "3"), (SLURM_COUNT, "1"), (SLURM_MIN, "3"), (SHARDS, "3")]).contains("shard indices 0 to 2"));
+        assert!(
+            err(&[(SLURM_ID, "3"), (SLURM_COUNT, "1"), (SLURM_MIN, "3"), (SHARDS, "3")])
+                .contains("shard indices 0 to 2")
+        );
         // A rerun without the pinned count: Slurm says one task from 3 to 3, which is consistent
         // (index 0 of 1), so only a list of ids that is not a range can be caught.
-        assert!(err(&[(SLURM_ID, "7"), (SLURM_COUNT, "3"), (SLURM_MIN, "1"), (SLURM_MAX, "7")]).contains("not one range"));
+        assert!(
+            err(&[(SLURM_ID, "7"), (SLURM_COUNT, "3"), (SLURM_MIN, "1"), (SLURM_MAX, "7")]).contains("not one range")
+        );
         assert!(err(&[(SLURM_ID, "0"), (SLURM_COUNT, "2"), (SLURM_MIN, "1")]).contains("not on the array"));
         assert!(err(&[(SHARDS, "0"), (K8S_INDEX, "0")]).contains("at least 1"));
     }

@@ -81,7 +81,10 @@ impl Shard {
         let digest = folder::run_digest(dir)
             .ok_or_else(|| Error::input(&name, "not a regolith render folder (no readable .regolith/run.json)"))?;
         let tables = Tables::load(dir).map_err(|_| {
-            Error::input(&name, "no .regolith/tables.json (rendered by an older regolith?); finish it with render --resume")
+            Error::input(
+                &name,
+                "no .regolith/tables.json (rendered by an older regolith?); finish it with render --resume",
+            )
         })?;
         let tasks = folder::tasks(dir)?;
         if tasks.is_empty() {
@@ -136,9 +139,8 @@ pub fn merge(out: &Path, dirs: &[PathBuf], link: bool) -> Result<MergeSummary> {
         return Err(Error::input(out.display().to_string(), "exists and is not empty; merge writes a new folder"));
     }
     let shards: Vec<Shard> = dirs.iter().map(|d| Shard::read(d)).collect::<Result<_>>()?;
-    let refuse = |problems: Vec<String>| {
-        Error::input("regolith merge", format!("refused:\n  - {}", problems.join("\n  - ")))
-    };
+    let refuse =
+        |problems: Vec<String>| Error::input("regolith merge", format!("refused:\n  - {}", problems.join("\n  - ")));
 
     // One scenario, one selection.
     let first = &shards[0];
@@ -153,7 +155,11 @@ pub fn merge(out: &Path, dirs: &[PathBuf], link: bool) -> Result<MergeSummary> {
                 &first.digest[..12.min(first.digest.len())]
             ));
         } else if s.tables != first.tables {
-            problems.push(format!("{}: same scenario as {} but different tables (exposure, header)", s.name(), first.name()));
+            problems.push(format!(
+                "{}: same scenario as {} but different tables (exposure, header)",
+                s.name(),
+                first.name()
+            ));
         }
     }
     let selection = first.tasks[0].selection.clone();

@@ -23,8 +23,8 @@ use crate::exposure::ExposureInputs;
 use crate::geometry::mesh::Mesh;
 use crate::hash::sha256_hex;
 use crate::imaging::{ExposureInfo, Imaging};
-use crate::output::encode;
 use crate::output::claim::{self, Attempt};
+use crate::output::encode;
 use crate::output::folder::{self, Tables, Task};
 use crate::output::frame_writer::{self, FileRecord, STATE_DIR};
 use crate::output::frames_csv::{self, FrameRow};
@@ -291,9 +291,7 @@ fn prepare_out_dir(out: &Path, opts: &RunOptions, digest: &str, lease: Duration)
     if opts.resume {
         // Several writers may start on one folder at once: the first to publish run.json
         // makes it theirs, the others check that it is the same scenario.
-        let foreign = std::fs::read_dir(out)
-            .map(|d| d.flatten().any(|e| e.file_name() != STATE_DIR))
-            .unwrap_or(false);
+        let foreign = std::fs::read_dir(out).map(|d| d.flatten().any(|e| e.file_name() != STATE_DIR)).unwrap_or(false);
         if !run_file.exists() && foreign {
             return Err(Error::input(
                 out.display().to_string(),
@@ -538,7 +536,9 @@ pub fn run(resolved: &Resolved, opts: &RunOptions) -> Result<RunSummary> {
             Attempt::Busy(owner) => {
                 if waited_for.insert(frame) {
                     let who = owner.map_or("another writer".to_string(), |o| o.to_string());
-                    log(format!("frame {frame:06} is being rendered by {who}; rendering it later if that writer stops"));
+                    log(format!(
+                        "frame {frame:06} is being rendered by {who}; rendering it later if that writer stops"
+                    ));
                 }
                 queue.push_back(i);
                 busy_in_a_row += 1;

@@ -159,8 +159,13 @@ mod tests {
         tables.save(&out).unwrap();
         assert_eq!(Tables::load(&out).unwrap(), tables, "floats survive JSON exactly");
         for f in [2u64, 1] {
-            frame_writer::write_frame(&out, f, vec![f.to_string(), "y".into()], vec![(format!("images/{f}.png"), vec![f as u8])])
-                .unwrap();
+            frame_writer::write_frame(
+                &out,
+                f,
+                vec![f.to_string(), "y".into()],
+                vec![(format!("images/{f}.png"), vec![f as u8])],
+            )
+            .unwrap();
         }
         tables.rebuild(&out).unwrap();
         let csv = fs::read_to_string(out.join("frames.csv")).unwrap();
