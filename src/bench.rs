@@ -24,6 +24,8 @@ use crate::render::{self, FrameView, RenderSettings, Stream};
 use crate::scenario::layers::{Override, resolve};
 use crate::scene::Scene;
 
+pub mod scale;
+
 #[derive(Args, Debug, Clone)]
 pub struct BenchArgs {
     /// Folder of the shape models (the repository's own `models/`, see models/README.md).
@@ -61,6 +63,13 @@ pub struct BenchArgs {
     /// NAME-cycles.png) in this folder.
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Instead: render a long sequence (default 1,000 frames of rocky Bennu, 256 x 256, 16 spp)
+    /// through `regolith render`; throughput, per-process set-up and memory over the run.
+    #[arg(long, value_name = "FRAMES", num_args = 0..=1, default_missing_value = "1000")]
+    pub scale: Option<u32>,
+    /// Subdivide each model (Loop) to at least this many faces first (geometry scale).
+    #[arg(long, value_name = "N")]
+    pub faces: Option<usize>,
 }
 
 /// Peak resident memory of this process since the last reset, bytes (Linux).
@@ -83,6 +92,12 @@ pub fn peer_sun_dir() -> DVec3 {
 }
 
 pub fn run(args: &BenchArgs) -> Result<()> {
+    if let Some(frames) = args.scale {
+        return scale::run_scale(args, frames);
+    }
+    if let Some(faces) = args.faces {
+        return scale::run_faces(args, faces);
+    }
     let threads = args.threads.unwrap_or_else(rayon::current_num_threads);
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)

@@ -56,6 +56,10 @@ pub struct RunSummary {
     pub seconds: f64,
     pub rays: u64,
     pub exposure: ExposureInfo,
+    /// Wall time of the body build (load, refinement, features, trees), s.
+    pub body_seconds: f64,
+    /// Wall time before the first frame (body, checks, folder, exposure preview), s.
+    pub setup_seconds: f64,
 }
 
 /// Everything a run needs, loaded and checked; nothing written yet.
@@ -483,6 +487,7 @@ pub fn run(resolved: &Resolved, opts: &RunOptions) -> Result<RunSummary> {
     let exposure_info = p.choose_exposure();
     let tables = tables(&p, &exposure_info, &catalogue);
     tables.save(&out)?;
+    let setup_seconds = start.elapsed().as_secs_f64();
 
     let (mut todo, mut skipped) = (Vec::new(), Vec::new());
     for &i in &chosen {
@@ -584,7 +589,8 @@ pub fn run(resolved: &Resolved, opts: &RunOptions) -> Result<RunSummary> {
     }
     let seconds = start.elapsed().as_secs_f64();
     log(format!("regolith: {} frame(s) in {seconds:.1} s; outputs in {}", rendered.len(), out.display()));
-    Ok(RunSummary { out, rendered, skipped, seconds, rays, exposure: exposure_info })
+    let body_seconds = p.body_seconds;
+    Ok(RunSummary { out, rendered, skipped, seconds, rays, exposure: exposure_info, body_seconds, setup_seconds })
 }
 
 /// How often a writer whose remaining frames are all claimed by others looks again.

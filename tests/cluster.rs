@@ -270,9 +270,8 @@ fn merged_shards_are_the_single_run_and_every_bad_merge_is_refused_by_name() {
     *bytes.last_mut().unwrap() ^= 1;
     std::fs::write(&png, &bytes).unwrap();
     let rec_path = s1x.join(".regolith/frames/000000.json");
-    let old = regolith::output::frame_writer::sha256_hex(&std::fs::read(s1.join("images/000000.png")).unwrap());
-    let rec =
-        std::fs::read_to_string(&rec_path).unwrap().replace(&old, &regolith::output::frame_writer::sha256_hex(&bytes));
+    let old = regolith::hash::sha256_hex(&std::fs::read(s1.join("images/000000.png")).unwrap());
+    let rec = std::fs::read_to_string(&rec_path).unwrap().replace(&old, &regolith::hash::sha256_hex(&bytes));
     std::fs::write(&rec_path, rec).unwrap();
     refused("r-overlap", &[&s1, &s1x, &s2, &s3], &["frame 0 differs between", "images/000000.png"]);
 
