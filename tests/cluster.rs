@@ -319,34 +319,34 @@ fn the_shard_comes_from_slurm_or_kubernetes_variables() {
     let root = scratch("from-env");
     let by_option = root.join("option");
     ok(&run(&render_args(&by_option, SMALL, &["--shard", "2/3"]), &[]));
-    // Slurm: task 1 of an array 0-2.
-    let slurm = root.join("slurm");
-    let vars = [
-        ("SLURM_ARRAY_TASK_ID", "1"),
-        ("SLURM_ARRAY_TASK_COUNT", "3"),
-        ("SLURM_ARRAY_TASK_MIN", "0"),
-        ("SLURM_ARRAY_TASK_MAX", "2"),
+    // Slurm: task 1 of an array 0-2; a rerun of that task alone (sbatch --array=1: count 1,
+    // min 1) with the count pinned; Kubernetes: completion index 1 of 3.
+    let cases: [(&str, &[(&str, &str)]); 3] = [
+        (
+            "slurm",
+            &[
+                ("SLURM_ARRAY_TASK_ID", "1"),
+                ("SLURM_ARRAY_TASK_COUNT", "3"),
+                ("SLURM_ARRAY_TASK_MIN", "0"),
+                ("SLURM_ARRAY_TASK_MAX", "2"),
+            ],
+        ),
+        (
+            "rerun",
+            &[
+                ("SLURM_ARRAY_TASK_ID", "1"),
+                ("SLURM_ARRAY_TASK_COUNT", "1"),
+                ("SLURM_ARRAY_TASK_MIN", "1"),
+                ("REGOLITH_SHARDS", "3"),
+            ],
+        ),
+        ("k8s", &[("JOB_COMPLETION_INDEX", "1"), ("REGOLITH_SHARDS", "3")]),
     ];
-    ok(&run(&render_args(&slurm, SMALL, &["--shard-from-env"]), &vars));
-    same_tree(&slurm, &by_option, true);
-    // A rerun of that task alone (sbatch --array=1: count 1, min 1) with the count pinned.
-    let rerun = root.join("rerun");
-    let vars = [
-        ("SLURM_ARRAY_TASK_ID", "1"),
-        ("SLURM_ARRAY_TASK_COUNT", "1"),
-        ("SLURM_ARRAY_TASK_MIN", "1"),
-        ("SLURM_ARRAY_TASK_MAX", "1"),
-        ("REGOLITH_SHARDS", "3"),
-    ];
-    ok(&run(&render_args(&rerun, SMALL, &["--shard-from-env"]), &vars));
-    same_tree(&rerun, &by_option, true);
-    // Kubernetes: completion index 1 of 3.
-    let k8s = root.join("k8s");
-    ok(&run(
-        &render_args(&k8s, SMALL, &["--shard-from-env"]),
-        &[("JOB_COMPLETION_INDEX", "1"), ("REGOLITH_SHARDS", "3")],
-    ));
-    same_tree(&k8s, &by_option, true);
+    for (name, vars) in cases {
+        let d = root.join(name);
+        ok(&run(&render_args(&d, SMALL, &["--shard-from-env"]), vars));
+        same_tree(&d, &by_option, true);
+    }
 
     // Missing or inconsistent variables: exit 2, naming them, nothing written.
     for (vars, needle) in [

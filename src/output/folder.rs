@@ -119,19 +119,7 @@ impl Task {
 
 /// Every task recorded in a folder.
 pub fn tasks(out: &Path) -> Result<Vec<Task>> {
-    let dir = out.join(STATE_DIR).join("tasks");
-    let Ok(entries) = fs::read_dir(&dir) else { return Ok(Vec::new()) };
-    let mut tasks = Vec::new();
-    for e in entries.flatten() {
-        let name = e.file_name().to_string_lossy().into_owned();
-        if name.starts_with('.') || !name.ends_with(".json") {
-            continue;
-        }
-        let bytes = fs::read(e.path()).map_err(|err| Error::read(&e.path(), err))?;
-        let task = serde_json::from_slice(&bytes)
-            .map_err(|err| Error::input(e.path().display().to_string(), format!("unreadable task record: {err}")))?;
-        tasks.push(task);
-    }
+    let mut tasks: Vec<Task> = frame_writer::read_json_dir(&out.join(STATE_DIR).join("tasks"), "task record")?;
     tasks.sort_by_key(|t: &Task| t.shard);
     Ok(tasks)
 }

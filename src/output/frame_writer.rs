@@ -122,21 +122,27 @@ pub fn verified_record(out: &Path, frame: u64) -> Option<FrameRecord> {
 
 /// Every record in the output folder, by frame id (unverified: for rebuilding the tables).
 pub fn all_records(out: &Path) -> Result<Vec<FrameRecord>> {
-    let dir = out.join(STATE_DIR).join("frames");
-    let Ok(entries) = fs::read_dir(&dir) else { return Ok(Vec::new()) };
-    let mut records = Vec::new();
+    let mut records: Vec<FrameRecord> = read_json_dir(&out.join(STATE_DIR).join("frames"), "frame record")?;
+    records.sort_by_key(|r| r.frame);
+    Ok(records)
+}
+
+/// Every `*.json` file of a bookkeeping folder (none if it does not exist), skipping hidden
+/// temporaries; `what` names them in errors.
+pub fn read_json_dir<T: serde::de::DeserializeOwned>(dir: &Path, what: &str) -> Result<Vec<T>> {
+    let Ok(entries) = fs::read_dir(dir) else { return Ok(Vec::new()) };
+    let mut items = Vec::new();
     for entry in entries.flatten() {
         let name = entry.file_name().to_string_lossy().into_owned();
         if name.starts_with('.') || !name.ends_with(".json") {
             continue;
         }
         let text = fs::read(entry.path()).map_err(|e| Error::other(format!("{}: {e}", entry.path().display())))?;
-        let record: FrameRecord = serde_json::from_slice(&text)
-            .map_err(|e| Error::other(format!("{}: unreadable frame record: {e}", entry.path().display())))?;
-        records.push(record);
+        let item = serde_json::from_slice(&text)
+            .map_err(|e| Error::other(format!("{}: unreadable {what}: {e}", entry.path().display())))?;
+        items.push(item);
     }
-    records.sort_by_key(|r| r.frame);
-    Ok(records)
+    Ok(items)
 }
 
 /// Removes, recursively, the temporaries (`.*.partial`) that writers which are gone left
