@@ -10,7 +10,7 @@
 //!
 //! error -> hash -> geometry -> trajectory -> accel -> body -> camera -> light -> photometry ->
 //! scene -> render -> optics -> detector -> sensor -> scenario -> imaging -> exposure -> output
-//! -> mission -> sequence -> bench -> cli
+//! -> mission -> sequence -> merge -> cluster -> bench -> cli
 //!
 //! Two places differ from the pipeline: `accel` sits below `body`, because placing boulders
 //! casts rays at the surface's tree (the tree knows nothing of bodies); and `scenario` sits
@@ -26,6 +26,7 @@ pub mod bench;
 pub mod body;
 pub mod camera;
 pub mod cli;
+pub mod cluster;
 pub mod detector;
 pub mod error;
 pub mod exposure;
@@ -33,6 +34,7 @@ pub mod geometry;
 pub mod hash;
 pub mod imaging;
 pub mod light;
+pub mod merge;
 pub mod mission;
 pub mod optics;
 pub mod output;

@@ -29,6 +29,8 @@ const LAYERS: &[&str] = &[
     "output",
     "mission",
     "sequence",
+    "merge",
+    "cluster",
     "bench",
     "cli",
 ];
