@@ -15,6 +15,10 @@ Method (Christian 2017, and the scan-line limb search of NASA GIANT):
    edge's bright side faces along the scan (normal . scan >= min_normal_dot), it lies within
    `max_shift_px` of the coarse crossing, and its step is at least `min_step_ratio` of the
    sequence's typical step (a dim, photometrically soft edge is where the step model fails).
+4. Each kept point is refitted with the law's edge profile (profile.py; the step model is off by
+   up to ~0.9 px on limb-darkened edges), along the normal of the curve through the refined
+   points, until the normals settle (_profile_refine). (score.py aims radial scans at the
+   predicted centre when the body is cut by the image border: its CoB is then not its centre.)
 """
 from __future__ import annotations
 
@@ -41,6 +45,8 @@ class LimbOptions:
     dedupe_px: float = 0.2           # merge refined points closer than this
     refine: str = "profile"          # 'profile': photometric profile fit after Zernike; 'zernike'
     max_profile_rms: float = 0.25    # profile fit residual RMS / peak model value
+    max_profile_passes: int = 12     # profile fits along ever better curve normals, at most
+    normal_tol_deg: float = 0.05     # ... until no normal turns by more than this
 
 
 @dataclass
@@ -81,6 +87,14 @@ def _scan_lines(region: np.ndarray, centre: np.ndarray, sun_dir, opts: LimbOptio
     rmax = r.max() + 4.0 + opts.zernike_size
     n = max(16, int(np.ceil(2 * np.pi * rmax / opts.line_spacing_px)))
     ang = np.arange(n) * 2 * np.pi / n
+    # Only the directions in which the region lies (a centre outside the image sees the body
+    # under a small angle): the bins its pixels fall in, and one on each side.
+    k = np.floor(np.arctan2(pts[:, 1] - centre[1], pts[:, 0] - centre[0]) % (2 * np.pi)
+                 / (2 * np.pi) * n).astype(int) % n
+    seen = np.zeros(n, bool)
+    seen[k] = True
+    seen = seen | np.roll(seen, 1) | np.roll(seen, -1)
+    ang = ang[seen]
     out = np.stack([np.cos(ang), np.sin(ang)], axis=1)
     starts = centre[None, :] + rmax * out
     return starts, -out, rmax, "radial"
@@ -186,22 +200,32 @@ def extract(image: np.ndarray, region: np.ndarray, centre_uv, sun_dir, backgroun
 
 def _profile_refine(sub: np.ndarray, pts: LimbPoints, scene, radius_px: float,
                     opts: LimbOptions) -> LimbPoints:
-    """Profile fit of every point (profile.fit), twice: the first pass along the Zernike normals,
-    the second along the normals of the curve through the refined points (the Zernike normal
-    leans by up to ~6 deg where the limb brightness falls off along the edge, near the terminator;
-    the curve's own normal does not)."""
+    """Profile fit of every point (profile.fit_many): the first pass along the Zernike normals,
+    then along the normals of the curve through the refined points (the Zernike normal leans by
+    up to ~6 deg where the limb brightness falls off along the edge, near the terminator; the
+    curve's own normal does not). Near a crescent's cusps a fit moves by ~0.1 px per degree of
+    normal, and positions and normals settle together slowly (each pass shrinks the error by
+    ~0.7): the points whose normal still turns by more than opts.normal_tol_deg are refitted,
+    up to opts.max_profile_passes passes in all."""
     n = len(pts)
     nu, nv = pts.nu.copy(), pts.nv.copy()
     fu, fv = pts.u.copy(), pts.v.copy()
     ok = np.zeros(n, bool)
-    for _ in range(2):
-        for i in range(n):
-            f = profile.fit(sub, pts.u[i], pts.v[i], nu[i], nv[i], radius_px, scene)
+    todo = np.arange(n)
+    tol = np.radians(opts.normal_tol_deg)
+    for _ in range(opts.max_profile_passes):
+        fits = profile.fit_many(sub, pts.u[todo], pts.v[todo], nu[todo], nv[todo], radius_px, scene)
+        for i, f in zip(todo, fits):
             ok[i] = f.ok and f.rms <= opts.max_profile_rms
             if ok[i]:
                 fu[i], fv[i] = f.u, f.v
-        tnu, tnv = curve_normals(fu[ok], fv[ok], nu[ok], nv[ok])
+        tnu, tnv = curve_normals(fu[ok], fv[ok], nu[ok], nv[ok], radius_px=radius_px)
+        turn = np.zeros(n)
+        turn[ok] = np.abs(np.arctan2(nu[ok] * tnv - nv[ok] * tnu, nu[ok] * tnu + nv[ok] * tnv))
         nu[ok], nv[ok] = tnu, tnv
+        todo = np.nonzero(ok & (turn > tol))[0]
+        if len(todo) == 0:
+            break
     pts.rejected["profile"] = int((~ok).sum())
     out = _select(pts, ok)
     out.u, out.v = fu[ok], fv[ok]
@@ -210,29 +234,66 @@ def _profile_refine(sub: np.ndarray, pts: LimbPoints, scene, radius_px: float,
 
 
 def curve_normals(u: np.ndarray, v: np.ndarray, nu: np.ndarray, nv: np.ndarray,
-                  reach_px: float = 6.0) -> tuple[np.ndarray, np.ndarray]:
+                  reach_px: float = 6.0, radius_px: float | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Unit normals of the curve through the points (u, v), oriented like (nu, nv).
 
-    For each point: its neighbours within reach_px, a local frame along their principal axis,
-    a quadratic fit v' = a + b u' + c u'^2 and its slope at the point. Points with fewer than 4
-    neighbours keep (nu, nv).
+    For each point: its neighbours within reach_px (the 4 nearest within 2.5 reach_px where the
+    points thin out, as scan lines graze the limb near a cusp), the point itself left out (its
+    own error would turn its own normal), a local frame along their principal axis (y towards
+    the side (nu, nv) points to), and a fit y' = a + b x' + c x'^2 whose slope b at the point
+    gives the normal. Where the neighbours lie on one side only (the ends of a chain: a
+    crescent's cusps) a free quadratic's slope is poorly determined (degrees, and tenths of a px
+    of limb error in the profile fit there), so c is the limb circle's, 1 / (2 radius_px) (the
+    profile model's own assumption; without radius_px: the curvature fitted at the nearest
+    point with neighbours on both sides; a curvature borrowed from points near the cusp feeds
+    their errors back), and only a, b are fitted. Points with fewer than 3 neighbours keep
+    (nu, nv).
     """
     pts = np.stack([u, v], axis=1)
+    n_pts = len(pts)
     out_u, out_v = nu.copy(), nv.copy()
-    for i in range(len(pts)):
+    frames = [None] * n_pts
+    curv = np.full(n_pts, np.nan)    # fitted c of the points with neighbours on both sides
+    for i in range(n_pts):
         d = np.hypot(*(pts - pts[i]).T)
-        nb = pts[d <= reach_px]
-        if len(nb) < 4:  # the point and three neighbours at least
+        sel = (d <= reach_px) & (d > 0)
+        if sel.sum() < 3:
+            near = np.argsort(d)[1:5]
+            sel = np.zeros(n_pts, bool)
+            sel[near[d[near] <= 2.5 * reach_px]] = True
+        if sel.sum() < 3:
             continue
-        c = nb - pts[i]
-        _, _, vt = np.linalg.svd(c - c.mean(axis=0), full_matrices=False)
+        c = pts[sel] - pts[i]
+        _, _, vt = np.linalg.svd(np.vstack([c, [0.0, 0.0]]) - np.vstack([c, [0.0, 0.0]]).mean(axis=0),
+                                 full_matrices=False)
         t = vt[0]
-        x = c @ t
-        y = c @ np.array([-t[1], t[0]])
-        a = np.stack([np.ones_like(x), x, x * x], axis=1)
-        coef, *_ = np.linalg.lstsq(a, y, rcond=None)
+        perp = np.array([-t[1], t[0]])
+        if perp[0] * nu[i] + perp[1] * nv[i] < 0:
+            perp = -perp
+        x, y = c @ t, c @ perp
+        frames[i] = (t, perp, x, y)
+        if (x < 0).sum() >= 2 and (x > 0).sum() >= 2:
+            coef, *_ = np.linalg.lstsq(np.stack([np.ones_like(x), x, x * x], axis=1), y, rcond=None)
+            curv[i] = coef[2]
+    two_sided = np.nonzero(np.isfinite(curv))[0]
+    for i in range(n_pts):
+        if frames[i] is None:
+            continue
+        t, perp, x, y = frames[i]
+        if np.isfinite(curv[i]):
+            c2 = curv[i]
+        elif radius_px:
+            c2 = 1.0 / (2 * radius_px)
+        elif len(two_sided):
+            c2 = curv[two_sided[np.argmin(np.hypot(*(pts[two_sided] - pts[i]).T))]]
+        else:
+            c2 = None
+        if c2 is None:
+            coef, *_ = np.linalg.lstsq(np.stack([np.ones_like(x), x, x * x], axis=1), y, rcond=None)
+        else:
+            coef, *_ = np.linalg.lstsq(np.stack([np.ones_like(x), x], axis=1), y - c2 * x * x, rcond=None)
         slope = coef[1]  # at the point itself (x = 0)
-        tang = t + slope * np.array([-t[1], t[0]])
+        tang = t + slope * perp
         tang /= np.linalg.norm(tang)
         n = np.array([-tang[1], tang[0]])
         if n[0] * nu[i] + n[1] * nv[i] < 0:
@@ -264,10 +325,11 @@ def fit_ellipse(u: np.ndarray, v: np.ndarray, method: str = "direct") -> Ellipse
     method 'direct': Fitzgibbon's direct least squares in the numerically stable form of Halir &
     Flusser (1998), in float64 on centred, scaled coordinates (fit_conic). 'cv-direct' and
     'cv-ams': cv2.fitEllipseDirect and cv2.fitEllipseAMS. OpenCV 4.12's two lose their accuracy
-    on near-circular arcs of more than ~100 points (a fixed singularity threshold on a design
-    matrix scaled by 1/n sends them into a random-perturbation fallback, opencv/opencv#28627):
-    on exact points of a 150 deg arc of radius 50 px they are off by ~0.2-0.3 px, where the
-    float64 fit is exact. The direct fit is repeated without points more than 4 robust sigmas
+    on near-circular arcs (a fixed singularity threshold on a design matrix scaled by 1/n sends
+    them into a random-perturbation fallback, opencv/opencv#28627): on 100 exact points of a
+    150 deg arc of radius 50 px they are off by 0.1-0.9 px (median ~0.23 px), differently at
+    each call unless cv2.setRNGSeed is set (score.py seeds it), where the float64 fit is exact
+    (tests/test_ellipse_fit.py). The direct fit is repeated without points more than 4 robust sigmas
     (and 0.05 px) off the ellipse, up to three times. rms_px: RMS Sampson distance of all the
     points to the fitted ellipse.
     """

@@ -30,11 +30,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import cv2
 import numpy as np
 import pandas as pd
 
 from . import centroid, limb, outline, phase, profile
 from .io import Render
+from .photometry import Law
 from .pose import Pose, apparent_radius_px, project, sun_image_direction
 from .rendered import render_offsets
 
@@ -178,7 +180,11 @@ def score(render: Render, opts: Options, log=print) -> tuple[pd.DataFrame, list[
     if table_note:
         notes.append(f"phase table: {table_note}")
     psf = _psf_sigma(render)
+    law = Law.from_config(render.scenario.get("photometry"))
     rng = np.random.default_rng(opts.seed)
+    # cv2.fitEllipseDirect / AMS fall back on random perturbations (limb.fit_ellipse): seeded,
+    # a report is the same at every run.
+    cv2.setRNGSeed(opts.seed)
     perturb = opts.perturb_position_km > 0 or opts.perturb_attitude_deg > 0
     if perturb:
         notes.append(f"predictions from perturbed poses: position sigma {opts.perturb_position_km} km, "
@@ -243,12 +249,14 @@ def score(render: Render, opts: Options, log=print) -> tuple[pd.DataFrame, list[
         elif np.isfinite(k):
             _errors(row, "table", cbu, cbv, tu, tv, radius)
         if "small" not in flags:
-            scene = profile.Scene.from_pose(table_law, centre_cam, pose.sun_cam, psf) \
-                if centre_cam[2] > 0 else None
+            scene = profile.Scene(law, render.K, pose.sun_cam, psf) if centre_cam[2] > 0 else None
             lo = opts.limb
             if psf > 0:
                 lo = limb.LimbOptions(**{**lo.__dict__, "ramp_halfwidth_px": lo.ramp_halfwidth_px + 1.66 * psf})
-            pts = limb.extract(image, bright.region, (bright.u, bright.v), sun_dir, bright.background,
+            # Radial scans (phase ~ 0) run towards the CoB; a body cut by the border has its
+            # CoB off its centre, so they run towards the predicted centre instead.
+            radial_centre = (pu, pv) if bright.touches_border and np.isfinite(pu) else (bright.u, bright.v)
+            pts = limb.extract(image, bright.region, radial_centre, sun_dir, bright.background,
                                bright.noise_sigma, lo, scene, pred_radius)
             if render.distorted and len(pts):
                 pts.u, pts.v = render.undistort(pts.u, pts.v)

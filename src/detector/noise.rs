@@ -2,43 +2,21 @@
 //! deviates drawn from it.
 //!
 //! Every stream is a pure function of a key (a frame's or a camera's), a pixel and a purpose
-//! ([`Rng::pixel`]), so images never depend on call order or threads. Generator: SplitMix64
-//! (Steele, Lea and Flood 2014, "Fast splittable pseudorandom number generators"), seeded per
-//! pixel through its own finaliser. Poisson: exact for every mean, by inversion below 10 and by
+//! ([`pixel_rng`]), so images never depend on call order or threads. Generator: SplitMix64
+//! (crate::hash; Steele, Lea and Flood 2014), seeded per pixel through its own finaliser. Poisson: exact for every mean, by inversion below 10 and by
 //! Hörmann's PTRS from 10 up. Normal: inversion with Acklam's rational approximation.
 
-/// SplitMix64's finaliser (Stafford's mix 13): a bijective 64-bit hash.
-pub(super) fn mix(mut z: u64) -> u64 {
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^ (z >> 31)
+use crate::hash::{GOLDEN_GAMMA, Rng, mix64};
+
+/// The stream of pixel (x, y) for one purpose (`domain`) under `key` (a frame's or a camera's).
+pub(super) fn pixel_rng(key: u64, x: usize, y: usize, domain: u64) -> Rng {
+    let at = ((y as u64) << 32) | x as u64;
+    Rng::from_state(mix64(key ^ mix64(at ^ domain.wrapping_mul(GOLDEN_GAMMA))))
 }
 
-/// SplitMix64, seeded per pixel and purpose.
-pub(super) struct Rng(u64);
-
-impl Rng {
-    /// The stream of pixel (x, y) for one purpose under `key` (a frame's or a camera's).
-    pub(super) fn pixel(key: u64, x: usize, y: usize, domain: u64) -> Self {
-        let at = ((y as u64) << 32) | x as u64;
-        Rng(mix(key ^ mix(at ^ domain.wrapping_mul(0x9e37_79b9_7f4a_7c15))))
-    }
-
-    fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        mix(self.0)
-    }
-
-    /// Uniform in (0, 1), never 0 or 1 (so that its logarithm is finite).
-    pub(super) fn uniform(&mut self) -> f64 {
-        // Through i64: 53 bits fit, and x86-64 converts signed integers in one instruction.
-        (((self.next_u64() >> 11) as i64) as f64 + 0.5) * (1.0 / (1u64 << 53) as f64)
-    }
-
-    /// Standard normal, by inversion: one uniform per deviate.
-    pub(super) fn normal(&mut self) -> f64 {
-        inverse_normal_cdf(self.uniform())
-    }
+/// Standard normal, by inversion: one uniform per deviate.
+pub(super) fn normal(rng: &mut Rng) -> f64 {
+    inverse_normal_cdf(rng.open_unit())
 }
 
 /// The standard normal quantile of p in (0, 1): Acklam's rational approximation (relative
@@ -104,7 +82,7 @@ pub(super) fn poisson(mean: f64, rng: &mut Rng) -> f64 {
             }
             table
         };
-        let u = rng.uniform();
+        let u = rng.open_unit();
         let mut p = (-mean).exp();
         let mut cdf = p;
         let mut k = 0;
@@ -121,8 +99,8 @@ pub(super) fn poisson(mean: f64, rng: &mut Rng) -> f64 {
     let a = -0.059 + 0.02483 * b;
     let vr = 0.9277 - 3.6224 / (b - 2.0);
     loop {
-        let u = rng.uniform() - 0.5;
-        let v = rng.uniform();
+        let u = rng.open_unit() - 0.5;
+        let v = rng.open_unit();
         let us = 0.5 - u.abs();
         let x = (2.0 * a / us + b) * u + mean + 0.43;
         if x < 0.0 {
@@ -166,16 +144,6 @@ fn ln_factorial(k: f64) -> f64 {
     (x - 0.5) * x.ln() - x + 0.918_938_533_204_672_8 + (1.0 / 12.0 - (1.0 / 360.0 - 1.0 / (1260.0 * x2)) / x2) / x
 }
 
-/// erf by Abramowitz and Stegun 7.1.26 (|error| < 1.5e-7), for the tests here and in the
-/// parent module.
-#[cfg(test)]
-pub(super) fn erf(x: f64) -> f64 {
-    let t = 1.0 / (1.0 + 0.327_591_1 * x.abs());
-    let poly =
-        t * (0.254_829_592 + t * (-0.284_496_736 + t * (1.421_413_741 + t * (-1.453_152_027 + t * 1.061_405_429))));
-    (1.0 - poly * (-x * x).exp()).copysign(x)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -184,7 +152,7 @@ mod tests {
     fn poisson_sampler_has_the_poisson_distribution() {
         let n = 200_000;
         for (j, mean) in [0.3, 4.0, 9.99, 10.0, 15.0, 150.0, 1e4, 1e6].into_iter().enumerate() {
-            let draws: Vec<f64> = (0..n).map(|i| poisson(mean, &mut Rng::pixel(j as u64, i, 0, 0x5348_4f54))).collect();
+            let draws: Vec<f64> = (0..n).map(|i| poisson(mean, &mut pixel_rng(j as u64, i, 0, 0x5348_4f54))).collect();
             assert!(draws.iter().all(|&k| k >= 0.0 && k.fract() == 0.0));
             let m = draws.iter().sum::<f64>() / n as f64;
             let v = draws.iter().map(|&k| (k - m).powi(2)).sum::<f64>() / (n as f64 - 1.0);
@@ -209,17 +177,17 @@ mod tests {
 
     #[test]
     fn normal_deviates_are_standard_normal() {
-        // The quantile function inverts the distribution function (erf here is good to 1.5e-7).
+        // The quantile function inverts the distribution function (libm's erfc, exact to the
+        // last bits, on the nearer tail): Acklam's 1.15e-9 relative error in x moves the tail
+        // probability by |x| phi(x) / tail * 1.15e-9 * |x|, under 6e-8 of it out to p = 1e-12.
         for p in [1e-12, 1e-6, 0.001, 0.02, 0.024, 0.03, 0.2, 0.5, 0.7, 0.976, 0.99, 1.0 - 1e-9] {
             let x = inverse_normal_cdf(p);
-            let back = 0.5 * (1.0 + erf(x / std::f64::consts::SQRT_2));
-            assert!(
-                (back - p).abs() < 2e-7 && (back - p).abs() < 1e-3 * p.min(1.0 - p).max(2e-4),
-                "p {p}: x {x}, back {back}"
-            );
+            let tail = 0.5 * libm::erfc(x.abs() / std::f64::consts::SQRT_2);
+            let want = p.min(1.0 - p);
+            assert!((tail - want).abs() <= 1e-7 * want, "p {p}: x {x}, tail {tail:e}, {:e}", tail / want - 1.0);
         }
         let n = 200_000;
-        let z: Vec<f64> = (0..n).map(|i| Rng::pixel(5, i, 0, 0x5245_4144).normal()).collect();
+        let z: Vec<f64> = (0..n).map(|i| normal(&mut pixel_rng(5, i, 0, 0x5245_4144))).collect();
         let m = z.iter().sum::<f64>() / n as f64;
         let v = z.iter().map(|x| (x - m).powi(2)).sum::<f64>() / n as f64;
         let kurtosis = z.iter().map(|x| (x - m).powi(4)).sum::<f64>() / n as f64 / (v * v);

@@ -20,12 +20,11 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use glam::{DMat3, DQuat, DVec3};
+use glam::{DMat3, DQuat};
 
 use super::observation::{Camera, Check, Frame, Observation, RealImage, angle_deg};
 use super::rotation::{self, RotationModel};
 use crate::error::{Error, Result};
-use crate::geometry::frames::AU_KM;
 use crate::hash::sha256_hex;
 use crate::output::frame_writer::write_atomic;
 use crate::trajectory::{TimeTag, Trajectory, TrajectoryRow, csv as traj_csv};
@@ -112,6 +111,15 @@ pub fn read_product(path: &Path) -> Result<Observation> {
             "a FITS file without a geometry this importer knows (Rosetta NavCam); for NEAR MSI give its PDS3 label (.lbl)",
         ));
     }
+    if super::mapcam::has_fits_text(&bytes) {
+        return super::mapcam::read(path, &bytes);
+    }
+    if super::sumfile::is_sumfile(&bytes) {
+        return super::sumfile::read(path, &bytes);
+    }
+    if super::pds3::is_label(&bytes) {
+        return super::pds3::read(path, &bytes);
+    }
     Err(Error::input(
         &src,
         format!("not a product this importer reads (FITS, PDS3 label, SUMFILE, PNG with FITS text); extension `{ext}`"),
@@ -171,29 +179,37 @@ fn need<T: Copy>(v: Option<T>, o: &Observation, what: &str) -> Result<T> {
 fn rotation_for(o: &Observation, opts: &ImportOptions) -> Result<RotationModel> {
     if let Some(name) = &opts.rotation {
         return RotationModel::preset(name).ok_or_else(|| {
-            Error::input("--rotation", format!("unknown preset `{name}`; expected one of: {}", rotation::PRESETS.join(", ")))
+            Error::input(
+                "--rotation",
+                format!("unknown preset `{name}`; expected one of: {}", rotation::PRESETS.join(", ")),
+            )
         });
     }
     let target = o.target.clone().unwrap_or_default();
     RotationModel::for_target(&target).ok_or_else(|| {
         Error::input(
             o.sources.join(" + "),
-            format!(
-                "no rotation preset for target `{target}`; give --rotation {}",
-                rotation::PRESETS.join("|")
-            ),
+            format!("no rotation preset for target `{target}`; give --rotation {}", rotation::PRESETS.join("|")),
         )
     })
 }
 
 fn to_frame(mut obs: Observation, opts: &ImportOptions) -> Result<ImportedFrame> {
+    if obs.sc_to_target_km.is_none() && obs.target_dir_j2000.is_some() {
+        return Err(Error::input(
+            obs.sources.join(" + "),
+            "keyword BENNURA/BENNUDEC: the header gives the direction to the target but no range; import it with its SUMFILE (or use regolith trajectory spice)",
+        ));
+    }
     let sc_target = need(obs.sc_to_target_km, &obs, "spacecraft-to-target vector")?;
     let sc_sun = need(obs.sc_to_sun_km, &obs, "Sun position")?;
     let cam_from_frame = need(obs.cam_from_frame, &obs, "camera attitude")?;
     let camera = need(obs.camera, &obs, "camera model")?;
     let (attitude, body_from_j2000) = match obs.frame {
         Frame::Body => {
-            let b = if opts.frame == RowFrame::J2000 || opts.rotation.is_some() {
+            let b = if let Some(b) = obs.body_from_j2000 {
+                Some(b)
+            } else if opts.frame == RowFrame::J2000 || opts.rotation.is_some() {
                 let m = rotation_for(&obs, opts)?;
                 Some(m.body_from_j2000(need(obs.et_s, &obs, "time")?))
             } else {
@@ -204,7 +220,7 @@ fn to_frame(mut obs: Observation, opts: &ImportOptions) -> Result<ImportedFrame>
         Frame::J2000 => {
             let model = rotation_for(&obs, opts)?;
             let use_ssp = match opts.attitude {
-                AttitudeChoice::Auto => obs.ssp_deg.is_some(),
+                AttitudeChoice::Auto => obs.ssp_deg.is_some() && obs.ssp_in_model_frame,
                 AttitudeChoice::Ssp => true,
                 AttitudeChoice::Model => false,
             };
@@ -238,9 +254,7 @@ fn to_frame(mut obs: Observation, opts: &ImportOptions) -> Result<ImportedFrame>
         }
     };
     let (cam_w, sun_w, cam_from_w, body_from_w) = match (obs.frame, opts.frame) {
-        (Frame::J2000, RowFrame::J2000) => {
-            (-sc_target, sc_sun - sc_target, cam_from_frame, body_from_j2000)
-        }
+        (Frame::J2000, RowFrame::J2000) => (-sc_target, sc_sun - sc_target, cam_from_frame, body_from_j2000),
         (Frame::J2000, RowFrame::Body) => {
             let b = body_from_j2000.expect("J2000 products always get an attitude");
             (b * -sc_target, b * (sc_sun - sc_target), cam_from_frame * b.transpose(), None)
@@ -252,7 +266,7 @@ fn to_frame(mut obs: Observation, opts: &ImportOptions) -> Result<ImportedFrame>
             (j * -sc_target, j * (sc_sun - sc_target), cam_from_frame * b, Some(b))
         }
     };
-    let camera = if opts.bin > 1 { camera.binned(opts.bin) } else { camera };
+    let camera = if opts.bin > 1 { super::observation::binned(&camera, opts.bin) } else { camera };
     let time = match (&obs.time_utc, obs.et_s) {
         (Some(t), Some(_)) => Some(TimeTag::from_iso(t).map_err(|m| Error::input(obs.sources.join(" + "), m))?),
         (None, Some(et)) => Some(TimeTag::Et(et)),
@@ -268,10 +282,7 @@ fn to_frame(mut obs: Observation, opts: &ImportOptions) -> Result<ImportedFrame>
         cam_from_w: Some(quat(cam_from_w)),
         body_from_w: body_from_w.map(quat),
         exposure_s: obs.exposure_s,
-        extras: vec![
-            obs.sources.iter().map(|s| file_name(s)).collect::<Vec<_>>().join("+"),
-            attitude.label(),
-        ],
+        extras: vec![obs.sources.iter().map(|s| file_name(s)).collect::<Vec<_>>().join("+"), attitude.label()],
     };
     Ok(ImportedFrame { obs, attitude, body_from_j2000, row, camera })
 }
@@ -302,14 +313,15 @@ pub fn run(opts: &ImportOptions) -> Result<Vec<ImportedFrame>> {
         extra_columns: vec!["x_source".into(), "x_attitude".into()],
     };
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let mut csv = format!("# written by regolith {}: regolith {}\n", env!("CARGO_PKG_VERSION"), args.join(" ")).into_bytes();
+    let mut csv =
+        format!("# written by regolith {}: regolith {}\n", env!("CARGO_PKG_VERSION"), args.join(" ")).into_bytes();
     csv.extend(comment_lines(&frames, opts));
     traj_csv::write_csv(&traj, &mut csv).map_err(|e| Error::other(e.to_string()))?;
     let toml_path = opts.out.with_extension("toml");
     let json_path = opts.out.with_extension("import.json");
     let fragment = fragment(&frames, opts);
     let mut images = Vec::new();
-    if let Some(dir) = &opts.image_out {
+    if opts.image_out.is_some() {
         for f in &frames {
             if let Some(img) = &f.obs.image {
                 let img = if opts.bin > 1 { img.binned(opts.bin as usize) } else { img.clone() };
@@ -319,7 +331,6 @@ pub fn run(opts: &ImportOptions) -> Result<Vec<ImportedFrame>> {
         if images.is_empty() {
             return Err(Error::input("--image-out", "none of the products carries pixels"));
         }
-        let _ = dir;
     }
     let record = record_json(&frames, opts);
 
@@ -356,8 +367,11 @@ fn png16(img: &RealImage) -> Result<(Vec<u8>, f64, f64)> {
     let (lo, hi) = finite.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
     let (lo, hi) = if lo.is_finite() { (lo, hi.max(lo + f64::MIN_POSITIVE)) } else { (0.0, 1.0) };
     let scale = (hi - lo) / 65535.0;
-    let dn: Vec<u16> =
-        img.data.iter().map(|&v| if v.is_finite() { ((v - lo) / scale).round().clamp(0.0, 65535.0) as u16 } else { 0 }).collect();
+    let dn: Vec<u16> = img
+        .data
+        .iter()
+        .map(|&v| if v.is_finite() { ((v - lo) / scale).round().clamp(0.0, 65535.0) as u16 } else { 0 })
+        .collect();
     let png = crate::output::encode::png_grey(&dn, img.width as u32, img.height as u32, 16)?;
     Ok((png, lo, scale))
 }
@@ -369,7 +383,13 @@ fn comment_lines(frames: &[ImportedFrame], opts: &ImportOptions) -> Vec<u8> {
         RowFrame::J2000 => s.push_str("# W = J2000 (EME2000); q_body = body_from_j2000\n"),
     }
     for f in frames {
-        s.push_str(&format!("# frame {}: {} ({}), attitude {}\n", f.row.frame, f.row.extras[0], f.obs.instrument.name(), describe(&f.attitude)));
+        s.push_str(&format!(
+            "# frame {}: {} ({}), attitude {}\n",
+            f.row.frame,
+            f.row.extras[0],
+            f.obs.instrument.name(),
+            describe(&f.attitude)
+        ));
     }
     s.into_bytes()
 }
@@ -390,10 +410,18 @@ fn fragment(frames: &[ImportedFrame], opts: &ImportOptions) -> String {
     let c = f.camera;
     let csv_name = file_name(&opts.out.display().to_string());
     let mut s = String::new();
-    s.push_str(&format!("# Scenario fragment written by regolith import (regolith {}) beside {csv_name}.\n", env!("CARGO_PKG_VERSION")));
+    s.push_str(&format!(
+        "# Scenario fragment written by regolith import (regolith {}) beside {csv_name}.\n",
+        env!("CARGO_PKG_VERSION")
+    ));
     s.push_str("# Sources:\n");
     for fr in frames {
-        s.push_str(&format!("#   frame {}: {} -- attitude {}\n", fr.row.frame, fr.obs.sources.join(" + "), describe(&fr.attitude)));
+        s.push_str(&format!(
+            "#   frame {}: {} -- attitude {}\n",
+            fr.row.frame,
+            fr.obs.sources.join(" + "),
+            describe(&fr.attitude)
+        ));
     }
     s.push_str("# Render it with the shape model:  regolith render THIS.toml --model MODEL.ply --out DIR\n");
     s.push_str("# The camera is the product's own: size and K in display order (row 0 at the top).\n");
@@ -421,7 +449,7 @@ fn fragment(frames: &[ImportedFrame], opts: &ImportOptions) -> String {
 
 fn record_json(frames: &[ImportedFrame], opts: &ImportOptions) -> Vec<u8> {
     let mut sources = BTreeMap::new();
-    for f in &frames[..] {
+    for f in frames {
         for s in &f.obs.sources {
             if let Ok(b) = std::fs::read(s) {
                 sources.insert(s.clone(), sha256_hex(&b));
@@ -504,14 +532,6 @@ fn print_report(frames: &[ImportedFrame], opts: &ImportOptions) {
         opts.out.with_extension("toml").display(),
         opts.image_out.as_ref().map_or(String::new(), |d| format!(", real frames in {}", d.display()))
     );
-}
-
-/// Sun distance used when a product gives only the Sun's direction, km.
-pub const DEFAULT_SUN_KM: f64 = AU_KM;
-
-#[allow(dead_code)]
-fn unit(v: DVec3) -> DVec3 {
-    v.normalize()
 }
 
 /// `regolith import` on the command line.

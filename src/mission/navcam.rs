@@ -11,7 +11,7 @@
 use glam::DVec3;
 
 use super::fits::{FitsImage, Header};
-use super::observation::{Check, Frame, Instrument, Observation, RealImage, angle_deg, camera_from_wcs};
+use super::observation::{Check, Frame, Instrument, Observation, RealImage, angle_deg};
 use crate::error::{Error, Result};
 
 /// Whether a FITS header is a NavCam product's.
@@ -29,43 +29,37 @@ pub fn read(h: &Header, bytes: &[u8]) -> Result<Observation> {
     let mut o = Observation::new(&src, Instrument::RosettaNavcam, Frame::J2000);
     o.target = h.opt_text("OBJECT");
     let time = h.text("IMG-TIME")?;
-    o.et_s = Some(
-        crate::trajectory::parse_iso_utc(&time)
-            .map_err(|m| Error::input_at(&src, "keyword IMG-TIME", m))?,
-    );
+    o.et_s = Some(crate::trajectory::parse_iso_utc(&time).map_err(|m| Error::input_at(&src, "keyword IMG-TIME", m))?);
     o.time_utc = Some(time);
     o.exposure_s = Some(h.f64("EXPTIME")?);
     let sc_com = vec3(h, "SC-COM_")?;
     let sc_sun = vec3(h, "SC-SUN_")?;
     o.sc_to_target_km = Some(sc_com);
     o.sc_to_sun_km = Some(sc_sun);
-    let (w, hgt) = (h.int("NAXIS1")?, h.int("NAXIS2")?);
-    if w <= 0 || hgt <= 0 {
-        return Err(Error::input_at(&src, "keyword NAXIS1", format!("expected an image size, got {w} x {hgt}")));
-    }
-    for (k, want) in [("CTYPE1", "RA---TAN"), ("CTYPE2", "DEC--TAN")] {
-        let t = h.text(k)?;
-        if t != want {
-            return Err(Error::input_at(&src, format!("keyword {k}"), format!("expected '{want}', got '{t}'")));
-        }
-    }
-    let cd = [[h.f64("CD1_1")?, h.f64("CD1_2")?], [h.f64("CD2_1")?, h.f64("CD2_2")?]];
-    let (cam_from_j2000, camera, skew) = camera_from_wcs(
-        &src,
-        [h.f64("CRVAL1")?, h.f64("CRVAL2")?],
-        [h.f64("CRPIX1")?, h.f64("CRPIX2")?],
-        cd,
-        [w as u32, hgt as u32],
-    )?;
+    let (cam_from_j2000, camera, skew) = h.wcs_camera()?;
     o.cam_from_frame = Some(cam_from_j2000);
     o.camera = Some(camera);
     o.ssp_deg = Some((h.f64("SSP_LAT")?, h.f64("SSP_LON")?));
 
     // The product's own redundant values. TARGDIST is written to 1 m and each SC-COM
     // component to 1 m, so they agree to about 1 m.
-    o.checks.push(Check::new("|SC-COM| = TARGDIST", h.f64("TARGDIST")?, sc_com.length(), "km", 0.0015, "both written to 1 m"));
+    o.checks.push(Check::new(
+        "|SC-COM| = TARGDIST",
+        h.f64("TARGDIST")?,
+        sc_com.length(),
+        "km",
+        0.0015,
+        "both written to 1 m",
+    ));
     let boresight = cam_from_j2000.row(2);
-    o.checks.push(Check::new("Sun to boresight = SUNANGLE", h.f64("SUNANGLE")?, angle_deg(sc_sun, boresight), "deg", 0.01, ""));
+    o.checks.push(Check::new(
+        "Sun to boresight = SUNANGLE",
+        h.f64("SUNANGLE")?,
+        angle_deg(sc_sun, boresight),
+        "deg",
+        0.01,
+        "",
+    ));
     o.checks.push(Check::new("WCS skew (CD columns from perpendicular)", 0.0, skew, "deg", 0.01, ""));
 
     let img = FitsImage::read(h, bytes)?;
