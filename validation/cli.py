@@ -117,12 +117,17 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--max-size", type=int, default=512, help="the finest level's larger side at most, px (512)")
     r.add_argument("--spp", type=int, default=16, help="samples per pixel of the trial renders (16)")
     r.add_argument("--bounces", type=int, default=2, help="bounces of the trial renders (2)")
-    r.add_argument("--iterations", type=int, default=40, help="Nelder-Mead evaluations per level (40; 0: attitude and range only)")
+    r.add_argument("--iterations", type=int, default=6,
+                   help="Gauss-Newton iterations per level (6; 0: attitude and range only)")
     r.add_argument("--spin-axis", default="0,0,1", help="the body's spin axis, body frame (default 0,0,1)")
-    r.add_argument("--no-position", action="store_true", help="keep the camera's lateral position (the range is fitted)")
-    r.add_argument("--position-sigma", type=float, default=0.01,
-                   help="prior on the lateral position: its uncertainty as a fraction of the range (0.01)")
     r.add_argument("--no-phase", action="store_true", help="keep the body's rotation phase")
+    r.add_argument("--phase-sigma-deg", type=float, default=1.0,
+                   help="prior on the body's rotation phase: the rotation model's uncertainty, deg (1)")
+    r.add_argument("--position-sigma-km", type=float, default=0.0,
+                   help="prior on the camera's lateral position, km; 0 (default): held on the nominal ray")
+    r.add_argument("--min-gain", type=float, default=0.1,
+                   help="share of the registered solution's misfit (1 - NCC) the full one must remove (0.1)")
+    r.add_argument("--no-covariance", action="store_true", help="skip the observability analysis (14 renders)")
     r.add_argument("--orientation", default="auto", help="as for compare")
     r.add_argument("--real-unit", choices=["I/F", "DN"], help="the real frame's unit")
     r.add_argument("--threads", type=int, help="threads of each trial render")
@@ -132,12 +137,16 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 REFINE_DESCRIPTION = """\
-Render-and-match refinement of camera attitude (3), position (3) and the body's rotation phase
-(1) from the folder's nominal rows, coarse to fine, by rendering with regolith
-($REGOLITH_BIN or target/release/regolith). Writes DIR/refine/: trajectory.csv (refined rows,
-the trajectory CSV in the body frame), report.csv (correction per frame: px, deg, km) and
-summary.md. Render the refined rows with `regolith render SCENARIO --trajectory
-DIR/refine/trajectory.csv` and compare again.
+Render-and-match refinement of a frame's pose from the folder's nominal rows, coarse to fine,
+by rendering with regolith ($REGOLITH_BIN or target/release/regolith): camera attitude and range
+from the registration (the "registered" solution: nominal + registration), then the body's
+rotation phase (and, with --position-sigma-km, the lateral position) by Gauss-Newton with priors
+(the "full" solution), kept only if it removes --min-gain of the misfit without losing IoU and
+within 3 sigma of its priors. Writes DIR/refine/: trajectory.csv (the kept rows, the trajectory
+CSV in the body frame), trajectory_registered.csv, trajectory_full.csv, report.csv (per frame:
+the nominal offset, both corrections in px, deg and km, their NCC, SSIM, IoU and shadow IoU, the
+1-sigma of each unknown and their correlations) and summary.md. Render the refined rows with
+`regolith render SCENARIO --trajectory DIR/refine/trajectory.csv` and compare again.
 """
 
 
@@ -159,10 +168,15 @@ def run_refine(args, argv: list[str]) -> int:
     render = Render(args.paths[-1])
     reals = _real_paths(args.paths[:-1])
     out = Path(args.out) if args.out else render.path / "refine"
+    if args.phase_sigma_deg <= 0 or args.position_sigma_km < 0 or args.iterations < 0:
+        print("python3 -m validation refine: error: --phase-sigma-deg > 0, --position-sigma-km >= 0, "
+              "--iterations >= 0", file=sys.stderr)
+        return 2
     opts = ref.RefineOptions(levels=levels, max_size=args.max_size, spp=args.spp, bounces=args.bounces,
-                             iterations=args.iterations, spin_axis=axis, fit_position=not args.no_position,
-                             fit_phase=not args.no_phase, position_sigma=args.position_sigma, orientation=args.orientation, real_unit=args.real_unit,
-                             threads=args.threads)
+                             iterations=args.iterations, spin_axis=axis, fit_phase=not args.no_phase,
+                             phase_sigma_deg=args.phase_sigma_deg, position_sigma_km=args.position_sigma_km,
+                             min_gain=args.min_gain, covariance=not args.no_covariance,
+                             orientation=args.orientation, real_unit=args.real_unit, threads=args.threads)
     try:
         rep = ref.run(reals, render, args.frames, opts, out, log, argv)
     except ref.RenderFailed as e:

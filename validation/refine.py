@@ -1,55 +1,73 @@
 """`python3 -m validation refine REAL... DIR`: render-and-match refinement of a frame's pose.
 
-From the nominal rows of a render folder (frames.csv: q_cam_body, cam_body, the Sun; the body
-frame is W), regolith renders the frame again at trial poses and each render is matched to the
-real frame. Seven unknowns per frame:
-- camera attitude (3): a small rotation of the camera frame, R' = R(delta) R_cam_body, as
-  rotations about the camera's y (moves the image along +u: atan(du / fx)), x (along -v) and z
-  (roll, from +u towards +v);
-- camera position (3): the range along the line to the body centre, and two lateral offsets
-  perpendicular to it (km, body frame). A lateral move changes the view almost as a turn of the
-  body does (only the Sun tells them apart), so it is held to the nominal position by a prior:
-  the search pays 1e-4 of NCC per (offset / `--position-sigma` x range)^2 (default 1 %);
-- the body's rotation phase (1): a turn of the body about its spin axis (`--spin-axis`, body
-  frame, default +z), applied as the opposite turn of camera and Sun about that axis.
+From the nominal rows of a render folder (frames.csv: q_cam_body, cam_body, the Sun; W = the body
+frame), regolith renders the frame again at trial poses (trial.py: the moves and the renders)
+and each render is matched to the real frame. Seven unknowns: camera attitude (3), camera
+position (3: range and two lateral), the body's rotation phase (1).
 
-Coarse to fine (`--levels`, default 4,2,1: the image binned 4 x 4, then 2 x 2, then full size,
-or the largest binning that keeps `--max-size` px): at every level,
-1. attitude and range in closed form from the registration of render to real (similarity:
-   shift, roll, scale; compare.register): the rotation that moves the render onto the real
-   frame, the range divided by the scale; repeated until the shift is below 0.02 px;
-2. lateral position and phase by Nelder-Mead (scipy) on the agreement after step 1's
-   registration: the NCC of the brightness-fitted render (Match.score; the silhouette IoU and
-   the shadow IoU, real dark pixels against the render's shadow truth, are computed with it
-   and reported), each trial rendered at the level's size;
-3. step 1 again at the best point.
-The renders use the folder's own scenario (model, family, photometry) with the sensor's random
+What one frame can tell apart (the covariance this command reports measures it per frame):
+- attitude (image shift, roll) and range (image scale) are seen directly and strongly: the
+  registration of render to real (register.py, similarity) measures them to a few thousandths
+  of a pixel, so they are solved in closed form from it, without a prior;
+- a lateral move of the camera is, to first order, a turn of the camera by offset / range:
+  only the parallax across the body's depth (f offset R / r^2 px) and the change of aspect tell
+  them apart, so the two are correlated to 0.9 and more and the lateral position is held on the
+  nominal ray (range only) unless `--position-sigma-km` gives its prior;
+- a turn of the body about its spin axis is a move of the camera around it plus a turn of the
+  Sun in the body frame: the phase is seen through the shading and the shadows (and the aspect),
+  weakly; it is fitted with a prior (`--phase-sigma-deg`, 1 deg).
+
+Estimation, coarse to fine (`--levels`, default 4,2,1: binned 4 x 4, 2 x 2, full size, or the
+binnings that keep `--max-size` px):
+1. "registered" solution (nominal + registration): at each level, attitude and range from the
+   registration (shift, roll, scale), re-rendered until the shift is under 0.02 px;
+2. "full" solution: from there, Gauss-Newton (Levenberg-Marquardt damped) on the phase (and the
+   lateral position when it has a prior), variable projection: for every trial pose, attitude,
+   range, gain and offset are re-solved by the registration, and the cost is
+       N_eff / (N s^2) sum (real - gain render - offset)^2  +  sum (x_i / sigma_i)^2
+   over the overlap, with s^2 the residual's mean square at the current pose and N_eff the
+   number of independent residuals (N over the area of its autocorrelation's central lobe:
+   model errors are correlated over many pixels, so they weigh as the few samples they are).
+   Derivatives by central differences of renders (steps that move the body's points by ~1 px);
+   then step 1 again at the new pose. On a synthetic frame (s -> 0) the priors fade and the pose
+   is recovered; on a real one the model error sets s and the priors hold what the data do not.
+3. Acceptance: the full solution is kept only if it removes at least `--min-gain` (10 %) of the
+   registered solution's misfit (1 - NCC), does not lower the silhouette or shadow IoU by more
+   than 0.01, and each prior parameter stays within 3 sigma; else the registered one is kept.
+   Both are reported.
+4. Observability (`--no-covariance` to skip): at the finest level, the Jacobian of the residual
+   in all seven unknowns (14 renders), its information matrix (the weight above), and from its
+   inverse the 1-sigma of each unknown the frame alone gives and their correlations.
+
+Renders: the folder's own scenario (model, family, photometry) with the sensor's random
 effects, stars and motion blur off, the exposure fixed at the folder's full scale, `--spp`
 samples and `--bounces` bounces.
 
-Writes DIR/refine/: trajectory.csv (the refined rows, the contract's CSV in the body frame:
-frame, time, cam_x..z, sun_x..z, q_cam_w..z, exposure_s) and report.csv (per frame: the
-correction from nominal to refined: attitude angle, boresight and roll, deg; the image
-shift it makes at the principal point, px; position, range and lateral, km; phase, deg; the
-body centre's projection moved, px; and the agreement before and after), summary.md.
+Writes DIR/refine/: trajectory.csv (the accepted rows: the contract's CSV in the body frame:
+frame, time, cam_x..z, sun_x..z, q_cam_w..z, exposure_s), trajectory_registered.csv and
+trajectory_full.csv (both solutions), report.csv (per frame: the nominal offset; for each
+solution the correction from nominal: attitude angle, boresight and roll, deg; image shift at
+the principal point, px; range and lateral position, km; phase, deg; and NCC, SSIM, IoU, shadow
+IoU; which one was accepted and why; the observability), summary.md.
 """
 from __future__ import annotations
 
-import copy
-import json
 import shutil
-import subprocess
 import tempfile
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 
+import cv2
 import numpy as np
 import pandas as pd
 
 from . import realframe, register as reg_mod, segment, similarity
 from .io import Render
-from .pose import Pose, axis_angle_matrix, matrix_to_quat
-from .rendered import find_binary, resolve_model
+from .pose import Pose, matrix_to_quat
+from .trial import (LevelRenderer, RenderFailed, binned, orbited, phase_between, ranged, rotation_angle_deg,
+                    spun, turned)
+
+__all__ = ["RefineOptions", "RenderFailed", "run", "one_line"]
 
 
 @dataclass
@@ -58,312 +76,365 @@ class RefineOptions:
     max_size: int = 512                 # the finest level's larger side at most this, px
     spp: int = 16
     bounces: int = 2
-    iterations: int = 40                # Nelder-Mead evaluations per level
+    iterations: int = 6                 # Gauss-Newton iterations per level
     spin_axis: tuple[float, float, float] = (0.0, 0.0, 1.0)
-    fit_position: bool = True           # lateral position (the range is always fitted)
-    position_sigma: float = 0.01        # the nominal lateral position's uncertainty, fraction of the range
     fit_phase: bool = True
+    phase_sigma_deg: float = 1.0        # prior: the rotation model's uncertainty
+    position_sigma_km: float = 0.0      # prior on the lateral position; 0: held on the nominal ray
+    min_gain: float = 0.1               # share of the registered misfit the full solution must remove
+    covariance: bool = True
     orientation: str = "auto"
     real_unit: str | None = None
     shadow_fraction: float = 0.05
     threads: int | None = None
 
 
-# NCC units per sigma^2 of lateral position: a whole sigma costs what a 1e-4 drop of NCC does.
-PRIOR_WEIGHT = 1e-4
-
-
-class RenderFailed(Exception):
-    pass
-
-
-# --- poses ------------------------------------------------------------------------------------
-def rot_cam(du_rad: float, dv_rad: float, roll_rad: float) -> np.ndarray:
-    """Camera-frame rotation that moves the image by (atan du, atan dv) and rolls it."""
-    ry = axis_angle_matrix([0, 1, 0], du_rad)
-    rx = axis_angle_matrix([1, 0, 0], -dv_rad)
-    rz = axis_angle_matrix([0, 0, 1], roll_rad)
-    return rz @ rx @ ry
-
-
-def lateral_axes(pose: Pose) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Unit vectors (body frame): from the body centre to the camera, and two perpendicular to it
-    (camera x and y projected)."""
-    d = pose.cam_body_km / np.linalg.norm(pose.cam_body_km)
-    x = pose.r_cam_body[0] - np.dot(pose.r_cam_body[0], d) * d
-    x /= np.linalg.norm(x)
-    return d, x, np.cross(d, x)
-
-
-def spun(pose: Pose, axis: np.ndarray, phase_rad: float) -> Pose:
-    """The body turned by phase about `axis` (body frame): camera and Sun turn the other way."""
-    if phase_rad == 0:
-        return pose
-    r = axis_angle_matrix(axis, -phase_rad)
-    sun_body = r @ pose.sun_body_km
-    r_cb = pose.r_cam_body @ r.T
-    sun_cam = r_cb @ sun_body
-    return replace(pose, r_cam_body=r_cb, cam_body_km=r @ pose.cam_body_km,
-                   sun_cam=sun_cam / np.linalg.norm(sun_cam))
-
-
-def with_attitude(pose: Pose, r_cam_body: np.ndarray) -> Pose:
-    sun_cam = r_cam_body @ pose.sun_body_km
-    return replace(pose, r_cam_body=r_cam_body, sun_cam=sun_cam / np.linalg.norm(sun_cam))
-
-
-def with_position(pose: Pose, cam_body_km: np.ndarray) -> Pose:
-    return replace(pose, cam_body_km=np.asarray(cam_body_km, float))
-
-
-def rotation_angle_deg(a: np.ndarray, b: np.ndarray) -> float:
-    c = (np.trace(a @ b.T) - 1) / 2
-    return float(np.degrees(np.arccos(np.clip(c, -1, 1))))
-
-
-# --- rendering --------------------------------------------------------------------------------
-class LevelRenderer:
-    """Renders poses of one frame at 1/bin of the folder's camera, by calling regolith."""
-
-    def __init__(self, render: Render, frame: int, binning: int, opts: RefineOptions, scratch: Path):
-        self.render, self.frame, self.bin, self.opts = render, frame, binning, opts
-        binary = find_binary()
-        if binary is None:
-            raise RenderFailed("regolith binary not found ($REGOLITH_BIN, target/release/regolith, PATH)")
-        self.binary = binary
-        model_path, note = resolve_model(render)
-        if model_path is None:
-            raise RenderFailed(note)
-        scn = copy.deepcopy(render.scenario)
-        if model_path:
-            scn.setdefault("model", {})["file"] = model_path
-        cam = scn.setdefault("camera", {})
-        k = render.K
-        self.width, self.height = render.width // binning, render.height // binning
-        cam["width"], cam["height"] = self.width, self.height
-        cam["focal_px"] = [k[0, 0] / binning, k[1, 1] / binning]
-        cam["principal_point"] = [(k[0, 2] + 0.5) / binning - 0.5, (k[1, 2] + 0.5) / binning - 0.5]
-        scn.setdefault("trajectory", {})["file"] = ""
-        scn.setdefault("output", {})["dir"] = "out"
-        scn.setdefault("render", {}).update({"spp": int(opts.spp), "max_bounces": int(opts.bounces)})
-        fs = render.full_scale
-        if not fs:
-            raise RenderFailed(f"{render.path}/manifest.json: no exposure.full_scale_radiance_w_m2_sr")
-        scn.setdefault("exposure", {}).update({"mode": "fixed", "full_scale_radiance": float(fs)})
-        scn.setdefault("sensor", {})["bit_depth"] = 16
-        if isinstance(scn.get("sensor"), dict):
-            scn["sensor"]["noise"] = False
-        for key in ("stars", "motion"):
-            if isinstance(scn.get(key), dict) and "enabled" in scn[key]:
-                scn[key]["enabled"] = False
-        self.scratch = scratch
-        self.scenario = scratch / f"scenario_{frame}_{binning}.json"
-        self.scenario.write_text(json.dumps(scn))
-        self.count = 0
-
-    def __call__(self, pose: Pose):
-        """(I/F image, class mask, shadow truth) of the frame at `pose`."""
-        self.count += 1
-        row = self.render.row(self.frame)
-        q = matrix_to_quat(pose.r_cam_body)
-        cols = {"frame": int(self.frame), "cam_x": pose.cam_body_km[0], "cam_y": pose.cam_body_km[1],
-                "cam_z": pose.cam_body_km[2]}
-        sun = pose.sun_body_km
-        cols.update({"sun_x": sun[0], "sun_y": sun[1], "sun_z": sun[2],
-                     "q_cam_w": q[0], "q_cam_x": q[1], "q_cam_y": q[2], "q_cam_z": q[3]})
-        if isinstance(row.get("time"), str) and row.get("time"):
-            cols["time"] = row["time"]
-        traj = self.scratch / "trial.csv"
-        pd.DataFrame([cols]).to_csv(traj, index=False, float_format="%.17g")
-        out = self.scratch / "trial"
-        cmd = [str(self.binary), "render", str(self.scenario), "--trajectory", str(traj), "--out", str(out),
-               "--force", "--quiet"]
-        if self.opts.threads:
-            cmd += ["--threads", str(self.opts.threads)]
-        done = subprocess.run(cmd, capture_output=True, text=True)
-        if done.returncode != 0:
-            msg = (done.stderr or done.stdout).strip().splitlines()
-            raise RenderFailed(f"regolith render failed (exit {done.returncode}): {msg[-1] if msg else ''}")
-        r = Render(out)
-        f = r.frame_ids()[0]
-        sh = r.shadow(f)
-        return r.i_over_f(f), r.mask(f) > 0, (sh if sh is not None else np.zeros((self.height, self.width), bool))
+STEP_PX = 1.0          # finite-difference steps move the body's points by about this much
+PRIOR_LIMIT = 3.0      # a full solution beyond this many sigma of its prior is refused
 
 
 # --- matching ---------------------------------------------------------------------------------
-def binned(image: np.ndarray, b: int) -> np.ndarray:
-    if b == 1:
-        return image
-    h, w = image.shape
-    hb, wb = h // b, w // b
-    return image[: hb * b, : wb * b].reshape(hb, b, wb, b).mean(axis=(1, 3))
-
-
 @dataclass
-class Match:
+class Eval:
+    """A trial render matched to the real frame (after registration)."""
     reg: reg_mod.Registration
     ncc: float
-    iou: float
-    shadow_iou: float
+    residual: np.ndarray            # real - gain x render - offset over `region`, real grid
+    region: np.ndarray
+    ssim: float = float("nan")
+    iou: float = float("nan")
+    shadow_iou: float = float("nan")
 
     @property
-    def score(self) -> float:
-        """What the search maximises: the image NCC after registration. The silhouette and the
-        shadows are the image's strongest structure, so they weigh in it; their IoUs are
-        reported but not searched: pixel-centre masks change in whole-pixel steps, which a
-        simplex cannot follow."""
-        return self.ncc if np.isfinite(self.ncc) else -1.0
+    def misfit(self) -> float:
+        return 1.0 - self.ncc if np.isfinite(self.ncc) else 2.0
 
 
-def match(real: np.ndarray, image: np.ndarray, mask: np.ndarray, shadow: np.ndarray, k: np.ndarray,
-          shadow_fraction: float, motion: str = "similarity") -> Match:
+def evaluate(real: np.ndarray, trial, k: np.ndarray, shadow_fraction: float, region: np.ndarray | None = None,
+             initial: np.ndarray | None = None, full: bool = True, register: bool = True) -> Eval:
+    """Registers the render (similarity) and measures it against the real frame. With `region`
+    the residual is taken there (fixed across the trials of one derivative); `full` adds SSIM and
+    the IoUs; `register=False` keeps the identity warp (the covariance's raw derivatives)."""
+    image, mask, shadow = trial
     c = (k[0, 2], k[1, 2])
-    reg = reg_mod.register(real, image, c, motion)
+    if register:
+        reg = reg_mod.register(real, image, c, "similarity", initial=initial)
+    else:
+        reg = reg_mod.Registration(np.array([[1.0, 0, 0], [0, 1.0, 0]]), "none", 0.0, 0.0, 0.0, 1.0, (0.0, 0.0),
+                                   float("nan"), float("nan"), True)
     valid = reg_mod.valid_area(image.shape, reg)
-    sw = np.nan_to_num(reg_mod.warp_to_real(image, reg))
-    mw = reg_mod.warp_to_real(mask.astype(float), reg, nearest=True, fill=0) > 0
-    shw = (reg_mod.warp_to_real(shadow.astype(float), reg, nearest=True, fill=0) > 0) & mw
-    seg_r = segment.segment(real, shadow_fraction, valid)
-    seg_s = segment.segment(np.where(valid, sw, np.nan), shadow_fraction, valid)
-    region = valid & (seg_r.silhouette | mw)
+    sw = np.nan_to_num(reg_mod.warp_to_real(image, reg)) if register else image
+    mw = reg_mod.warp_to_real(mask.astype(float), reg, nearest=True, fill=0) > 0 if register else mask
+    seg_r = segment.segment(real, shadow_fraction, valid) if (full or region is None) else None
+    if region is None:
+        region = valid & (seg_r.silhouette | mw)
     fit = similarity.linear_fit(real, sw, region)
-    ncc = similarity.ncc(real, fit.gain * sw + fit.offset, region)
-    body = valid & mw
-    dark = body & (real < seg_r.shadow_threshold)
-    return Match(reg, ncc, segment.iou(seg_r.silhouette, seg_s.silhouette, valid),
-                 segment.iou(dark, shw, body) if shw.any() or dark.any() else float("nan"))
+    resid = real[region] - fit.gain * sw[region] - fit.offset if np.isfinite(fit.gain) else real[region] * 0 + 1e9
+    ev = Eval(reg, similarity.ncc(real, sw, region), resid, region)
+    if full:
+        shw = (reg_mod.warp_to_real(shadow.astype(float), reg, nearest=True, fill=0) > 0) & mw
+        seg_s = segment.segment(np.where(valid, sw, np.nan), shadow_fraction, valid)
+        ev.ssim = similarity.ssim(real, fit.gain * sw + fit.offset, region)
+        ev.iou = segment.iou(seg_r.silhouette, seg_s.silhouette, valid)
+        body = valid & mw
+        dark = body & (real < seg_r.shadow_threshold)
+        ev.shadow_iou = segment.iou(dark, shw, body) if (shw.any() or dark.any()) else float("nan")
+    return ev
 
 
-def attitude_from(pose: Pose, reg: reg_mod.Registration, k: np.ndarray, with_scale: bool) -> Pose:
-    """The pose that moves the render by the registration (shift, roll; scale through range)."""
-    r = rot_cam(np.arctan(reg.shift_u_px / k[0, 0]), np.arctan(reg.shift_v_px / k[1, 1]),
-                np.radians(reg.rotation_deg))
-    out = with_attitude(pose, r @ pose.r_cam_body)
-    if with_scale and np.isfinite(reg.scale) and reg.scale > 0:
-        out = with_position(out, pose.cam_body_km / reg.scale)
+def fixed_region(region: np.ndarray, margin: int = 6) -> np.ndarray:
+    """The region of one derivative: eroded, and `margin` px inside the frame, so that the small
+    moves of the trials never take a pixel of it outside a render (where the warp has no data)."""
+    out = cv2.erode(region.astype(np.uint8), np.ones((5, 5), np.uint8)) > 0
+    inner = np.zeros_like(out)
+    inner[margin:-margin, margin:-margin] = True
+    return out & inner
+
+
+def effective_pixels(residual: np.ndarray, region: np.ndarray) -> float:
+    """N / A, A = the area (px) under the central lobe (above 0.05) of the residual's normalised
+    autocorrelation over the region: the number of independent samples in a correlated misfit."""
+    img = np.zeros(region.shape)
+    img[region] = residual - residual.mean()
+    h, w = img.shape
+    shape = (2 * h, 2 * w)
+    ac = np.fft.irfft2(np.abs(np.fft.rfft2(img, s=shape)) ** 2, s=shape)
+    cnt = np.fft.irfft2(np.abs(np.fft.rfft2(region.astype(float), s=shape)) ** 2, s=shape)
+    if ac[0, 0] <= 0:
+        return float(region.sum())
+    rho = np.fft.fftshift(np.where(cnt > 0.5, ac / np.maximum(cnt, 1), 0) / (ac[0, 0] / cnt[0, 0]))
+    cy, cx = h, w
+    lim = max(2, min(h, w) // 4)
+    sub = rho[cy - lim: cy + lim + 1, cx - lim: cx + lim + 1]
+    n, lab = cv2.connectedComponents((sub > 0.05).astype(np.uint8), connectivity=4)
+    lobe = lab == lab[lim, lim]
+    area = float(sub[lobe].sum())
+    return float(region.sum()) / max(area, 1.0)
+
+
+# --- the registered solution: attitude and range ------------------------------------------------
+def attitude_from(pose: Pose, reg: reg_mod.Registration, k: np.ndarray) -> Pose:
+    """The pose that moves the render by the registration: shift and roll by turning the camera,
+    scale by the range."""
+    out = turned(pose, np.arctan(reg.shift_u_px / k[0, 0]), np.arctan(reg.shift_v_px / k[1, 1]),
+                 np.radians(reg.rotation_deg))
+    if np.isfinite(reg.scale) and reg.scale > 0:
+        out = ranged(out, 1.0 / reg.scale)
     return out
 
 
-def settle(real, pose: Pose, renderer: LevelRenderer, k: np.ndarray, opts: RefineOptions, rounds: int = 6):
-    """Step 1: attitude (and range) from the registration, until the shift is under 0.02 px."""
-    last = None
-    for _ in range(rounds):
-        image, mask, shadow = renderer(pose)
-        m = match(real, image, mask, shadow, k, opts.shadow_fraction)
-        last = m
-        moved = np.hypot(m.reg.shift_u_px, m.reg.shift_v_px)
-        if moved < 0.02 and abs(m.reg.rotation_deg) < 1e-3 and abs(m.reg.scale - 1) < 1e-4:
+def settled(reg: reg_mod.Registration) -> bool:
+    return np.hypot(reg.shift_u_px, reg.shift_v_px) < 0.02 and abs(reg.rotation_deg) < 1e-3 \
+        and abs(reg.scale - 1) < 1e-4
+
+
+def settle(real, pose: Pose, renderer: LevelRenderer, opts: RefineOptions, rounds: int = 6):
+    """Step 1: attitude and range from the registration until it is the identity; returns the
+    pose and its (full) evaluation."""
+    for i in range(rounds + 1):
+        ev = evaluate(real, renderer(pose), renderer.k, opts.shadow_fraction)
+        if settled(ev.reg) or i == rounds:
+            return pose, ev
+        pose = attitude_from(pose, ev.reg, renderer.k)
+    raise AssertionError("unreachable")
+
+
+# --- the full solution: phase and lateral position with priors ---------------------------------
+@dataclass
+class Outer:
+    """The weakly observed unknowns: their names, steps, prior sigmas (rad) and values so far."""
+    names: list[str]
+    sigma: np.ndarray
+    x: np.ndarray
+
+    @classmethod
+    def of(cls, opts: RefineOptions, range_km: float) -> "Outer":
+        names, sig = [], []
+        if opts.fit_phase:
+            names.append("phase")
+            sig.append(np.radians(opts.phase_sigma_deg))
+        if opts.position_sigma_km > 0:
+            names += ["orbit_a", "orbit_b"]
+            sig += [opts.position_sigma_km / range_km] * 2
+        return cls(names, np.array(sig, float), np.zeros(len(names)))
+
+
+def moved(pose: Pose, names: list[str], dx: np.ndarray, axis: np.ndarray) -> Pose:
+    d = dict(zip(names, dx))
+    p = orbited(pose, d.get("orbit_a", 0.0), d.get("orbit_b", 0.0))
+    return spun(p, axis, d.get("phase", 0.0))
+
+
+def body_px(pose: Pose, k: np.ndarray, radius_km: float) -> float:
+    """The body's radius in the image, px (from the bounding radius)."""
+    return 0.5 * (k[0, 0] + k[1, 1]) * radius_km / max(np.linalg.norm(pose.cam_body_km), 1e-9)
+
+
+def gauss_newton(real, pose: Pose, outer: Outer, renderer: LevelRenderer, opts: RefineOptions, radius_km: float,
+                 log=print):
+    """Levenberg-Marquardt on outer.x (in place) from a settled pose; returns (pose, evaluation)."""
+    axis = np.asarray(opts.spin_axis, float)
+    axis /= np.linalg.norm(axis)
+    k, sf = renderer.k, opts.shadow_fraction
+    n = len(outer.names)
+    h = np.full(n, STEP_PX / max(body_px(pose, k, radius_km), 1.0))
+    lam_prior = 1.0 / outer.sigma ** 2
+    base = evaluate(real, renderer(pose), k, sf)
+    mu = 1e-3
+    for it in range(opts.iterations):
+        region = fixed_region(base.region)
+        b0 = evaluate(real, renderer(pose), k, sf, region=region, initial=base.reg.warp, full=False)
+        r0 = b0.residual
+        trials = []
+        for i in range(n):
+            for s in (1, -1):
+                trials.append(moved(pose, outer.names, s * h[i] * np.eye(n)[i], axis))
+        evs = [evaluate(real, t, k, sf, region=region, initial=base.reg.warp, full=False)
+               for t in renderer.many(trials)]
+        jac = np.stack([(evs[2 * i].residual - evs[2 * i + 1].residual) / (2 * h[i]) for i in range(n)], axis=1)
+        s2 = float(np.mean(r0 ** 2))
+        w = effective_pixels(r0, region) / (r0.size * max(s2, 1e-30))
+        hess = w * jac.T @ jac + np.diag(lam_prior)
+        grad = w * jac.T @ r0 + lam_prior * outer.x
+        cost0 = w * float(r0 @ r0) + float(lam_prior @ outer.x ** 2)
+        accepted = False
+        for _ in range(5):
+            dx = np.linalg.solve(hess + mu * np.diag(np.diag(hess)), -grad)
+            cand = moved(pose, outer.names, dx, axis)
+            ce = evaluate(real, renderer(cand), k, sf, region=region, initial=base.reg.warp, full=False)
+            cost = w * float(ce.residual @ ce.residual) + float(lam_prior @ (outer.x + dx) ** 2)
+            if cost < cost0:
+                accepted = True
+                mu = max(mu / 3, 1e-6)
+                break
+            mu *= 4
+        if not accepted:
+            log(f"    Gauss-Newton: no step lowers the cost (iteration {it + 1}); stopped")
             break
-        pose = attitude_from(pose, m.reg, k, with_scale=True)
-    return pose, last
+        outer.x = outer.x + dx
+        pose, base = settle(real, cand, renderer, opts)
+        log("    Gauss-Newton " + ", ".join(f"{nm} {np.degrees(v):+.4f} deg" for nm, v in zip(outer.names, outer.x))
+            + f": NCC {base.ncc:.5f}")
+        if np.all(np.abs(dx) < 0.05 * h):
+            break
+    return pose, base
+
+
+# --- observability --------------------------------------------------------------------------------
+UNKNOWNS = ["att_u_deg", "att_v_deg", "roll_deg", "range_pct", "lateral_a_km", "lateral_b_km", "phase_deg"]
+
+
+def observability(real, pose: Pose, renderer: LevelRenderer, opts: RefineOptions, radius_km: float):
+    """(sigma per unknown in UNKNOWNS' units, correlation matrix): from the Jacobian of the raw
+    residual (no registration; gain and offset refitted) in all seven unknowns at `pose`."""
+    k, sf = renderer.k, opts.shadow_fraction
+    axis = np.asarray(opts.spin_axis, float)
+    axis /= np.linalg.norm(axis)
+    rng = float(np.linalg.norm(pose.cam_body_km))
+    rp = max(body_px(pose, k, radius_km), 1.0)
+    f = 0.5 * (k[0, 0] + k[1, 1])
+    # (move, step in the move's own unit, that unit in the reported one)
+    moves = [
+        (lambda p, s: turned(p, s, 0, 0), STEP_PX / f, np.degrees(1)),
+        (lambda p, s: turned(p, 0, s, 0), STEP_PX / f, np.degrees(1)),
+        (lambda p, s: turned(p, 0, 0, s), STEP_PX / rp, np.degrees(1)),
+        (lambda p, s: ranged(p, np.exp(s)), STEP_PX / rp, 100.0),
+        (lambda p, s: orbited(p, s, 0), STEP_PX / rp, rng),
+        (lambda p, s: orbited(p, 0, s), STEP_PX / rp, rng),
+        (lambda p, s: spun(p, axis, s), STEP_PX / rp, np.degrees(1)),
+    ]
+    at = renderer(pose)
+    base = evaluate(real, at, k, sf, full=False, register=False)
+    region = fixed_region(base.region)
+    r0 = evaluate(real, at, k, sf, region=region, full=False, register=False).residual
+    trials = [m(pose, s * h) for m, h, _ in moves for s in (1, -1)]
+    evs = [evaluate(real, t, k, sf, region=region, full=False, register=False) for t in renderer.many(trials)]
+    jac = np.stack([(evs[2 * i].residual - evs[2 * i + 1].residual) / (2 * moves[i][1]) for i in range(len(moves))],
+                   axis=1)
+    w = effective_pixels(r0, region) / (r0.size * max(float(np.mean(r0 ** 2)), 1e-30))
+    scale = np.array([u for _, _, u in moves])
+    info = w * jac.T @ jac / np.outer(scale, scale)   # in the reported units
+    cov = np.linalg.pinv(info)
+    sig = np.sqrt(np.clip(np.diag(cov), 0, None))
+    corr = cov / np.where(np.outer(sig, sig) > 0, np.outer(sig, sig), 1)
+    return sig, corr
+
+
+# --- one frame -----------------------------------------------------------------------------------
+def levels_of(render: Render, opts: RefineOptions) -> list[int]:
+    return [b for b in opts.levels if max(render.width, render.height) / b <= opts.max_size] or [max(opts.levels)]
 
 
 def refine_frame(real_full: np.ndarray, render: Render, frame: int, opts: RefineOptions, scratch: Path, log=print):
-    from scipy.optimize import minimize
     nominal = render.pose(frame)
-    axis = np.asarray(opts.spin_axis, float)
-    axis /= np.linalg.norm(axis)
-    pose = nominal
-    levels = [b for b in opts.levels if max(render.width, render.height) / b <= opts.max_size] or [max(opts.levels)]
-    history = {}
-    for b in levels:
-        renderer = LevelRenderer(render, frame, b, opts, scratch)
-        k = render.K.copy()
-        k[0, 0] /= b
-        k[1, 1] /= b
-        k[0, 2], k[1, 2] = (k[0, 2] + 0.5) / b - 0.5, (k[1, 2] + 0.5) / b - 0.5
+    radius = render.bounding_radius_km
+    if not np.isfinite(radius):
+        radius = 0.3 * float(np.linalg.norm(nominal.cam_body_km))
+    outer = Outer.of(opts, float(np.linalg.norm(nominal.cam_body_km)))
+    reg_pose = full_pose = nominal
+    out = {"nominal": None}
+    for b in levels_of(render, opts):
+        renderer = LevelRenderer(render, frame, b, opts.spp, opts.bounces, scratch, opts.threads)
         real = binned(real_full, b)[: renderer.height, : renderer.width]
-        if b == levels[0]:
-            img0, m0, s0 = renderer(nominal)
-            history["nominal"] = match(real, img0, m0, s0, k, opts.shadow_fraction)
-        pose, m = settle(real, pose, renderer, k, opts)
-        log(f"  frame {frame}, 1/{b}: attitude settled, NCC {m.ncc:.4f}, IoU {m.iou:.4f}, shadow IoU {m.shadow_iou:.4f}")
-        free = (2 if opts.fit_position else 0) + (1 if opts.fit_phase else 0)
-        if free and opts.iterations > 0:
-            base = pose
-            rng = float(np.linalg.norm(base.cam_body_km))
-            d, ex, ey = lateral_axes(base)
-            # Steps: a lateral move and a phase that shift the image by ~1 px at this level.
-            step_km = rng / k[0, 0]
-            step_ph = np.radians(1.0) * b
-            best = {"score": -np.inf, "pose": base, "match": m}
-
-            def trial(x):
-                p = base
-                i = 0
-                if opts.fit_position:
-                    p = with_position(p, base.cam_body_km + (x[0] * ex + x[1] * ey) * step_km)
-                    i = 2
-                if opts.fit_phase:
-                    p = spun(p, axis, x[i] * step_ph)
-                image, mask, shadow = renderer(p)
-                mm = match(real, image, mask, shadow, k, opts.shadow_fraction)
-                if mm.score - prior(x) > best["score"]:
-                    best.update(score=mm.score - prior(x), pose=attitude_from(p, mm.reg, k, with_scale=True),
-                                match=mm)
-                return -(mm.score - prior(x))
-
-            def prior(x):
-                # A lateral move is nearly the same image as a turn of the body: the nominal
-                # position's uncertainty keeps it from wandering along that valley.
-                if not opts.fit_position:
-                    return 0.0
-                lat = np.hypot(x[0], x[1]) * step_km
-                return PRIOR_WEIGHT * (lat / (opts.position_sigma * rng)) ** 2
-
-            x0 = np.zeros(free)
-            simplex = np.vstack([x0] + [x0 + 1.0 * np.eye(free)[i] for i in range(free)])
-            minimize(trial, x0, method="Nelder-Mead",
-                     options={"maxfev": opts.iterations, "initial_simplex": simplex, "xatol": 0.01, "fatol": 1e-6})
-            pose = best["pose"]
-            pose, m = settle(real, pose, renderer, k, opts)
-            log(f"  frame {frame}, 1/{b}: position/phase searched ({renderer.count} renders), NCC {m.ncc:.4f}, "
-                f"IoU {m.iou:.4f}, shadow IoU {m.shadow_iou:.4f}")
-        history["final"] = m
-        history["k"] = k
-    return nominal, pose, history
+        if out["nominal"] is None:
+            out["nominal"] = evaluate(real, renderer(nominal), renderer.k, opts.shadow_fraction)
+            out["nominal_k"] = renderer.k
+        reg_pose, reg_ev = settle(real, reg_pose, renderer, opts)
+        log(f"  frame {frame}, 1/{b}: registered: NCC {reg_ev.ncc:.4f}, IoU {reg_ev.iou:.4f}, "
+            f"shadow IoU {reg_ev.shadow_iou:.4f}")
+        if outer.names and opts.iterations > 0:
+            start = reg_pose if full_pose is nominal else full_pose
+            full_pose, full_ev = settle(real, start, renderer, opts)
+            full_pose, full_ev = gauss_newton(real, full_pose, outer, renderer, opts, radius, log)
+            log(f"  frame {frame}, 1/{b}: full: NCC {full_ev.ncc:.4f}, IoU {full_ev.iou:.4f}, "
+                f"shadow IoU {full_ev.shadow_iou:.4f} ({renderer.count} renders)")
+        else:
+            full_pose, full_ev = reg_pose, reg_ev
+        out.update(registered=(reg_pose, reg_ev), full=(full_pose, full_ev), renderer=renderer, real=real)
+    accept, why = acceptance(out["registered"][1], out["full"][1], outer, opts.min_gain)
+    out["accepted"], out["why"] = ("full" if accept else "registered"), why
+    out["outer"] = outer
+    if opts.covariance:
+        p = out[out["accepted"]][0]
+        out["observability"] = observability(out["real"], p, out["renderer"], opts, radius)
+    log(f"  frame {frame}: {out['accepted']} solution kept ({why})")
+    return nominal, out
 
 
-def phase_between(nominal: Pose, refined: Pose, axis: np.ndarray) -> float:
-    """The body phase (deg) that turns the nominal camera position's azimuth about `axis` into the
-    refined one (the part of the correction a turn of the body explains)."""
-    a = nominal.cam_body_km - np.dot(nominal.cam_body_km, axis) * axis
-    b = refined.cam_body_km - np.dot(refined.cam_body_km, axis) * axis
-    ang = np.arctan2(np.dot(np.cross(b, a), axis), np.dot(a, b))
-    return float(np.degrees(ang))
+def acceptance(reg: Eval, full: Eval, outer: Outer, min_gain: float) -> tuple[bool, str]:
+    if not outer.names:
+        return False, "nothing beyond attitude and range fitted"
+    z = np.abs(outer.x) / outer.sigma
+    gain = (reg.misfit - full.misfit) / max(reg.misfit, 1e-12)
+    if np.any(z > PRIOR_LIMIT):
+        return False, f"{outer.names[int(np.argmax(z))]} {z.max():.1f} sigma from its prior"
+    if gain < min_gain:
+        return False, f"misfit reduced by {100 * gain:.1f} % only"
+    if np.isfinite(reg.iou) and full.iou < reg.iou - 0.01:
+        return False, f"silhouette IoU lowered {reg.iou:.3f} -> {full.iou:.3f}"
+    if np.isfinite(reg.shadow_iou) and np.isfinite(full.shadow_iou) and full.shadow_iou < reg.shadow_iou - 0.01:
+        return False, f"shadow IoU lowered {reg.shadow_iou:.3f} -> {full.shadow_iou:.3f}"
+    return True, f"misfit reduced by {100 * gain:.1f} %, priors within {z.max():.1f} sigma"
 
 
-def report_row(frame: int, render: Render, nominal: Pose, refined: Pose, history: dict, axis) -> dict:
+# --- outputs -------------------------------------------------------------------------------------
+def correction(render: Render, nominal: Pose, refined: Pose, axis) -> dict:
+    """From nominal to refined: the body's turn (phase), then with it undone the camera's
+    attitude in space (angle, boresight, roll; the image shift it makes at the principal point)
+    and its position (range, lateral), so that a turn of the body is not counted as a turn or a
+    move of the camera."""
     k = render.K
-    dr = refined.r_cam_body @ nominal.r_cam_body.T
-    # Boresight and roll of the correction.
+    axis = np.asarray(axis, float) / np.linalg.norm(axis)
+    phase = phase_between(nominal, refined, axis)
+    cam = spun(refined, axis, -np.radians(phase))
+    dr = cam.r_cam_body @ nominal.r_cam_body.T
     z = dr @ np.array([0, 0, 1.0])
-    bore = float(np.degrees(np.arccos(np.clip(z[2], -1, 1))))
-    du = k[0, 0] * z[0] / z[2]
-    dv = k[1, 1] * z[1] / z[2]
     x = dr @ np.array([1, 0, 0.0])
-    roll = float(np.degrees(np.arctan2(x[1], x[0])))
-    pc_n, pc_r = nominal.centre_cam_km, refined.centre_cam_km
-    com_n = k @ pc_n / pc_n[2]
-    com_r = k @ pc_r / pc_r[2]
-    n0, n1 = history["nominal"], history["final"]
+    cn, cr = nominal.cam_body_km, cam.cam_body_km
+    d = cn / np.linalg.norm(cn)
+    delta = cr - cn
     return {
-        "frame": frame,
-        "attitude_deg": rotation_angle_deg(refined.r_cam_body, nominal.r_cam_body),
-        "boresight_deg": bore, "roll_deg": roll,
-        "shift_u_px": float(-du), "shift_v_px": float(-dv), "shift_px": float(np.hypot(du, dv)),
-        "position_km": float(np.linalg.norm(refined.cam_body_km - nominal.cam_body_km)),
-        "range_km": float(np.linalg.norm(refined.cam_body_km) - np.linalg.norm(nominal.cam_body_km)),
-        "phase_deg": phase_between(nominal, refined, np.asarray(axis, float) / np.linalg.norm(axis)),
-        "com_moved_px": float(np.hypot(com_r[0] - com_n[0], com_r[1] - com_n[1])),
-        "ncc_nominal": n0.ncc, "iou_nominal": n0.iou, "shadow_iou_nominal": n0.shadow_iou,
-        "shift_px_nominal": float(np.hypot(n0.reg.shift_u_px, n0.reg.shift_v_px)),
-        "ncc_refined": n1.ncc, "iou_refined": n1.iou, "shadow_iou_refined": n1.shadow_iou,
-        "shift_px_refined": float(np.hypot(n1.reg.shift_u_px, n1.reg.shift_v_px)),
+        "attitude_deg": rotation_angle_deg(cam.r_cam_body, nominal.r_cam_body),
+        "boresight_deg": float(np.degrees(np.arccos(np.clip(z[2], -1, 1)))),
+        "roll_deg": float(np.degrees(np.arctan2(x[1], x[0]))),
+        "shift_u_px": float(k[0, 0] * z[0] / z[2]), "shift_v_px": float(k[1, 1] * z[1] / z[2]),
+        "range_km": float(np.linalg.norm(cr) - np.linalg.norm(cn)),
+        "lateral_km": float(np.linalg.norm(delta - np.dot(delta, d) * d)),
+        "phase_deg": phase,
     }
 
 
-def trajectory_rows(render: Render, frame: int, pose: Pose) -> dict:
+def report_row(render: Render, frame: int, nominal: Pose, out: dict, opts: RefineOptions) -> dict:
+    n0 = out["nominal"]
+    scale = render.K[0, 0] / out["nominal_k"][0, 0]   # the coarsest level's px -> the folder's px
+    row = {"frame": frame, "solution": out["accepted"], "why": out["why"],
+           "nominal_shift_u_px": n0.reg.shift_u_px * scale, "nominal_shift_v_px": n0.reg.shift_v_px * scale,
+           "nominal_shift_deg": float(np.degrees(np.arctan(np.hypot(n0.reg.shift_u_px, n0.reg.shift_v_px)
+                                                            / out["nominal_k"][0, 0]))),
+           "nominal_rotation_deg": n0.reg.rotation_deg, "nominal_scale": n0.reg.scale,
+           "ncc_nominal": n0.ncc, "ssim_nominal": n0.ssim, "iou_nominal": n0.iou, "shadow_iou_nominal": n0.shadow_iou}
+    for name in ("registered", "full"):
+        pose, ev = out[name]
+        for key, v in correction(render, nominal, pose, opts.spin_axis).items():
+            row[f"{name}_{key}"] = v
+        row.update({f"ncc_{name}": ev.ncc, f"ssim_{name}": ev.ssim, f"iou_{name}": ev.iou,
+                    f"shadow_iou_{name}": ev.shadow_iou})
+    outer = out["outer"]
+    for nm, v, s in zip(outer.names, outer.x, outer.sigma):
+        row[f"full_{nm}_sigmas"] = float(v / s)
+    if "observability" in out:
+        sig, corr = out["observability"]
+        for nm, s in zip(UNKNOWNS, sig):
+            row[f"sigma_{nm}"] = float(s)
+        att, lat = [0, 1], [4, 5]
+        row["corr_lateral_attitude"] = float(np.max(np.abs(corr[np.ix_(lat, att)])))
+        row["corr_phase_lateral"] = float(np.max(np.abs(corr[6, lat])))
+        row["corr_phase_attitude"] = float(np.max(np.abs(corr[6, att + [2]])))
+        out["_corr"] = corr
+    return row
+
+
+def trajectory_row(render: Render, frame: int, pose: Pose) -> dict:
     row = render.row(frame)
     q = matrix_to_quat(pose.r_cam_body)
     sun = pose.sun_body_km
@@ -378,6 +449,52 @@ def trajectory_rows(render: Render, frame: int, pose: Pose) -> dict:
     return out
 
 
+def write_trajectory(path: Path, render: Render, rows: list[dict], what: str):
+    with open(path, "w") as fh:
+        fh.write(f"# {what}: python3 -m validation refine from {render.path} (W = the body frame)\n")
+        pd.DataFrame(rows).to_csv(fh, index=False, float_format="%.17g")
+
+
+def summary(render: Render, rep: pd.DataFrame, corrs: list, opts: RefineOptions, argv) -> str:
+    def f(x, nd=4):
+        return f"{x:.{nd}f}" if isinstance(x, (float, np.floating)) and np.isfinite(x) else str(x)
+    lines = [f"# Refined poses of {render.path}", ""]
+    if argv is not None:
+        lines += ["    python3 -m validation " + " ".join(argv), ""]
+    lines += ["| frame | pose | shift u, v px | attitude deg | roll deg | range km | lateral km | phase deg | "
+              "NCC | SSIM | IoU | shadow IoU |", "|" + "---|" * 12]
+    for _, r in rep.iterrows():
+        lines.append(f"| {r.frame} | nominal | {f(r.nominal_shift_u_px, 2)}, {f(r.nominal_shift_v_px, 2)} (offset) "
+                     f"| | | | | | {f(r.ncc_nominal)} | {f(r.ssim_nominal)} | {f(r.iou_nominal)} | "
+                     f"{f(r.shadow_iou_nominal)} |")
+        for s in ("registered", "full"):
+            mark = " (kept)" if r.solution == s else ""
+            lines.append(f"| {r.frame} | {s}{mark} | {f(r[f'{s}_shift_u_px'], 2)}, {f(r[f'{s}_shift_v_px'], 2)} | "
+                         f"{f(r[f'{s}_attitude_deg'])} | {f(r[f'{s}_roll_deg'])} | {f(r[f'{s}_range_km'])} | "
+                         f"{f(r[f'{s}_lateral_km'])} | {f(r[f'{s}_phase_deg'])} | {f(r[f'ncc_{s}'])} | "
+                         f"{f(r[f'ssim_{s}'])} | {f(r[f'iou_{s}'])} | {f(r[f'shadow_iou_{s}'])} |")
+        lines.append(f"|  | kept: {r.solution} | {r.why} |" + " |" * 9)
+    lines += ["", "Corrections are from the nominal rows; the nominal offset is where the real content lies "
+              "relative to the nominal render (px of the folder's camera). Metrics after registration.", ""]
+    for (_, r), corr in zip(rep.iterrows(), corrs):
+        if corr is None:
+            continue
+        lines += [f"What frame {r.frame} alone observes (1-sigma from its information matrix at the kept pose; "
+                  "model errors weighed by their correlation area):", "",
+                  "| unknown | sigma | " + " | ".join(UNKNOWNS) + " |", "|" + "---|" * (len(UNKNOWNS) + 2)]
+        for i, nm in enumerate(UNKNOWNS):
+            lines.append(f"| {nm} | {r[f'sigma_{nm}']:.3g} | " + " | ".join(f"{c:+.2f}" for c in corr[i]) + " |")
+        lines.append("")
+    lines += [f"Levels 1/{', 1/'.join(map(str, opts.levels))} (at most {opts.max_size} px), {opts.spp} spp, "
+              f"{opts.bounces} bounces, {opts.iterations} Gauss-Newton iterations per level; phase "
+              + (f"fitted, prior {opts.phase_sigma_deg:g} deg" if opts.fit_phase else "held")
+              + "; lateral position " + (f"fitted, prior {opts.position_sigma_km:g} km" if opts.position_sigma_km > 0
+                                         else "held on the nominal ray")
+              + f"; spin axis {tuple(opts.spin_axis)} (body frame); the full solution kept if it removes "
+              f"{100 * opts.min_gain:g} % of the registered misfit.", ""]
+    return "\n".join(lines)
+
+
 def run(reals: list[Path], render: Render, frames: list[int] | None, opts: RefineOptions, out: Path,
         log=print, argv=None) -> pd.DataFrame:
     from .compare import pairs_of
@@ -385,7 +502,7 @@ def run(reals: list[Path], render: Render, frames: list[int] | None, opts: Refin
     # Trial renders are small and many: in memory where there is a tmpfs (regolith syncs every file).
     shm = Path("/dev/shm")
     scratch = Path(tempfile.mkdtemp(prefix="regolith-refine-", dir=shm if shm.is_dir() else None))
-    rows, traj = [], []
+    rows, corrs, traj = [], [], {"": [], "_registered": [], "_full": []}
     try:
         for real_path, f in pairs_of(reals, render, frames):
             rf = realframe.read(real_path, opts.orientation, opts.real_unit)
@@ -394,36 +511,29 @@ def run(reals: list[Path], render: Render, frames: list[int] | None, opts: Refin
                 img = realframe.resample_to(img, render.width, render.height)
             img = np.where(np.isfinite(img), img, np.nanmedian(img))
             log(f"refining frame {f} against {real_path.name} ...")
-            nominal, refined, hist = refine_frame(img, render, f, opts, scratch, log)
-            rows.append({"real": real_path.name, **report_row(f, render, nominal, refined, hist, opts.spin_axis)})
-            traj.append(trajectory_rows(render, f, refined))
+            nominal, res = refine_frame(img, render, f, opts, scratch, log)
+            rows.append({"real": real_path.name, **report_row(render, f, nominal, res, opts)})
+            corrs.append(res.get("_corr"))
+            traj[""].append(trajectory_row(render, f, res[res["accepted"]][0]))
+            traj["_registered"].append(trajectory_row(render, f, res["registered"][0]))
+            traj["_full"].append(trajectory_row(render, f, res["full"][0]))
     finally:
         shutil.rmtree(scratch, ignore_errors=True)
     rep = pd.DataFrame(rows)
     rep.to_csv(out / "report.csv", index=False, float_format="%.6f")
-    tdf = pd.DataFrame(traj)
-    with open(out / "trajectory.csv", "w") as fh:
-        fh.write(f"# refined by python3 -m validation refine from {render.path} (W = the body frame)\n")
-        tdf.to_csv(fh, index=False, float_format="%.17g")
-    lines = [f"# Refined poses of {render.path}", ""]
-    if argv is not None:
-        lines += ["    python3 -m validation " + " ".join(argv), ""]
-    cols = ["frame", "attitude_deg", "boresight_deg", "roll_deg", "shift_px", "position_km", "range_km",
-            "phase_deg", "ncc_nominal", "ncc_refined", "iou_nominal", "iou_refined", "shadow_iou_nominal",
-            "shadow_iou_refined"]
-    lines += ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
-    for _, r in rep.iterrows():
-        lines.append("| " + " | ".join(f"{r[c]:.4f}" if isinstance(r[c], float) else str(r[c]) for c in cols) + " |")
-    lines += ["", f"Levels 1/{', 1/'.join(map(str, opts.levels))} (at most {opts.max_size} px), {opts.spp} spp, "
-              f"{opts.bounces} bounces, {opts.iterations} Nelder-Mead evaluations per level; spin axis "
-              f"{tuple(opts.spin_axis)} (body frame).", ""]
-    (out / "summary.md").write_text("\n".join(lines))
+    for suffix, what in (("", "accepted poses"), ("_registered", "registered poses (attitude and range)"),
+                         ("_full", "full solutions")):
+        write_trajectory(out / f"trajectory{suffix}.csv", render, traj[suffix], what)
+    (out / "summary.md").write_text(summary(render, rep, corrs, opts, argv))
     return rep
 
 
 def one_line(rep: pd.DataFrame) -> str:
     def m(c):
         return float(rep[c].mean()) if c in rep and len(rep) else float("nan")
-    return (f"refine: {len(rep)} frame(s): correction {m('shift_px'):.2f} px / {m('attitude_deg'):.4f} deg, "
-            f"position {m('position_km'):.4g} km, phase {m('phase_deg'):.3f} deg; "
-            f"ncc {m('ncc_nominal'):.3f} -> {m('ncc_refined'):.3f}, iou {m('iou_nominal'):.3f} -> {m('iou_refined'):.3f}")
+    kept = ", ".join(rep["solution"]) if "solution" in rep else ""
+    s = "full" if kept and all(x == "full" for x in rep["solution"]) else "registered"
+    return (f"refine: {len(rep)} frame(s), kept {kept}: nominal offset ({m('nominal_shift_u_px'):.2f}, "
+            f"{m('nominal_shift_v_px'):.2f}) px; correction {m(f'{s}_attitude_deg'):.4f} deg, range "
+            f"{m(f'{s}_range_km'):+.4g} km, phase {m(f'{s}_phase_deg'):+.3f} deg; ncc {m('ncc_nominal'):.3f} -> "
+            f"{m(f'ncc_{s}'):.3f}, iou {m('iou_nominal'):.3f} -> {m(f'iou_{s}'):.3f}")

@@ -5,8 +5,9 @@ Image [v, u], any linear unit (DN or I/F); masks are bool [v, u].
 
 1. Dark level b and noise s, from a 4 px frame along the image border: s from differences of
    neighbouring pixels along it (1.4826 MAD / sqrt 2, which a smooth gradient or a few edges do
-   not inflate); b the median of its pixels within 4 s of its 2nd percentile (the sky where the
-   border shows sky, the shadow floor where the body fills the frame).
+   not inflate); b the median of its pixels within max(4 s, 1 % of the range to the image's 99th
+   percentile) of its 2nd percentile (the sky where the border shows sky, the shadow floor where
+   the body fills the frame).
 2. Sky: the pixels at most b + max(5 s, 1 % of (99th percentile - b)) that connect to the image
    border (8-connected). Silhouette: the rest, without specks smaller than max(20 px, 0.5 % of
    the largest piece) (stars, hot pixels, cosmic rays). A body that fills the frame has no sky:
@@ -73,9 +74,12 @@ def dark_level(image: np.ndarray, valid: np.ndarray | None = None) -> tuple[floa
         diffs.append(d[np.isfinite(d)])
     d = np.concatenate(diffs)
     s = float(1.4826 * np.median(np.abs(d - np.median(d))) / np.sqrt(2)) if d.size > 8 else 0.0
-    # Level: the median of the dark cluster (within 4 sigma of the 2nd percentile).
+    # Level: the median of the dark cluster (within 4 sigma, or 1 % of the image's range, of the
+    # 2nd percentile: a noise-free render has s = 0, and resampling rings around its zero sky).
     b0 = float(np.percentile(vals, 2))
-    b = float(np.median(vals[vals <= b0 + 4 * s])) if s > 0 else b0
+    finite = image[np.isfinite(image)] if valid is None else image[valid & np.isfinite(image)]
+    span = float(np.percentile(finite, 99)) - b0 if finite.size else 0.0
+    b = float(np.median(vals[vals <= b0 + max(4 * s, 0.01 * max(span, 0.0))]))
     return b, s
 
 
