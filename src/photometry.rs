@@ -24,6 +24,9 @@
 use serde::{Deserialize, Serialize};
 use std::f32::consts::{FRAC_1_PI, PI};
 
+mod energy;
+pub use energy::BounceScale;
+
 /// Smallest `mu0`, `mu` used once a geometry is known to be lit and visible: keeps every
 /// quotient finite at grazing angles while changing `r` there by less than `1e-6 A`.
 const MU_MIN: f32 = 1e-6;

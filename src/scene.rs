@@ -9,7 +9,7 @@ use crate::accel::instances::InstanceField;
 use crate::accel::{Accel, Candidates, Hit, SurfaceId};
 use crate::body::relief::Relief;
 use crate::geometry::mesh::Mesh;
-use crate::photometry::Photometry;
+use crate::photometry::{BounceScale, Photometry};
 
 /// Mask class of a surface (the ids written into masks/NNNNNN.png; 0 is sky).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -36,6 +36,9 @@ pub struct Scene {
     pub body: Mesh,
     pub accel: Accel,
     pub photometry: Photometry,
+    /// What each bounce weight is multiplied by so that interreflection cannot create light
+    /// (1 for every law that reflects at most what it receives).
+    pub bounce_scale: BounceScale,
     /// Radius of a sphere about the body centre that holds every surface, km.
     pub bounding_radius_km: f32,
     /// Offset along the facet normal for rays leaving a surface, km: well above f32 rounding
@@ -61,7 +64,8 @@ impl Scene {
         let body_radius = body.bounding_radius();
         let bounding_radius_km = boulders.as_ref().map_or(body_radius, |b| b.bounding_radius_km.max(body_radius));
         let accel = Accel::build(&body, tree, boulders);
-        Scene { body, accel, photometry, bounding_radius_km, ray_offset_km: 4e-6 * bounding_radius_km, relief: None }
+        let bounce_scale = BounceScale::new(&photometry);
+        Scene { body, accel, photometry, bounce_scale, bounding_radius_km, ray_offset_km: 4e-6 * bounding_radius_km, relief: None }
     }
 
     /// Adds relief finer than the mesh (bump) to the body's shading normals.

@@ -80,8 +80,10 @@ pub fn path_radiance(
         if sp.n_geom.dot(wi) <= 0.0 {
             break;
         }
-        // brdf * cos / pdf with pdf = cos / pi.
-        throughput *= PI * scene.photometry.brdf(sp.n_shade.dot(wi), mu, wi.dot(wo));
+        // brdf * cos / pdf with pdf = cos / pi; capped where the law would return more light
+        // than arrives from wi (photometry::energy).
+        let mu_i = sp.n_shade.dot(wi);
+        throughput *= PI * scene.photometry.brdf(mu_i, mu, wi.dot(wo)) * scene.bounce_scale.at(mu_i);
         let survive = throughput.min(1.0);
         if survive.is_nan() || survive <= 0.0 || sampler.get_1d(index, pair + 2) >= survive {
             break;
