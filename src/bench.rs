@@ -14,6 +14,8 @@ use std::time::Instant;
 use clap::Args;
 use glam::{DQuat, DVec3};
 
+mod equal_error;
+
 use crate::body;
 use crate::camera::Intrinsics;
 use crate::error::{Error, Result};
@@ -57,6 +59,22 @@ pub struct BenchArgs {
     /// script bench/cycles_peer.py or the one given.
     #[arg(long, value_name = "SCRIPT", num_args = 0..=1, default_missing_value = "bench/cycles_peer.py")]
     pub blender: Option<PathBuf>,
+    /// Measure the time each renderer needs to reach 1 % and 0.5 % relative RMS error on
+    /// the `--error-model` scene (see `src/bench/equal_error.rs`), instead of the scenes.
+    #[arg(long)]
+    pub equal_error: bool,
+    /// --equal-error: the model (in --models), image size, sample counts and reference.
+    #[arg(long, default_value = "bennu.ply")]
+    pub error_model: String,
+    #[arg(long, default_value_t = 512)]
+    pub error_size: u32,
+    #[arg(long, value_delimiter = ',', default_value = "8,16,32,64,128,256")]
+    pub error_spp: Vec<u32>,
+    #[arg(long, default_value_t = 2048)]
+    pub reference_spp: u32,
+    /// --equal-error: where the references are kept between runs.
+    #[arg(long, default_value = "target/bench-reference")]
+    pub reference_cache: PathBuf,
     /// Keep the images (ours as NAME.png scaled so the brightest pixel is white, Cycles' as
     /// NAME-cycles.png) in this folder.
     #[arg(long)]
@@ -83,6 +101,9 @@ pub fn peer_sun_dir() -> DVec3 {
 }
 
 pub fn run(args: &BenchArgs) -> Result<()> {
+    if args.equal_error {
+        return equal_error::run(args);
+    }
     let threads = args.threads.unwrap_or_else(rayon::current_num_threads);
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
@@ -111,19 +132,32 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     Ok(())
 }
 
-fn bench_scene(path: &Path, args: &BenchArgs) -> Result<()> {
-    reset_peak_rss();
+/// A benchmark scene as the peer script sets it up: the model at `path` with the procedural
+/// `family` and the `--set` overrides, Lambert albedo 0.18, camera at four bounding radii on -y
+/// at `size` x `size` px, the Sun at 1 au from [`peer_sun_dir`].
+pub(crate) struct PeerScene {
+    pub scene: Scene,
+    pub view: FrameView,
+    /// Model load, body build (refinement, boulders, trees) and body tree build, s.
+    pub load_s: f64,
+    pub body_s: f64,
+    pub build_s: f64,
+    pub faces: usize,
+    pub craters: usize,
+    pub boulders: usize,
+}
+
+pub(crate) fn peer_scene(path: &Path, family: &str, set: &[String], size: u32) -> Result<PeerScene> {
     let t_load = Instant::now();
-    let mut sets =
-        vec![format!("model.file={:?}", path.display().to_string()), format!("body.family={:?}", args.family)];
-    sets.extend(args.set.iter().cloned());
+    let mut sets = vec![format!("model.file={:?}", path.display().to_string()), format!("body.family={family:?}")];
+    sets.extend(set.iter().cloned());
     let overrides: Vec<Override> = sets.iter().map(|s| Override::parse_set(s)).collect::<Result<_>>()?;
     let resolved = resolve(None, &overrides)?;
     let s = &resolved.scenario;
     let base = body::load(&s.model, &s.body, s.seed)?;
     let load_s = t_load.elapsed().as_secs_f64();
     let r = base.info.bounding_radius_km;
-    let k = Intrinsics::from_fov(args.size, args.size, 39.6);
+    let k = Intrinsics::from_fov(size, size, 39.6);
     let t_body = Instant::now();
     let built = body::refine(base, &resolved.scenario.body, resolved.scenario.seed, Some((3.0 * r / k.fx) as f32));
     let field = built.instance_field();
@@ -140,6 +174,13 @@ fn bench_scene(path: &Path, args: &BenchArgs) -> Result<()> {
         frame: 0,
         motion: Vec::new(),
     };
+    Ok(PeerScene { scene, view, load_s, body_s, build_s, faces, craters, boulders })
+}
+
+fn bench_scene(path: &Path, args: &BenchArgs) -> Result<()> {
+    reset_peak_rss();
+    let PeerScene { scene, view, load_s, body_s, build_s, faces, craters, boulders } =
+        peer_scene(path, &args.family, &args.set, args.size)?;
     let settings = RenderSettings { spp: args.spp, max_bounces: args.max_bounces, seed: 1, pixel_culling: true };
     let mut seconds = 0.0;
     let mut fastest = f64::INFINITY;

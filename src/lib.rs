@@ -24,6 +24,8 @@ pub mod accel;
 pub mod bench;
 pub mod body;
 pub mod camera;
+#[cfg(test)]
+mod chi_square;
 pub mod cli;
 pub mod detector;
 pub mod error;

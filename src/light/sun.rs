@@ -142,4 +142,37 @@ mod tests {
         let radius = (SUN_RADIUS_KM / (0.5 * AU_KM)).asin() as f32;
         assert!(max_angle <= radius * 1.001 && max_angle > radius * 0.98, "{max_angle} vs {radius}");
     }
+
+    /// `((1 - cos theta) / (1 - cos theta_sun), phi / 2 pi)` of `d` about the Sun's centre:
+    /// uniform on the unit square for a sampler uniform over the disk in solid angle. The
+    /// angle comes from atan2(|d x dir|, d . dir), exact near the centre in f32 where
+    /// 1 - d . dir would be rounding noise.
+    fn disk_coordinates(sun: &SunDisk, d: Vec3) -> (f64, f64) {
+        let theta = f64::from(d.cross(sun.dir).length()).atan2(f64::from(d.dot(sun.dir)));
+        let radius = f64::from(sun.half_angle_rad());
+        let x = (0.5 * theta).sin().powi(2) / (0.5 * radius).sin().powi(2);
+        let phi = f64::from(d.dot(sun.t2)).atan2(f64::from(d.dot(sun.t1))).rem_euclid(std::f64::consts::TAU);
+        (x, phi / std::f64::consts::TAU)
+    }
+
+    #[test]
+    fn disk_samples_are_uniform_in_solid_angle_by_chi_square() {
+        // At 1 au (0.27 deg) and from 2 solar radii (30 deg), where f32 rounding hides nothing.
+        for distance_km in [AU_KM, 2.0 * SUN_RADIUS_KM] {
+            let sun = SunDisk::new(DVec3::new(0.3, -0.5, 0.8).normalize() * distance_km, SUN_RADIUS_KM, 1361.0);
+            let draws = || (0..400_000).map(|i| crate::chi_square::uniform_pair(5, i));
+            let points = draws().map(|(u1, u2)| disk_coordinates(&sun, sun.sample(u1, u2)));
+            let r = crate::chi_square::test(points, 16, 16, |_, _| 1.0);
+            eprintln!("solar disk at {distance_km:.3e} km: {r:?}");
+            assert!(r.p_value > 1e-3, "{r:?}");
+            // Uniform in angle instead of in 1 - cos: crowds the centre, fails.
+            let by_angle = |u1: f32, u2: f32| {
+                let t = u1 * sun.half_angle_rad();
+                let (s, c) = (std::f32::consts::TAU * u2).sin_cos();
+                (sun.dir * t.cos() + sun.t1 * (t.sin() * c) + sun.t2 * (t.sin() * s)).normalize()
+            };
+            let bad = crate::chi_square::test(draws().map(|(u1, u2)| disk_coordinates(&sun, by_angle(u1, u2))), 16, 16, |_, _| 1.0);
+            assert!(bad.p_value < 1e-12, "{bad:?}");
+        }
+    }
 }

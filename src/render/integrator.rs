@@ -84,7 +84,7 @@ pub fn path_radiance(
         // than arrives from wi (photometry::energy).
         let mu_i = sp.n_shade.dot(wi);
         throughput *= PI * scene.photometry.brdf(mu_i, mu, wi.dot(wo)) * scene.bounce_scale.at(mu_i);
-        let survive = throughput.min(1.0);
+        let survive = experiment::survival(bounce, throughput);
         if survive.is_nan() || survive <= 0.0 || sampler.get_1d(index, pair + 2) >= survive {
             break;
         }
@@ -99,6 +99,50 @@ pub fn path_radiance(
         }
     }
     radiance
+}
+
+pub mod experiment {
+    //! TEMPORARY: roulette rules chosen by REGOLITH_RR for the equal-error measurement.
+    use std::sync::OnceLock;
+    #[derive(Debug, Clone, Copy)]
+    pub enum Rule {
+        Throughput,
+        Skip(u32),
+        Threshold(f32),
+        SkipThreshold(u32, f32),
+        Never,
+    }
+    pub fn rule() -> Rule {
+        static R: OnceLock<Rule> = OnceLock::new();
+        *R.get_or_init(|| {
+            let v = std::env::var("REGOLITH_RR").unwrap_or_default();
+            let r = if let Some(n) = v.strip_prefix("skip") {
+                if let Some((a, b)) = n.split_once(':') {
+                    Rule::SkipThreshold(a.parse().unwrap(), b.parse().unwrap())
+                } else {
+                    Rule::Skip(n.parse().unwrap())
+                }
+            } else if let Some(t) = v.strip_prefix("threshold:") {
+                Rule::Threshold(t.parse().unwrap())
+            } else if v == "never" {
+                Rule::Never
+            } else {
+                Rule::Throughput
+            };
+            eprintln!("roulette rule {r:?}");
+            r
+        })
+    }
+    #[inline]
+    pub fn survival(bounce: u32, throughput: f32) -> f32 {
+        match rule() {
+            Rule::Throughput => throughput.min(1.0),
+            Rule::Skip(n) => if bounce < n { 1.0 } else { throughput.min(1.0) },
+            Rule::Threshold(t) => (throughput / t).min(1.0),
+            Rule::SkipThreshold(n, t) => if bounce < n { 1.0 } else { (throughput / t).min(1.0) },
+            Rule::Never => 1.0,
+        }
+    }
 }
 
 #[cfg(test)]
@@ -119,5 +163,34 @@ mod tests {
         }
         mean /= (k * k) as f64;
         assert!((mean - 2.0 / 3.0).abs() < 1e-3, "{mean}");
+    }
+
+    /// `(cos theta, phi / 2 pi)` of `d` about `n`, azimuth from `n`'s own tangent frame.
+    fn polar(n: Vec3, d: Vec3) -> (f64, f64) {
+        let (t1, t2) = n.any_orthonormal_pair();
+        let phi = f64::from(d.dot(t2)).atan2(f64::from(d.dot(t1))).rem_euclid(std::f64::consts::TAU);
+        (f64::from(d.dot(n)), phi / std::f64::consts::TAU)
+    }
+
+    #[test]
+    fn cosine_directions_follow_the_cosine_density_by_chi_square() {
+        // Density cos(theta) / pi per sr is 2 cos(theta) per unit of (cos theta, phi / 2 pi).
+        let cosine_density = |c: f64, _: f64| 2.0 * c;
+        let n = Vec3::new(0.3, 0.8, -0.52).normalize();
+        let samples = 1_000_000;
+        let draws = || (0..samples).map(|i| crate::chi_square::uniform_pair(11, i));
+        let r = crate::chi_square::test(draws().map(|(u1, u2)| polar(n, cosine_direction(n, u1, u2))), 16, 32, cosine_density);
+        eprintln!("cosine_direction against cos / pi: {r:?}");
+        assert!(r.p_value > 1e-3, "{r:?}");
+        // A uniform-hemisphere sampler (cos theta = u1) put in its place fails.
+        let uniform = |u1: f32, u2: f32| {
+            let s = (1.0 - u1 * u1).max(0.0).sqrt();
+            let (sp, cp) = (std::f32::consts::TAU * u2).sin_cos();
+            let (t1, t2) = n.any_orthonormal_pair();
+            t1 * (s * cp) + t2 * (s * sp) + n * u1
+        };
+        let bad = crate::chi_square::test(draws().map(|(u1, u2)| polar(n, uniform(u1, u2))), 16, 32, cosine_density);
+        eprintln!("uniform hemisphere against cos / pi: {bad:?}");
+        assert!(bad.p_value < 1e-12, "{bad:?}");
     }
 }
