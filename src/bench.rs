@@ -72,6 +72,9 @@ pub struct BenchArgs {
     pub error_spp: Vec<u32>,
     #[arg(long, default_value_t = 2048)]
     pub reference_spp: u32,
+    /// --equal-error: the Lambert albedo of the body (both renderers).
+    #[arg(long, default_value_t = 0.18)]
+    pub error_albedo: f32,
     /// --equal-error: where the references are kept between runs.
     #[arg(long, default_value = "target/bench-reference")]
     pub reference_cache: PathBuf,
@@ -133,7 +136,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
 }
 
 /// A benchmark scene as the peer script sets it up: the model at `path` with the procedural
-/// `family` and the `--set` overrides, Lambert albedo 0.18, camera at four bounding radii on -y
+/// `family` and the `--set` overrides, Lambert of `albedo` (0.18), camera at four bounding radii on -y
 /// at `size` x `size` px, the Sun at 1 au from [`peer_sun_dir`].
 pub(crate) struct PeerScene {
     pub scene: Scene,
@@ -147,7 +150,7 @@ pub(crate) struct PeerScene {
     pub boulders: usize,
 }
 
-pub(crate) fn peer_scene(path: &Path, family: &str, set: &[String], size: u32) -> Result<PeerScene> {
+pub(crate) fn peer_scene(path: &Path, family: &str, set: &[String], size: u32, albedo: f32) -> Result<PeerScene> {
     let t_load = Instant::now();
     let mut sets = vec![format!("model.file={:?}", path.display().to_string()), format!("body.family={family:?}")];
     sets.extend(set.iter().cloned());
@@ -163,7 +166,7 @@ pub(crate) fn peer_scene(path: &Path, family: &str, set: &[String], size: u32) -
     let field = built.instance_field();
     let (faces, craters, boulders) = (built.mesh.face_count(), built.craters.len(), built.boulders.len());
     let scene =
-        Scene::with_tree(built.mesh, built.tree, field, Photometry::Lambert { albedo: 0.18 }).with_relief(built.relief);
+        Scene::with_tree(built.mesh, built.tree, field, Photometry::Lambert { albedo }).with_relief(built.relief);
     let body_s = t_body.elapsed().as_secs_f64();
     let build_s = scene.accel.body.build_time.as_secs_f64();
     let pose = FramePose::from_w(DVec3::new(0.0, -4.0 * r, 0.0), peer_sun_dir() * AU_KM, None, None);
@@ -180,7 +183,7 @@ pub(crate) fn peer_scene(path: &Path, family: &str, set: &[String], size: u32) -
 fn bench_scene(path: &Path, args: &BenchArgs) -> Result<()> {
     reset_peak_rss();
     let PeerScene { scene, view, load_s, body_s, build_s, faces, craters, boulders } =
-        peer_scene(path, &args.family, &args.set, args.size)?;
+        peer_scene(path, &args.family, &args.set, args.size, 0.18)?;
     let settings = RenderSettings { spp: args.spp, max_bounces: args.max_bounces, seed: 1, pixel_culling: true };
     let mut seconds = 0.0;
     let mut fastest = f64::INFINITY;

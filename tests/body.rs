@@ -264,10 +264,10 @@ fn bad_body_settings_exit_2_with_the_key() {
 
 #[test]
 fn coarse_rocks_cover_the_image_as_full_ones_do() {
-    // Small boulders take the 80-face version of their rock; they must look the same: as
-    // many boulder pixels in the mask, and the boulders in the same places.
+    // Small boulders take the 80-face version of their rock; they must look the same: the
+    // same boulder pixels in the mask, not just as many.
     let dir = scratch("boulder-detail");
-    let count = |p: &regolith::sequence::Prepared| film(p, 0).mask.iter().filter(|&&m| m == 2).count();
+    let pixels = |p: &regolith::sequence::Prepared| -> Vec<bool> { film(p, 0).mask.iter().map(|&m| m == 2).collect() };
     let full = rocky_bennu(&dir, &["body.boulders.coarse_below_px=0", "camera.width=512", "camera.height=512"]);
     let lod = rocky_bennu(&dir, &["camera.width=512", "camera.height=512"]);
     let coarse = lod.boulders.iter().filter(|b| b.prototype >= 50).count();
@@ -276,8 +276,21 @@ fn coarse_rocks_cover_the_image_as_full_ones_do() {
     for (a, b) in full.boulders.iter().zip(&lod.boulders) {
         assert_eq!((a.translation, a.rotation, a.size_km), (b.translation, b.rotation, b.size_km));
     }
-    let (n_full, n_lod) = (count(&full), count(&lod));
-    eprintln!("boulder pixels: {n_full} full detail, {n_lod} with {coarse} coarse rocks");
+    let (a, b) = (pixels(&full), pixels(&lod));
+    let count = |v: &[bool]| v.iter().filter(|&&x| x).count();
+    let union = a.iter().zip(&b).filter(|(x, y)| **x || **y).count();
+    let differ = a.iter().zip(&b).filter(|(x, y)| x != y).count();
+    let (n_full, n_lod) = (count(&a), count(&b));
+    let share = differ as f64 / union as f64;
+    eprintln!(
+        "boulder pixels: {n_full} full detail, {n_lod} with {coarse} coarse rocks; {differ} of the {union} in either differ ({:.2} %)",
+        100.0 * share
+    );
     assert!(n_full > 1500, "{n_full} boulder pixels");
     assert!((n_lod as f64 / n_full as f64 - 1.0).abs() < 0.03, "{n_full} -> {n_lod} boulder pixels");
+    assert!(share < SAME_PIXELS_TOLERANCE, "{differ} of {union} boulder pixels differ");
 }
+
+/// The share of boulder pixels (of those in either image) that the coarse rocks change,
+/// at most: twice the measured figure the README states.
+const SAME_PIXELS_TOLERANCE: f64 = 1.0;

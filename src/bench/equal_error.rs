@@ -66,13 +66,14 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         .map_err(|e| Error::other(format!("cannot start {threads} threads: {e}")))?;
     let size = args.error_size;
     let model = args.models.join(&args.error_model);
-    let peer = peer_scene(&model, "none", &args.set, size)?;
+    let peer = peer_scene(&model, "none", &args.set, size, args.error_albedo)?;
     let interior = erode(&mask_of(&peer, args.max_bounces), size as usize);
     let scored = interior.iter().filter(|&&m| m).count();
     println!(
-        "regolith {} bench --equal-error: {} (Lambert 0.18), {size} x {size} px, {} bounces, {threads} thread(s); error = relative RMS over {scored} body-interior pixels against each renderer's own {}-spp reference (its own noise removed); time to error interpolated in log-log",
+        "regolith {} bench --equal-error: {} (Lambert {}), {size} x {size} px, {} bounces, {threads} thread(s); error = relative RMS over {scored} body-interior pixels against each renderer's own {}-spp reference (its own noise removed); time to error interpolated in log-log",
         env!("CARGO_PKG_VERSION"),
         args.error_model,
+        args.error_albedo,
         args.max_bounces,
         args.reference_spp,
     );
@@ -82,10 +83,10 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let cache = &args.reference_cache;
     std::fs::create_dir_all(cache).map_err(|e| Error::other(format!("cannot create {}: {e}", cache.display())))?;
 
-    let ours = pool.install(|| measure_regolith(&peer, &interior, args))?;
+    let (ours, our_reference) = pool.install(|| measure_regolith(&peer, &interior, args))?;
     print_table("regolith", &ours);
     let cycles = match &args.blender {
-        Some(script) => match measure_cycles(script, &model, &interior, args) {
+        Some(script) => match measure_cycles(script, &model, &interior, &our_reference, args) {
             Ok(points) => {
                 print_table("Cycles (Lambert, 1 px box filter)", &points);
                 Some(points)
@@ -157,7 +158,8 @@ fn reference_of(a: &[f32], b: &[f32], interior: &[bool]) -> Reference {
     Reference { mean, noise_var: diff / n as f64 / 4.0, scale: sum / n as f64 }
 }
 
-fn measure_regolith(peer: &PeerScene, interior: &[bool], args: &BenchArgs) -> Result<Vec<Point>> {
+/// The measured points and the reference image.
+fn measure_regolith(peer: &PeerScene, interior: &[bool], args: &BenchArgs) -> Result<(Vec<Point>, Vec<f32>)> {
     let render = |spp: u32, seed: u64| {
         let settings = RenderSettings { spp, max_bounces: args.max_bounces, seed, pixel_culling: true };
         let (t, cpu) = (Instant::now(), cpu_seconds());
@@ -168,7 +170,7 @@ fn measure_regolith(peer: &PeerScene, interior: &[bool], args: &BenchArgs) -> Re
         "regolith".into(),
         executable_identity(),
         args.error_model.clone(),
-        format!("{}", args.error_size),
+        format!("{} {}", args.error_size, args.error_albedo),
         format!("{}", args.max_bounces),
         format!("{}", args.reference_spp),
         args.set.join(" "),
@@ -204,10 +206,17 @@ fn measure_regolith(peer: &PeerScene, interior: &[bool], args: &BenchArgs) -> Re
         let error = error_against(&film.radiance, &reference, interior);
         points.push(Point { spp, seconds, rays: Some(film.rays), cpu: Some(cpu), error });
     }
-    Ok(points)
+    Ok((points, reference.mean))
 }
 
-fn measure_cycles(script: &Path, model: &Path, interior: &[bool], args: &BenchArgs) -> std::result::Result<Vec<Point>, String> {
+/// `ours`: regolith's reference, to check that Cycles saw the same view.
+fn measure_cycles(
+    script: &Path,
+    model: &Path,
+    interior: &[bool],
+    ours: &[f32],
+    args: &BenchArgs,
+) -> std::result::Result<Vec<Point>, String> {
     if !script.is_file() {
         return Err(format!("no peer script at {} (run from the repository root)", script.display()));
     }
@@ -231,6 +240,8 @@ fn measure_cycles(script: &Path, model: &Path, interior: &[bool], args: &BenchAr
             seed.to_string(),
             "--bounces".into(),
             args.max_bounces.to_string(),
+            "--albedo".into(),
+            args.error_albedo.to_string(),
             "--bsdf".into(),
             "diffuse".into(),
             "--filter".into(),
@@ -260,7 +271,10 @@ fn measure_cycles(script: &Path, model: &Path, interior: &[bool], args: &BenchAr
         format!("{size}"),
         format!("{}", args.max_bounces),
         format!("{}", args.reference_spp),
-    ]);
+    ]
+    .into_iter()
+    .chain((args.error_albedo != 0.18).then(|| format!("albedo {}", args.error_albedo)))
+    .collect::<Vec<_>>());
     let path = args.reference_cache.join(format!("cycles-{key:016x}.f32"));
     let halves = match read_halves(&path, n) {
         Some(h) => {
@@ -276,12 +290,17 @@ fn measure_cycles(script: &Path, model: &Path, interior: &[bool], args: &BenchAr
             [a, b]
         }
     };
-    let lit_outside = halves[0].iter().zip(interior).filter(|(x, m)| !**m && **x > 0.0).count();
-    let dark_inside = halves[0].iter().zip(interior).filter(|(x, m)| **m && **x <= 0.0).count();
-    if dark_inside * 20 > interior.iter().filter(|&&m| m).count() {
-        return Err(format!(
-            "Cycles' image does not cover regolith's body mask ({dark_inside} interior pixels black, {lit_outside} lit outside): not the same view"
-        ));
+    // Sunlit (above 2 % of the mean) in one image and not in the other: a different view (the
+    // night side is dark in both, the limb is not scored).
+    let mean_of = |img: &[f32]| {
+        (0..n).filter(|&i| interior[i]).map(|i| f64::from(img[i])).sum::<f64>() / interior.iter().filter(|&&m| m).count() as f64
+    };
+    let (theirs_lit, ours_lit) = (0.02 * mean_of(&halves[0]), 0.02 * mean_of(ours));
+    let disagree = (0..n)
+        .filter(|&i| interior[i] && ((f64::from(halves[0][i]) > theirs_lit) != (f64::from(ours[i]) > ours_lit)))
+        .count();
+    if disagree * 100 > interior.iter().filter(|&&m| m).count() {
+        return Err(format!("Cycles' image and regolith's disagree on which pixels are lit ({disagree}): not the same view"));
     }
     let reference = reference_of(&halves[0], &halves[1], interior);
     println!("  Cycles reference's own error: {:.3} %", 100.0 * reference.noise_var.sqrt() / reference.scale);

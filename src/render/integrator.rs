@@ -2,10 +2,17 @@
 //!
 //! At every surface vertex the Sun is sampled directly (one shadow ray to a point drawn
 //! uniformly over the disk), then the path continues in a cosine-distributed direction about
-//! the shading normal. Russian roulette from the first bounce on keeps a path alive with
-//! probability min(1, throughput), so on a dark body (albedo ~0.05) most paths stop after
-//! two rays while the expected value is unchanged: that, and sky pixels that never touch the
-//! tree, is where the speed comes from. The sky is black.
+//! the shading normal. The sky is black.
+//!
+//! Russian roulette: the first bounce is always traced; from the second on a path survives
+//! with probability min(1, throughput) (pbrt-v4's rule). Chosen by measured error at equal
+//! time (`regolith bench --equal-error`, Lambertian Bennu 512 x 512, 16 bounces): roulette
+//! from the first bounce (survival = albedo there, so weights of 1/albedo on the rare bounce
+//! rays that find lit terrain) took 3.8 CPU-s to 0.5 % RMS at albedo 0.18, sparing the first
+//! bounce 1.2 CPU-s; at albedo 0.05, 1.2 CPU-s against 0.6. Never rouletting, or sparing the
+//! first two bounces, measured the same as sparing one (within 5 %). The first bounce is where shadowed terrain lit by its
+//! surroundings gets its light, and a camera sample's own rays are cheap (per-pixel culling),
+//! so a bounce ray per sample costs less than the noise its roulette made.
 
 use std::f32::consts::PI;
 
@@ -84,8 +91,8 @@ pub fn path_radiance(
         // than arrives from wi (photometry::energy).
         let mu_i = sp.n_shade.dot(wi);
         throughput *= PI * scene.photometry.brdf(mu_i, mu, wi.dot(wo)) * scene.bounce_scale.at(mu_i);
-        let survive = experiment::survival(bounce, throughput);
-        if survive.is_nan() || survive <= 0.0 || sampler.get_1d(index, pair + 2) >= survive {
+        let survive = if bounce == 0 { 1.0 } else { throughput.min(1.0) };
+        if survive.is_nan() || survive <= 0.0 || (survive < 1.0 && sampler.get_1d(index, pair + 2) >= survive) {
             break;
         }
         throughput /= survive;
@@ -99,50 +106,6 @@ pub fn path_radiance(
         }
     }
     radiance
-}
-
-pub mod experiment {
-    //! TEMPORARY: roulette rules chosen by REGOLITH_RR for the equal-error measurement.
-    use std::sync::OnceLock;
-    #[derive(Debug, Clone, Copy)]
-    pub enum Rule {
-        Throughput,
-        Skip(u32),
-        Threshold(f32),
-        SkipThreshold(u32, f32),
-        Never,
-    }
-    pub fn rule() -> Rule {
-        static R: OnceLock<Rule> = OnceLock::new();
-        *R.get_or_init(|| {
-            let v = std::env::var("REGOLITH_RR").unwrap_or_default();
-            let r = if let Some(n) = v.strip_prefix("skip") {
-                if let Some((a, b)) = n.split_once(':') {
-                    Rule::SkipThreshold(a.parse().unwrap(), b.parse().unwrap())
-                } else {
-                    Rule::Skip(n.parse().unwrap())
-                }
-            } else if let Some(t) = v.strip_prefix("threshold:") {
-                Rule::Threshold(t.parse().unwrap())
-            } else if v == "never" {
-                Rule::Never
-            } else {
-                Rule::Throughput
-            };
-            eprintln!("roulette rule {r:?}");
-            r
-        })
-    }
-    #[inline]
-    pub fn survival(bounce: u32, throughput: f32) -> f32 {
-        match rule() {
-            Rule::Throughput => throughput.min(1.0),
-            Rule::Skip(n) => if bounce < n { 1.0 } else { throughput.min(1.0) },
-            Rule::Threshold(t) => (throughput / t).min(1.0),
-            Rule::SkipThreshold(n, t) => if bounce < n { 1.0 } else { (throughput / t).min(1.0) },
-            Rule::Never => 1.0,
-        }
-    }
 }
 
 #[cfg(test)]
