@@ -108,7 +108,7 @@ mod tests {
         let uniform = (0..n).map(|i| uniform_pair(7, i)).map(|(a, b)| (f64::from(a), f64::from(b)));
         let r = test(uniform, 20, 20, |_, _| 1.0);
         eprintln!("uniform against uniform: {r:?}");
-        assert!(r.p_value > 1e-3 && r.dof == 399, "{r:?}");
+        assert!(r.p_value > 1e-3 && r.dof == 399 && r.statistic.is_finite(), "{r:?}");
         // sqrt(u) has density 2x: it fails against the uniform density, passes against 2x.
         let skewed = || (0..n).map(|i| uniform_pair(7, i)).map(|(a, b)| (f64::from(a).sqrt(), f64::from(b)));
         assert!(test(skewed(), 20, 20, |_, _| 1.0).p_value < 1e-12);

@@ -151,6 +151,8 @@ mod tests {
         let theta = f64::from(d.cross(sun.dir).length()).atan2(f64::from(d.dot(sun.dir)));
         let radius = f64::from(sun.half_angle_rad());
         let x = (0.5 * theta).sin().powi(2) / (0.5 * radius).sin().powi(2);
+        // f32 directions put the disk's edge ~1e-4 (in x) off: fold that back, keep real misses.
+        let x = if (1.0..1.001).contains(&x) { 1.0 - 1e-9 } else { x };
         let phi = f64::from(d.dot(sun.t2)).atan2(f64::from(d.dot(sun.t1))).rem_euclid(std::f64::consts::TAU);
         (x, phi / std::f64::consts::TAU)
     }
