@@ -68,7 +68,7 @@ pub struct BenchArgs {
     pub error_model: String,
     #[arg(long, default_value_t = 512)]
     pub error_size: u32,
-    #[arg(long, value_delimiter = ',', default_value = "8,16,32,64,128,256")]
+    #[arg(long, value_delimiter = ',', default_value = "4,8,16,32,64,128,256")]
     pub error_spp: Vec<u32>,
     #[arg(long, default_value_t = 2048)]
     pub reference_spp: u32,

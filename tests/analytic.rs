@@ -253,7 +253,7 @@ fn concave_67p_default_bounces_agree_with_a_deep_reference() {
         "t.csv",
         &format!("cam_x,cam_y,cam_z,sun_x,sun_y,sun_z\n0,-10.5,2,{},{},{}\n", 0.5 * AU_KM, -0.8 * AU_KM, 0.2 * AU_KM),
     );
-    let mean = |bounces: u32| {
+    let image = |bounces: u32| {
         let p = prepared(&[
             "photometry.albedo=0.5".into(),
             format!("model.file=\"{}\"", model.display()),
@@ -263,16 +263,25 @@ fn concave_67p_default_bounces_agree_with_a_deep_reference() {
             "render.spp=64".into(),
             format!("render.max_bounces={bounces}"),
         ]);
-        let f = film(&p, 0);
-        f.radiance.iter().map(|&x| x as f64).sum::<f64>()
+        film(&p, 0).radiance
     };
-    let (direct, one, default, deep) =
-        (mean(0), mean(1), mean(regolith::scenario::Scenario::default().render.max_bounces), mean(1024));
-    let indirect = (deep - direct) / deep;
-    eprintln!("67P mean radiance sums: direct {direct}, one bounce {one}, default {default}, deep {deep}");
+    let sum = |img: &[f32]| img.iter().map(|&x| x as f64).sum::<f64>();
+    let default_bounces = regolith::scenario::Scenario::default().render.max_bounces;
+    let (direct, one, default, deep) = (image(0), image(1), image(default_bounces), image(1024));
+    let indirect = (sum(&deep) - sum(&direct)) / sum(&deep);
+    eprintln!(
+        "67P mean radiance sums: direct {}, one bounce {}, default {}, deep {}",
+        sum(&direct),
+        sum(&one),
+        sum(&default),
+        sum(&deep)
+    );
     assert!(indirect > 0.02, "multiple scattering should matter on 67P: {indirect}");
-    assert!((deep - one) / deep > 0.001, "bounces beyond the first should matter at albedo 0.5");
-    assert!((default / deep - 1.0).abs() < 0.002, "default {default} vs deep {deep} (indirect share {indirect:.4})");
+    assert!((sum(&deep) - sum(&one)) / sum(&deep) > 0.001, "bounces beyond the first should matter at albedo 0.5");
+    // No path of this view lives past 16 bounces: the default image is the deep one, bit for
+    // bit (a closed cavity is another matter: tests/interreflection.rs).
+    let differing = default.iter().zip(&deep).filter(|(a, b)| a.to_bits() != b.to_bits()).count();
+    assert_eq!(differing, 0, "{differing} pixels differ between {default_bounces} and 1024 bounces");
 }
 
 #[test]
@@ -324,17 +333,13 @@ fn culling_changes_nothing(name: &str, extra: &[String], boulder_pixels: usize) 
     let boulders = off.mask.iter().filter(|&&m| m == 2).count();
     assert!(lit > 3000 && shadowed > 100, "the view needs lit and shadowed body: {lit} lit, {shadowed} dark");
     assert!(boulders >= boulder_pixels, "{boulders} boulder pixels, wanted {boulder_pixels}");
-    // Ties between two triangles sharing an edge may pick the other one: allow a handful of
-    // pixels to differ in the last bits, none by more than a rounding error.
-    let differing = on.radiance.iter().zip(&off.radiance).filter(|(a, b)| a != b).count();
+    // The same hits, the same shadows, the same samples: the same image, bit for bit.
+    let differing = on.radiance.iter().zip(&off.radiance).filter(|(a, b)| a.to_bits() != b.to_bits()).count();
     eprintln!("{name}: {lit} lit, {shadowed} shadowed body pixels, {boulders} boulder pixels, {differing} differ");
     for (i, (a, b)) in on.radiance.iter().zip(&off.radiance).enumerate().filter(|(_, (a, b))| a != b).take(10) {
         eprintln!("  pixel ({}, {}) class {}: culled {a}, full {b}", i % 160, i / 160, off.mask[i]);
     }
-    let worst =
-        on.radiance.iter().zip(&off.radiance).map(|(a, b)| (a - b).abs() / b.abs().max(1e-3)).fold(0.0, f32::max);
-    assert!(differing <= on.radiance.len() / 1000, "{differing} pixels differ");
-    assert!(worst < 1e-4, "worst relative difference {worst}");
+    assert_eq!(differing, 0, "{differing} pixels differ");
 }
 
 #[test]
