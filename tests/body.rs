@@ -287,10 +287,10 @@ fn coarse_rocks_cover_the_image_as_full_ones_do() {
         100.0 * share
     );
     assert!(n_full > 1500, "{n_full} boulder pixels");
-    assert!((n_lod as f64 / n_full as f64 - 1.0).abs() < 0.03, "{n_full} -> {n_lod} boulder pixels");
+    assert!((n_lod as f64 / n_full as f64 - 1.0).abs() < 0.02, "{n_full} -> {n_lod} boulder pixels");
     assert!(share < SAME_PIXELS_TOLERANCE, "{differ} of {union} boulder pixels differ");
 }
 
-/// The share of boulder pixels (of those in either image) that the coarse rocks change,
-/// at most: twice the measured figure the README states.
-const SAME_PIXELS_TOLERANCE: f64 = 1.0;
+/// The share of boulder pixels (of those in either image) that the coarse rocks may change:
+/// twice the 4 % measured (README).
+const SAME_PIXELS_TOLERANCE: f64 = 0.08;
