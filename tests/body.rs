@@ -287,7 +287,7 @@ fn coarse_rocks_cover_the_image_as_full_ones_do() {
         100.0 * share
     );
     assert!(n_full > 1500, "{n_full} boulder pixels");
-    assert!((n_lod as f64 / n_full as f64 - 1.0).abs() < 0.02, "{n_full} -> {n_lod} boulder pixels");
+    assert!((n_lod as f64 / n_full as f64 - 1.0).abs() < 0.015, "{n_full} -> {n_lod} boulder pixels");
     assert!(share < SAME_PIXELS_TOLERANCE, "{differ} of {union} boulder pixels differ");
 }
 
