@@ -204,7 +204,7 @@ fn a_crater_bowl_of_depth_ratio_0_2_scatters_the_closed_form_light_into_its_shad
     let cavity = Cavity::new(2.0 * 0.4f64.atan().to_degrees(), 72.0);
     let m = render_cavity("bowl-crater", &cavity, 0.5, 128, Some(64));
     check("crater d/D 0.2, A = 0.5, shadowed", m.shadow, 0.015, 500);
-    check("crater d/D 0.2, A = 0.5, lit", m.lit, 0.003, 2000);
+    check("crater d/D 0.2, A = 0.5, lit", m.lit, 0.003, 1000);
 }
 
 #[test]
