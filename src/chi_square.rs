@@ -19,9 +19,8 @@ const SIMPSON_NODES: usize = 9;
 
 /// The i-th of a stream of independent uniform pairs in [0, 1)^2 (SplitMix64 of the index).
 pub fn uniform_pair(seed: u64, i: u64) -> (f32, f32) {
-    let h = crate::render::sampler::hash_words(&[seed, i]);
-    let unit = |bits: u64| ((bits >> 40) as f32) * (1.0 / (1u64 << 24) as f32);
-    (unit(h), unit(h << 24))
+    let h = crate::hash::hash_words(&[seed, i]);
+    (crate::hash::unit_f32(h), crate::hash::unit_f32(h << 24))
 }
 
 /// The outcome of a test: Pearson's statistic, its degrees of freedom and the p-value (the

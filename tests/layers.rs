@@ -11,6 +11,7 @@ use std::path::{Path, PathBuf};
 const LAYERS: &[&str] = &[
     "error",
     "hash",
+    "chi_square",
     "geometry",
     "trajectory",
     "accel",

@@ -266,7 +266,7 @@ fn measure_cycles(
     let key = cache_key(&[
         "cycles".into(),
         version.clone(),
-        format!("{:x}", crate::render::sampler::hash_words(&script_bytes.iter().map(|&b| b as u64).collect::<Vec<_>>())),
+        format!("{:x}", crate::hash::hash_words(&script_bytes.iter().map(|&b| b as u64).collect::<Vec<_>>())),
         model.display().to_string(),
         format!("{size}"),
         format!("{}", args.max_bounces),
@@ -389,7 +389,7 @@ fn executable_identity() -> String {
 
 fn cache_key(parts: &[String]) -> u64 {
     let words: Vec<u64> = parts.join("\u{1f}").bytes().map(u64::from).collect();
-    crate::render::sampler::hash_words(&words)
+    crate::hash::hash_words(&words)
 }
 
 /// Two f32 images of `n` pixels, little-endian, one after the other.
