@@ -34,7 +34,12 @@ pub struct ChiSquare {
 
 /// Tests `points` (each in [0, 1)^2; others are counted as outside every cell and make the
 /// test fail) against `density` (on the unit square, integrating to 1) on an `nx` x `ny` grid.
-pub fn test(points: impl Iterator<Item = (f64, f64)>, nx: usize, ny: usize, density: impl Fn(f64, f64) -> f64) -> ChiSquare {
+pub fn test(
+    points: impl Iterator<Item = (f64, f64)>,
+    nx: usize,
+    ny: usize,
+    density: impl Fn(f64, f64) -> f64,
+) -> ChiSquare {
     let mut counts = vec![0u64; nx * ny];
     let mut total = 0u64;
     let mut outside = 0u64;
@@ -75,18 +80,23 @@ pub fn test(points: impl Iterator<Item = (f64, f64)>, nx: usize, ny: usize, dens
         statistic = f64::INFINITY; // samples where the density says none can be
     }
     let dof = cells.saturating_sub(1).max(1);
-    let p_value = if statistic.is_finite() {
-        ChiSquared::new(dof as f64).map_or(0.0, |d| d.sf(statistic))
-    } else {
-        0.0
-    };
+    let p_value =
+        if statistic.is_finite() { ChiSquared::new(dof as f64).map_or(0.0, |d| d.sf(statistic)) } else { 0.0 };
     ChiSquare { statistic, dof, p_value }
 }
 
 /// Composite Simpson's rule of `f` over [x0, x1] x [y0, y1].
 fn simpson(f: &impl Fn(f64, f64) -> f64, x0: f64, x1: f64, y0: f64, y1: f64) -> f64 {
     let n = SIMPSON_NODES - 1;
-    let w = |i: usize| if i == 0 || i == n { 1.0 } else if i % 2 == 1 { 4.0 } else { 2.0 };
+    let w = |i: usize| {
+        if i == 0 || i == n {
+            1.0
+        } else if i % 2 == 1 {
+            4.0
+        } else {
+            2.0
+        }
+    };
     let (hx, hy) = ((x1 - x0) / n as f64, (y1 - y0) / n as f64);
     let mut sum = 0.0;
     for j in 0..=n {

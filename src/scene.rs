@@ -65,7 +65,15 @@ impl Scene {
         let bounding_radius_km = boulders.as_ref().map_or(body_radius, |b| b.bounding_radius_km.max(body_radius));
         let accel = Accel::build(&body, tree, boulders);
         let bounce_scale = BounceScale::new(&photometry);
-        Scene { body, accel, photometry, bounce_scale, bounding_radius_km, ray_offset_km: 4e-6 * bounding_radius_km, relief: None }
+        Scene {
+            body,
+            accel,
+            photometry,
+            bounce_scale,
+            bounding_radius_km,
+            ray_offset_km: 4e-6 * bounding_radius_km,
+            relief: None,
+        }
     }
 
     /// Adds relief finer than the mesh (bump) to the body's shading normals.

@@ -126,7 +126,11 @@ fn render_cavity(name: &str, cavity: &Cavity, albedo: f64, spp: u32, bounces: Op
     let obj = dir.join("cap.obj");
     cavity.write_obj(&obj, 96, 256);
     let sun = cavity.sun * AU_KM;
-    let csv = write_csv(&dir, "t.csv", &format!("cam_x,cam_y,cam_z,sun_x,sun_y,sun_z\n0,0,3,{},{},{}\n", sun.x, sun.y, sun.z));
+    let csv = write_csv(
+        &dir,
+        "t.csv",
+        &format!("cam_x,cam_y,cam_z,sun_x,sun_y,sun_z\n0,0,3,{},{},{}\n", sun.x, sun.y, sun.z),
+    );
     let size = 128;
     let mut sets = vec![
         format!("model.file=\"{}\"", obj.display()),
@@ -179,9 +183,18 @@ fn render_cavity(name: &str, cavity: &Cavity, albedo: f64, spp: u32, bounces: Op
 fn check(label: &str, got: (f64, f64, usize), tolerance: f64, min_pixels: usize) {
     let (sum, want, n) = got;
     let ratio = sum / want;
-    eprintln!("{label}: {n} px, rendered / closed form = {ratio:.4} (mean {:.4} vs {:.4} W m^-2 sr^-1)", sum / n as f64, want / n as f64);
+    eprintln!(
+        "{label}: {n} px, rendered / closed form = {ratio:.4} (mean {:.4} vs {:.4} W m^-2 sr^-1)",
+        sum / n as f64,
+        want / n as f64
+    );
     assert!(n >= min_pixels, "{label}: only {n} pixels");
-    assert!((ratio - 1.0).abs() < tolerance, "{label}: rendered {:.5} vs closed form {:.5}", sum / n as f64, want / n as f64);
+    assert!(
+        (ratio - 1.0).abs() < tolerance,
+        "{label}: rendered {:.5} vs closed form {:.5}",
+        sum / n as f64,
+        want / n as f64
+    );
 }
 
 #[test]

@@ -126,7 +126,8 @@ fn mask_of(peer: &PeerScene, max_bounces: u32) -> Vec<bool> {
 /// Pixels whose (2 ERODE_PX + 1)^2 neighbourhood lies wholly in the mask.
 fn erode(mask: &[bool], w: usize) -> Vec<bool> {
     let h = mask.len() / w;
-    let inside = |x: i64, y: i64| x >= 0 && y >= 0 && (x as usize) < w && (y as usize) < h && mask[y as usize * w + x as usize];
+    let inside =
+        |x: i64, y: i64| x >= 0 && y >= 0 && (x as usize) < w && (y as usize) < h && mask[y as usize * w + x as usize];
     (0..mask.len())
         .map(|i| {
             let (x, y) = ((i % w) as i64, (i / w) as i64);
@@ -263,18 +264,20 @@ fn measure_cycles(
         let _ = std::fs::remove_file(&tmp);
         Ok((img, seconds))
     };
-    let key = cache_key(&[
-        "cycles".into(),
-        version.clone(),
-        format!("{:x}", crate::hash::hash_words(&script_bytes.iter().map(|&b| b as u64).collect::<Vec<_>>())),
-        model.display().to_string(),
-        format!("{size}"),
-        format!("{}", args.max_bounces),
-        format!("{}", args.reference_spp),
-    ]
-    .into_iter()
-    .chain((args.error_albedo != 0.18).then(|| format!("albedo {}", args.error_albedo)))
-    .collect::<Vec<_>>());
+    let key = cache_key(
+        &[
+            "cycles".into(),
+            version.clone(),
+            format!("{:x}", crate::hash::hash_words(&script_bytes.iter().map(|&b| b as u64).collect::<Vec<_>>())),
+            model.display().to_string(),
+            format!("{size}"),
+            format!("{}", args.max_bounces),
+            format!("{}", args.reference_spp),
+        ]
+        .into_iter()
+        .chain((args.error_albedo != 0.18).then(|| format!("albedo {}", args.error_albedo)))
+        .collect::<Vec<_>>(),
+    );
     let path = args.reference_cache.join(format!("cycles-{key:016x}.f32"));
     let halves = match read_halves(&path, n) {
         Some(h) => {
@@ -285,7 +288,11 @@ fn measure_cycles(
             let t = Instant::now();
             let a = render(args.reference_spp / 2, REFERENCE_SEEDS[0])?.0;
             let b = render(args.reference_spp / 2, REFERENCE_SEEDS[1])?.0;
-            println!("  Cycles reference ({version}): {} spp in {:.1} s", args.reference_spp, t.elapsed().as_secs_f64());
+            println!(
+                "  Cycles reference ({version}): {} spp in {:.1} s",
+                args.reference_spp,
+                t.elapsed().as_secs_f64()
+            );
             write_halves(&path, &a, &b).map_err(|e| e.to_string())?;
             [a, b]
         }
@@ -293,14 +300,17 @@ fn measure_cycles(
     // Sunlit (above 2 % of the mean) in one image and not in the other: a different view (the
     // night side is dark in both, the limb is not scored).
     let mean_of = |img: &[f32]| {
-        (0..n).filter(|&i| interior[i]).map(|i| f64::from(img[i])).sum::<f64>() / interior.iter().filter(|&&m| m).count() as f64
+        (0..n).filter(|&i| interior[i]).map(|i| f64::from(img[i])).sum::<f64>()
+            / interior.iter().filter(|&&m| m).count() as f64
     };
     let (theirs_lit, ours_lit) = (0.02 * mean_of(&halves[0]), 0.02 * mean_of(ours));
     let disagree = (0..n)
         .filter(|&i| interior[i] && ((f64::from(halves[0][i]) > theirs_lit) != (f64::from(ours[i]) > ours_lit)))
         .count();
     if disagree * 100 > interior.iter().filter(|&&m| m).count() {
-        return Err(format!("Cycles' image and regolith's disagree on which pixels are lit ({disagree}): not the same view"));
+        return Err(format!(
+            "Cycles' image and regolith's disagree on which pixels are lit ({disagree}): not the same view"
+        ));
     }
     let reference = reference_of(&halves[0], &halves[1], interior);
     println!("  Cycles reference's own error: {:.3} %", 100.0 * reference.noise_var.sqrt() / reference.scale);

@@ -173,7 +173,12 @@ mod tests {
                 let (s, c) = (std::f32::consts::TAU * u2).sin_cos();
                 (sun.dir * t.cos() + sun.t1 * (t.sin() * c) + sun.t2 * (t.sin() * s)).normalize()
             };
-            let bad = crate::chi_square::test(draws().map(|(u1, u2)| disk_coordinates(&sun, by_angle(u1, u2))), 16, 16, |_, _| 1.0);
+            let bad = crate::chi_square::test(
+                draws().map(|(u1, u2)| disk_coordinates(&sun, by_angle(u1, u2))),
+                16,
+                16,
+                |_, _| 1.0,
+            );
             assert!(bad.p_value < 1e-12, "{bad:?}");
         }
     }

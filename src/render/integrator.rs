@@ -142,7 +142,12 @@ mod tests {
         let n = Vec3::new(0.3, 0.8, -0.52).normalize();
         let samples = 1_000_000;
         let draws = || (0..samples).map(|i| crate::chi_square::uniform_pair(11, i));
-        let r = crate::chi_square::test(draws().map(|(u1, u2)| polar(n, cosine_direction(n, u1, u2))), 16, 32, cosine_density);
+        let r = crate::chi_square::test(
+            draws().map(|(u1, u2)| polar(n, cosine_direction(n, u1, u2))),
+            16,
+            32,
+            cosine_density,
+        );
         eprintln!("cosine_direction against cos / pi: {r:?}");
         assert!(r.p_value > 1e-3, "{r:?}");
         // A uniform-hemisphere sampler (cos theta = u1) put in its place fails.
