@@ -8,9 +8,9 @@
 //! The modules in dependency order, lowest first: each uses only the modules before it, never
 //! one after it (`tests/layers.rs` checks every `crate::` path in src/ against this order):
 //!
-//! error -> hash -> chi_square (tests only) -> geometry -> trajectory -> accel -> body ->
-//! camera -> light -> photometry -> scene -> render -> optics -> detector -> sensor -> scenario
-//! -> imaging -> exposure -> output -> sequence -> bench -> cli
+//! error -> hash -> geometry -> trajectory -> accel -> body -> camera -> light -> photometry ->
+//! scene -> render -> optics -> detector -> sensor -> scenario -> imaging -> exposure -> output
+//! -> sequence -> bench -> cli
 //!
 //! Two places differ from the pipeline: `accel` sits below `body`, because placing boulders
 //! casts rays at the surface's tree (the tree knows nothing of bodies); and `scenario` sits
@@ -24,8 +24,6 @@ pub mod accel;
 pub mod bench;
 pub mod body;
 pub mod camera;
-#[cfg(test)]
-mod chi_square;
 pub mod cli;
 pub mod detector;
 pub mod error;

@@ -11,7 +11,6 @@ use std::path::{Path, PathBuf};
 const LAYERS: &[&str] = &[
     "error",
     "hash",
-    "chi_square",
     "geometry",
     "trajectory",
     "accel",

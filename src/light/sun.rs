@@ -162,9 +162,9 @@ mod tests {
         // At 1 au (0.27 deg) and from 2 solar radii (30 deg), where f32 rounding hides nothing.
         for distance_km in [AU_KM, 2.0 * SUN_RADIUS_KM] {
             let sun = SunDisk::new(DVec3::new(0.3, -0.5, 0.8).normalize() * distance_km, SUN_RADIUS_KM, 1361.0);
-            let draws = || (0..400_000).map(|i| crate::chi_square::uniform_pair(5, i));
+            let draws = || (0..400_000).map(|i| crate::hash::chi_square::uniform_pair(5, i));
             let points = draws().map(|(u1, u2)| disk_coordinates(&sun, sun.sample(u1, u2)));
-            let r = crate::chi_square::test(points, 16, 16, |_, _| 1.0);
+            let r = crate::hash::chi_square::test(points, 16, 16, |_, _| 1.0);
             eprintln!("solar disk at {distance_km:.3e} km: {r:?}");
             assert!(r.p_value > 1e-3, "{r:?}");
             // Uniform in angle instead of in 1 - cos: crowds the centre, fails.
@@ -173,7 +173,7 @@ mod tests {
                 let (s, c) = (std::f32::consts::TAU * u2).sin_cos();
                 (sun.dir * t.cos() + sun.t1 * (t.sin() * c) + sun.t2 * (t.sin() * s)).normalize()
             };
-            let bad = crate::chi_square::test(
+            let bad = crate::hash::chi_square::test(
                 draws().map(|(u1, u2)| disk_coordinates(&sun, by_angle(u1, u2))),
                 16,
                 16,

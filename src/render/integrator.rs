@@ -141,8 +141,8 @@ mod tests {
         let cosine_density = |c: f64, _: f64| 2.0 * c;
         let n = Vec3::new(0.3, 0.8, -0.52).normalize();
         let samples = 1_000_000;
-        let draws = || (0..samples).map(|i| crate::chi_square::uniform_pair(11, i));
-        let r = crate::chi_square::test(
+        let draws = || (0..samples).map(|i| crate::hash::chi_square::uniform_pair(11, i));
+        let r = crate::hash::chi_square::test(
             draws().map(|(u1, u2)| polar(n, cosine_direction(n, u1, u2))),
             16,
             32,
@@ -157,7 +157,7 @@ mod tests {
             let (t1, t2) = n.any_orthonormal_pair();
             t1 * (s * cp) + t2 * (s * sp) + n * u1
         };
-        let bad = crate::chi_square::test(draws().map(|(u1, u2)| polar(n, uniform(u1, u2))), 16, 32, cosine_density);
+        let bad = crate::hash::chi_square::test(draws().map(|(u1, u2)| polar(n, uniform(u1, u2))), 16, 32, cosine_density);
         eprintln!("uniform hemisphere against cos / pi: {bad:?}");
         assert!(bad.p_value < 1e-12, "{bad:?}");
     }

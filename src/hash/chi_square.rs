@@ -19,8 +19,8 @@ const SIMPSON_NODES: usize = 9;
 
 /// The i-th of a stream of independent uniform pairs in [0, 1)^2 (SplitMix64 of the index).
 pub fn uniform_pair(seed: u64, i: u64) -> (f32, f32) {
-    let h = crate::hash::hash_words(&[seed, i]);
-    (crate::hash::unit_f32(h), crate::hash::unit_f32(h << 24))
+    let h = super::hash_words(&[seed, i]);
+    (super::unit_f32(h), super::unit_f32(h << 24))
 }
 
 /// The outcome of a test: Pearson's statistic, its degrees of freedom and the p-value (the
