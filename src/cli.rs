@@ -1,4 +1,4 @@
-//! The command line: `render`, `body`, `trajectory`, `bench`. Options that set scenario keys
+//! The command line: `render`, `body`, `trajectory`, `merge`, `bench`. Options that set scenario keys
 //! become [`Override`]s in the order given; run controls go to [`RunOptions`]. Exit status 0
 //! on success, 2 on bad input (clap's own usage errors included), 1 otherwise.
 
@@ -31,8 +31,13 @@ pub enum Command {
     Body(BodyArgs),
     /// Write a trajectory CSV (all generated trajectories point the camera at the body).
     Trajectory(TrajectoryArgs),
+    /// Merge shard folders into one, byte for byte a single run's (refuses incomplete shards).
+    Merge(crate::merge::MergeArgs),
     /// Print performance figures (what ran: scene, resolution, samples, threads).
     Bench(crate::bench::BenchArgs),
+    /// Mission products (FITS, PDS3, SUMFILE, PNG with FITS text) to trajectory rows and a
+    /// scenario fragment that renders the same view.
+    Import(crate::mission::import::ImportArgs),
 }
 
 /// Options that override scenario keys (shared by the subcommands that read a scenario).
@@ -104,6 +109,10 @@ pub struct RenderArgs {
     /// Render shard I of N (1-based, rows taken round-robin).
     #[arg(long)]
     pub shard: Option<String>,
+    /// Take the shard from a Slurm job array (SLURM_ARRAY_TASK_ID, _COUNT, _MIN; or
+    /// REGOLITH_SHARDS) or a Kubernetes Indexed Job (JOB_COMPLETION_INDEX, REGOLITH_SHARDS).
+    #[arg(long = "shard-from-env", conflicts_with = "shard")]
+    pub shard_from_env: bool,
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
@@ -153,7 +162,7 @@ pub struct TrajectoryArgs {
     /// Orbit inclination from W's x-y plane, deg (ascending node on +x).
     #[arg(long = "inclination-deg", default_value_t = 0.0)]
     pub inclination_deg: f64,
-    /// Orbit: seconds between frames.
+    /// Orbit and spice: seconds between frames.
     #[arg(long = "step-s", default_value_t = 60.0)]
     pub step_s: f64,
     /// Flyby closest approach, km.
@@ -173,6 +182,8 @@ pub struct TrajectoryArgs {
     /// Approach: range spacing.
     #[arg(long, value_enum, default_value_t = SpacingArg::Geometric)]
     pub spacing: SpacingArg,
+    #[command(flatten)]
+    pub spice: crate::mission::spice::SpiceArgs,
 }
 
 #[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
@@ -180,6 +191,9 @@ pub enum TrajectoryKind {
     Orbit,
     Flyby,
     Approach,
+    /// From SPICE kernels (--kernels, --observer, --target, --body-frame, --camera-frame,
+    /// --start, --stop, --step-s).
+    Spice,
 }
 
 #[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
@@ -277,7 +291,11 @@ pub fn run(cli: Cli) -> Result<()> {
             let overrides = args.scenario.overrides()?;
             let opts = RunOptions {
                 frames: args.frames.as_deref().map(parse_frames).transpose()?,
-                shard: args.shard.as_deref().map(parse_shard).transpose()?,
+                shard: if args.shard_from_env {
+                    Some(crate::cluster::shard_from_env(|k| std::env::var(k).ok())?)
+                } else {
+                    args.shard.as_deref().map(parse_shard).transpose()?
+                },
                 force: args.force,
                 resume: args.resume,
                 quiet: args.quiet,
@@ -293,7 +311,9 @@ pub fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::Trajectory(args) => write_trajectory(&args),
+        Command::Merge(args) => crate::merge::run(&args),
         Command::Bench(args) => crate::bench::run(&args),
+        Command::Import(args) => args.run(),
     }
 }
 
@@ -330,6 +350,7 @@ fn write_trajectory(a: &TrajectoryArgs) -> Result<()> {
             sun_distance_au: a.sun_distance_au,
             start_et_s: a.start_et_s,
         }),
+        TrajectoryKind::Spice => crate::mission::spice::trajectory(&a.spice, a.step_s),
     }?;
     // Provenance first: a comment line the reader skips.
     let args: Vec<String> = std::env::args().skip(1).collect();
