@@ -157,7 +157,8 @@ mod tests {
             let (t1, t2) = n.any_orthonormal_pair();
             t1 * (s * cp) + t2 * (s * sp) + n * u1
         };
-        let bad = crate::hash::chi_square::test(draws().map(|(u1, u2)| polar(n, uniform(u1, u2))), 16, 32, cosine_density);
+        let bad =
+            crate::hash::chi_square::test(draws().map(|(u1, u2)| polar(n, uniform(u1, u2))), 16, 32, cosine_density);
         eprintln!("uniform hemisphere against cos / pi: {bad:?}");
         assert!(bad.p_value < 1e-12, "{bad:?}");
     }
