@@ -6,6 +6,9 @@
 use glam::{Quat, Vec3};
 use sha2::{Digest, Sha256};
 
+#[cfg(test)]
+pub mod chi_square;
+
 /// SHA-256 of `bytes`, as 64 lowercase hex digits.
 pub fn sha256_hex(bytes: &[u8]) -> String {
     let digest = Sha256::digest(bytes);

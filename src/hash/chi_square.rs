@@ -1,4 +1,5 @@
-//! Chi-square goodness-of-fit tests of sampling routines against their densities (tests only).
+//! Chi-square goodness-of-fit tests of sampling routines against their densities (tests only;
+//! here because its draws come from this module's hashes).
 //!
 //! As pbrt-v4 tests its BSDF and light samplers (after Jakob's Mitsuba tests): map each
 //! sample to a point of the unit square by the routine's own parametrisation (e.g.
