@@ -107,6 +107,10 @@ def build_parser() -> argparse.ArgumentParser:
     _compare_options(c)
     c.add_argument("--no-register", action="store_true", help="compare at the nominal pose (no registration)")
     c.add_argument("--no-figures", action="store_true", help="write no figures")
+    c.add_argument("--peer", action="append", default=[], metavar="IMAGE",
+                   help="a peer tool's render of the same view (repeatable): scored against the real "
+                        "frame and against DIR's frame, same rules (shadow IoU by the rule on both); "
+                        "written to DIR/compare/peer.csv and the summary")
     c.add_argument("--out", metavar="OUTDIR", help="output folder (default DIR/compare)")
     c.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors and the last line")
     r = sub.add_parser("refine", help="render-and-match pose refinement (python3 -m validation refine --help)",
@@ -238,7 +242,12 @@ def run_compare(args, argv: list[str]) -> int:
     opts = cmp.CompareOptions(motion=args.motion, register=not args.no_register,
                               shadow_fraction=args.shadow_fraction, orientation=args.orientation,
                               real_unit=args.real_unit, match_px=args.match_px, figures=not args.no_figures)
-    df = cmp.run(reals, render, args.frames, opts, out, log, argv)
+    peers = [Path(x) for x in args.peer]
+    missing = [str(x) for x in peers if not x.is_file()]
+    if missing:
+        print(f"python3 -m validation compare: error: --peer {missing[0]}: no such file", file=sys.stderr)
+        return 2
+    df = cmp.run(reals, render, args.frames, opts, out, log, argv, peers)
     log(f"wrote {out}/report.csv and summary.md")
     print(cmp.one_line(df))
     return 0

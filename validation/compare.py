@@ -269,8 +269,9 @@ def summary_markdown(render: Render, df: pd.DataFrame, notes: list[str], figures
 
 
 def run(reals: list[Path], render: Render, frames: list[int] | None, opts: CompareOptions, out: Path,
-        log=print, argv: list[str] | None = None) -> pd.DataFrame:
-    """Compares every pair, writes out/report.csv, summary.md and the figures; returns the report."""
+        log=print, argv: list[str] | None = None, peers: list[Path] | None = None) -> pd.DataFrame:
+    """Compares every pair, writes out/report.csv, summary.md and the figures (and, with peers,
+    peer.csv); returns the report."""
     from . import compare_plots
     out.mkdir(parents=True, exist_ok=True)
     rows, notes, figures = [], [], []
@@ -286,5 +287,64 @@ def run(reals: list[Path], render: Render, frames: list[int] | None, opts: Compa
             figures.extend(compare_plots.all_figures(pair, out))
     df = ordered(pd.DataFrame(rows))
     df.to_csv(out / "report.csv", index=False, float_format="%.6f")
-    (out / "summary.md").write_text(summary_markdown(render, df, notes, figures, opts, argv))
+    text = summary_markdown(render, df, notes, figures, opts, argv)
+    if peers:
+        pr = peer_rows(reals, peers, render, frames, opts)
+        pr.to_csv(out / "peer.csv", index=False, float_format="%.6f")
+        cols = ["peer", "against", "shift_u_px", "shift_v_px", "iou", "ncc", "ssim", "shadow_iou_rule", "gain"]
+        text += "\n".join(["## A peer's render of the same view (peer.csv)", "",
+                           "| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+                          + ["| " + " | ".join(f"{r[c]:.3f}" if isinstance(r[c], float) else str(r[c]) for c in cols)
+                             + " |" for _, r in pr.iterrows()]
+                          + ["", "Scores as above; `shadow_iou_rule`: the rule's dark pixels of both images "
+                             "within the union of their silhouettes (a peer gives no shadow truth).", ""])
+    (out / "summary.md").write_text(text)
     return df
+
+
+# --- a peer's render of the same view -------------------------------------------------------------
+def compare_images(real: np.ndarray, other: np.ndarray, centre_uv, opts: CompareOptions) -> dict:
+    """Two images with no truth behind either (a peer's render against the real frame): the same
+    registration, segmentation rule and scores as compare_frame, with the shadow IoU taken by the
+    rule on both images (`shadow_iou_rule`) within the union of the two silhouettes."""
+    if other.shape != real.shape:
+        other = realframe.resample_to(other, real.shape[1], real.shape[0])
+    R = np.where(np.isfinite(real), real, np.nanmedian(real))
+    S = np.where(np.isfinite(other), other, np.nanmedian(other))
+    reg = reg_mod.register(R, S, centre_uv, opts.motion) if opts.register else _identity(centre_uv)
+    valid = reg_mod.valid_area(S.shape, reg)
+    Sw = np.where(valid, reg_mod.warp_to_real(S, reg), np.nan)
+    seg_r = segment.segment(R, opts.shadow_fraction, valid)
+    seg_s = segment.segment(Sw, opts.shadow_fraction, valid)
+    region = valid & (seg_r.silhouette | seg_s.silhouette)
+    fit = similarity.linear_fit(R, np.nan_to_num(Sw), region)
+    fitted = fit.gain * np.nan_to_num(Sw) + fit.offset
+    body = valid & (seg_r.silhouette | seg_s.silhouette)
+    real_dark = body & (R < seg_r.shadow_threshold)
+    other_dark = body & (np.nan_to_num(Sw) < seg_s.shadow_threshold)
+    return {"shift_u_px": reg.shift_u_px, "shift_v_px": reg.shift_v_px,
+            "shift_px": float(np.hypot(reg.shift_u_px, reg.shift_v_px)),
+            "iou": segment.iou(seg_r.silhouette, seg_s.silhouette, valid),
+            "ncc": similarity.ncc(R, fitted, region), "ssim": similarity.ssim(R, fitted, region),
+            "shadow_iou_rule": segment.iou(real_dark, other_dark, body), "gain": fit.gain,
+            "overlap_px": int(region.sum())}
+
+
+def peer_rows(reals: list[Path], peers: list[Path], render: Render, frames: list[int] | None,
+              opts: CompareOptions) -> pd.DataFrame:
+    """Each peer image against the real frame of the first pair and against the render's frame:
+    rows (peer, against, scores), written as DIR/compare/peer.csv."""
+    real_path, f = pairs_of(reals, render, frames)[0]
+    real = realframe.read(real_path, opts.orientation, opts.real_unit).image
+    S = render.i_over_f(f)
+    S = render.image(f) if S is None else S
+    c = (render.K[0, 2], render.K[1, 2])
+    if real.shape != S.shape:
+        real = realframe.resample_to(real, S.shape[1], S.shape[0])
+    rows = []
+    for p in peers:
+        img = realframe.read(p, opts.orientation).image
+        rows.append({"peer": p.name, "against": real_path.name, **compare_images(real, img, c, opts)})
+        rows.append({"peer": p.name, "against": f"render frame {f}", **compare_images(img if img.shape == S.shape
+                     else realframe.resample_to(img, S.shape[1], S.shape[0]), S, c, opts)})
+    return pd.DataFrame(rows)

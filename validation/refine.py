@@ -33,7 +33,8 @@ binnings that keep `--max-size` px):
    is recovered; on a real one the model error sets s and the priors hold what the data do not.
 3. Acceptance: the full solution is kept only if it removes at least `--min-gain` (10 %) of the
    registered solution's misfit (1 - NCC), does not lower the silhouette or shadow IoU by more
-   than 0.01, and each prior parameter stays within 3 sigma; else the registered one is kept.
+   than 0.01 (the shadows by the same rule on both images), and each prior parameter stays within
+   3 sigma; else the registered one is kept.
    Both are reported.
 4. Observability (`--no-covariance` to skip): at the finest level, the Jacobian of the residual
    in all seven unknowns (14 renders), its information matrix (the weight above), and from its
@@ -103,7 +104,8 @@ class Eval:
     region: np.ndarray
     ssim: float = float("nan")
     iou: float = float("nan")
-    shadow_iou: float = float("nan")
+    shadow_iou: float = float("nan")        # real dark pixels vs the render's shadow truth (compare's)
+    shadow_iou_rule: float = float("nan")   # the rule's dark pixels of both images (no truth involved)
 
     @property
     def misfit(self) -> float:
@@ -139,6 +141,8 @@ def evaluate(real: np.ndarray, trial, k: np.ndarray, shadow_fraction: float, reg
         body = valid & mw
         dark = body & (real < seg_r.shadow_threshold)
         ev.shadow_iou = segment.iou(dark, shw, body) if (shw.any() or dark.any()) else float("nan")
+        dark_s = body & (np.nan_to_num(sw) < seg_s.shadow_threshold)
+        ev.shadow_iou_rule = segment.iou(dark, dark_s, body) if (dark_s.any() or dark.any()) else float("nan")
     return ev
 
 
@@ -372,8 +376,11 @@ def acceptance(reg: Eval, full: Eval, outer: Outer, min_gain: float) -> tuple[bo
         return False, f"misfit reduced by {100 * gain:.1f} % only"
     if np.isfinite(reg.iou) and full.iou < reg.iou - 0.01:
         return False, f"silhouette IoU lowered {reg.iou:.3f} -> {full.iou:.3f}"
-    if np.isfinite(reg.shadow_iou) and np.isfinite(full.shadow_iou) and full.shadow_iou < reg.shadow_iou - 0.01:
-        return False, f"shadow IoU lowered {reg.shadow_iou:.3f} -> {full.shadow_iou:.3f}"
+    # Shadows by the same rule on both images: the truth-based shadow IoU is bounded by how well
+    # the rule finds the truth (0.82 for a render against itself at phase 50), so it cannot judge.
+    a, b = reg.shadow_iou_rule, full.shadow_iou_rule
+    if np.isfinite(a) and np.isfinite(b) and b < a - 0.01:
+        return False, f"shadow IoU (rule on both) lowered {a:.3f} -> {b:.3f}"
     return True, f"misfit reduced by {100 * gain:.1f} %, priors within {z.max():.1f} sigma"
 
 

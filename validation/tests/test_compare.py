@@ -187,61 +187,57 @@ def _reprojection_px(k, a: Pose, b: Pose) -> float:
     return worst
 
 
-def test_refine_recovers_a_known_attitude_and_range_error(render_seq, body, tmp_path):
-    """Attitude (0.4 deg) and range (1 %) off: the boresight back to 0.01 deg and every point to
-    0.1 px (phase and lateral position held), in ~15 small renders. The roll is known only to
-    what 40 px of body show: 0.01 deg moves its edge by 0.007 px (measured 0.0145 deg)."""
+@pytest.fixture(scope="module")
+def body8(render_seq):
+    """The body fixture's view at 8 spp: the trial renders' sampling, so that a synthetic frame
+    differs from the trial at its true pose by nothing but 16-bit rounding."""
+    return render_seq("cmp-body8", [row_of(CAM, look_at(CAM), sun_at_phase(CAM, 50, 30))],
+                      "--width", 128, "--height", 128, "--fov-deg", 30, "--spp", 8, "--set", "sensor.bit_depth=16")
+
+
+def test_refine_recovers_a_known_error_in_all_seven_unknowns(render_seq, body8, tmp_path):
+    """The nominal pose off in every unknown: the body turned by 1 deg about its spin axis, the
+    camera moved 0.031 km sideways (orbit 0.57 and 0.34 deg about the body centre) and 1 % in
+    range, the attitude turned 0.4 deg: 1.9 px of reprojection error. refine (levels 1/2, 1/1,
+    lateral position fitted with a 0.1 km prior, phase with 3 deg) brings every body point back to
+    0.1 px, the attitude to 0.01 deg, the phase to 0.01 deg and the position to 1 m, and keeps the
+    full solution. (Measured: 0.0015 px, 0.0018 deg, phase 0.0003 deg, 0.08 m.)"""
     from validation.cli import main
-    from validation.refine import rotation_angle_deg
+    from validation.refine import orbited, phase_between, rotation_angle_deg, spun
     truth_r = look_at(CAM)
     sun = sun_at_phase(CAM, 50, 30)
-    r_nom = axis_angle_matrix([0.3, 1, 0.2], np.radians(0.4)) @ truth_r
-    nominal = render_seq("cmp-nominal", [row_of(CAM * 1.01, r_nom, sun)], "--width", 128, "--height", 128,
-                         "--fov-deg", 30, "--spp", 16, "--set", "sensor.bit_depth=16")
-    out = tmp_path / "refine"
-    rc = main(["refine", str(Path(body) / "images" / "000000.png"), str(nominal), "--levels", "2,1",
-               "--iterations", "0", "--no-phase", "--no-position", "--spp", "8", "--out", str(out), "-q"])
-    assert rc == 0
-    refined = _pose(pd.read_csv(out / "trajectory.csv", comment="#").iloc[0])
     truth = Pose(truth_r, CAM, truth_r @ sun / np.linalg.norm(sun), float(np.linalg.norm(sun)))
-    err = rotation_angle_deg(refined.r_cam_body, truth.r_cam_body)
-    dz = (refined.r_cam_body @ truth.r_cam_body.T) @ np.array([0, 0, 1.0])
-    bore = float(np.degrees(np.arccos(np.clip(dz[2], -1, 1))))
+    p = orbited(spun(truth, np.array([0, 0, 1.0]), np.radians(-1.0)), 0.01, -0.006)
+    r_nom = axis_angle_matrix([0.3, 1, 0.2], np.radians(0.4)) @ p.r_cam_body
+    cam_nom = p.cam_body_km * 1.01
+    nominal = render_seq("cmp-nominal7", [row_of(cam_nom, r_nom, p.sun_body_km)], "--width", 128, "--height", 128,
+                         "--fov-deg", 30, "--spp", 8, "--set", "sensor.bit_depth=16")
+    k = Render(nominal).K
+    nom = Pose(r_nom, cam_nom, r_nom @ p.sun_body_km / np.linalg.norm(p.sun_body_km), 1.0)
+    assert _reprojection_px(k, nom, truth) > 1.5
+    out = tmp_path / "refine"
+    rc = main(["refine", str(Path(body8) / "images" / "000000.png"), str(nominal), "--levels", "2,1",
+               "--iterations", "10", "--position-sigma-km", "0.1", "--phase-sigma-deg", "3", "--spp", "8",
+               "--no-covariance", "--out", str(out), "-q"])
+    assert rc == 0
     rep = pd.read_csv(out / "report.csv").iloc[0]
-    k = Render(nominal).K
-    print(f"attitude error {err:.5f} deg (boresight {bore:.5f}), reprojection "
-          f"{_reprojection_px(k, refined, truth):.4f} px, "
-          f"range {np.linalg.norm(refined.cam_body_km) / np.linalg.norm(CAM) - 1:+.2e}")
-    assert bore < 0.01 and err < 0.03
-    assert _reprojection_px(k, refined, truth) < 0.1
-    assert abs(np.linalg.norm(refined.cam_body_km) / np.linalg.norm(CAM) - 1) < 2e-3
-    assert abs(rep.attitude_deg - rotation_angle_deg(r_nom, truth_r)) < 0.03
-    assert rep.ncc_refined > rep.ncc_nominal
-
-
-def test_refine_finds_the_body_phase(render_seq, body, tmp_path):
-    """The body turned by 2 deg and the camera off by 0.4 deg: the refined pose reprojects to
-    0.1 px and the phase comes back to 0.5 deg (measured 0.28; a turn of 0.1 deg moves this
-    40 px body's points by at most 0.07 px, which the attitude trades against it)."""
-    from validation.cli import main
-    from validation.refine import phase_between, spun
-    truth_r = look_at(CAM)
-    sun = sun_at_phase(CAM, 50, 30)
-    truth = Pose(truth_r, CAM, truth_r @ sun / np.linalg.norm(sun), float(np.linalg.norm(sun)))
-    p2 = spun(truth, np.array([0, 0, 1.0]), np.radians(-2.0))
-    r_nom = axis_angle_matrix([0.3, 1, 0.2], np.radians(0.4)) @ p2.r_cam_body
-    nominal = render_seq("cmp-phase", [row_of(p2.cam_body_km, r_nom, p2.sun_body_km)], "--width", 128,
-                         "--height", 128, "--fov-deg", 30, "--spp", 16, "--set", "sensor.bit_depth=16")
-    out = tmp_path / "refine"
-    rc = main(["refine", str(Path(body) / "images" / "000000.png"), str(nominal), "--levels", "2,1",
-               "--iterations", "14", "--no-position", "--spp", "8", "--out", str(out), "-q"])
-    assert rc == 0
+    assert rep.solution == "full", rep.why
     refined = _pose(pd.read_csv(out / "trajectory.csv", comment="#").iloc[0])
-    k = Render(nominal).K
+    err = rotation_angle_deg(refined.r_cam_body, truth.r_cam_body)
     ph = phase_between(truth, refined, np.array([0, 0, 1.0]))
-    print(f"phase error {ph:+.4f} deg, reprojection {_reprojection_px(k, refined, truth):.4f} px")
-    assert abs(ph) < 0.5
-    assert _reprojection_px(k, refined, truth) < 0.1
+    dpos = float(np.linalg.norm(refined.cam_body_km - CAM))
+    px = _reprojection_px(k, refined, truth)
+    print(f"reprojection {px:.4f} px, attitude {err:.5f} deg, phase {ph:+.5f} deg, position {1000 * dpos:.2f} m; "
+          f"NCC {rep.ncc_nominal:.5f} -> {rep.ncc_full:.6f}")
+    assert px < 0.1 and err < 0.01 and abs(ph) < 0.01 and dpos < 0.001
+    assert rep.ncc_full > rep.ncc_registered > rep.ncc_nominal
+
+
+def test_refine_rejects_bad_options(body, tmp_path):
+    from validation.cli import main
+    png = str(Path(body) / "images" / "000000.png")
+    assert main(["refine", png, str(body), "--phase-sigma-deg", "0", "--out", str(tmp_path / "r"), "-q"]) == 2
+    assert not (tmp_path / "r" / "report.csv").exists()
 
 
 # --- the real frames --------------------------------------------------------------------------
