@@ -238,39 +238,3 @@ def test_refine_rejects_bad_options(body, tmp_path):
     png = str(Path(body) / "images" / "000000.png")
     assert main(["refine", png, str(body), "--phase-sigma-deg", "0", "--out", str(tmp_path / "r"), "-q"]) == 2
     assert not (tmp_path / "r" / "report.csv").exists()
-
-
-# --- the real frames --------------------------------------------------------------------------
-REAL = ROOT / "data" / "real"
-NAVCAM = REAL / "ROS_CAM1_20141024T113435F.FIT"
-# Measured on this frame at 256 x 256, nominal rows, registered (docs/real-67p.md): plain model
-# NCC 0.817, SSIM 0.637, shadow IoU 0.883; comet family 0.621, 0.603, 0.821. Floors a little under.
-NAVCAM_FLOORS = {"none": {"ncc": 0.79, "ssim": 0.61, "shadow_iou": 0.86},
-                 "comet": {"ncc": 0.59, "ssim": 0.57, "shadow_iou": 0.79}}
-
-
-@pytest.fixture(scope="module")
-def navcam(tmp_path_factory, regolith):
-    """The NavCam frame imported at 256 x 256 (binned 4), rendered at its nominal rows from the
-    plain 67P model and with the comet family."""
-    if not NAVCAM.is_file():
-        pytest.fail(f"{NAVCAM} missing: the real frames ship in data/real/")
-    base = tmp_path_factory.mktemp("navcam")
-    regolith("import", NAVCAM, "-o", base / "navcam.csv", "--image-out", base / "real", "--bin", 4)
-    out = {}
-    for family in NAVCAM_FLOORS:
-        regolith("render", base / "navcam.toml", "--model", ROOT / "models" / "67p.ply", "--family", family,
-                 "--out", base / family, "--spp", 32, "--set", "sensor.noise=false", "--quiet")
-        out[family] = base / family
-    return base / "real" / "000000.exr", out
-
-
-@pytest.mark.parametrize("family", list(NAVCAM_FLOORS))
-def test_the_navcam_frame_agrees_with_its_render_at_least_as_well_as_measured(navcam, family):
-    from validation.compare import CompareOptions, compare_frame
-    real_path, folders = navcam
-    real = realframe.read(real_path)
-    row = compare_frame(real, Render(folders[family]), 0, CompareOptions()).row
-    print({k: round(row[k], 4) for k in ("shift_u_px", "shift_v_px", "iou", "ncc", "ssim", "shadow_iou", "gain")})
-    for k, floor in NAVCAM_FLOORS[family].items():
-        assert row[k] >= floor, (family, k, row[k], floor)
