@@ -355,6 +355,11 @@ def refine_frame(real_full: np.ndarray, render: Render, frame: int, opts: Refine
         else:
             full_pose, full_ev = reg_pose, reg_ev
         out.update(registered=(reg_pose, reg_ev), full=(full_pose, full_ev), renderer=renderer, real=real)
+    # The nominal offset from the coarsest level (where a large one is still caught); its scores
+    # at the finest, where the solutions' are taken.
+    last = out["renderer"]
+    fine = evaluate(out["real"], last(nominal), last.k, opts.shadow_fraction)
+    out["nominal_scores"] = fine
     accept, why = acceptance(out["registered"][1], out["full"][1], outer, opts.min_gain)
     out["accepted"], out["why"] = ("full" if accept else "registered"), why
     out["outer"] = outer
@@ -412,20 +417,21 @@ def correction(render: Render, nominal: Pose, refined: Pose, axis) -> dict:
 
 
 def report_row(render: Render, frame: int, nominal: Pose, out: dict, opts: RefineOptions) -> dict:
-    n0 = out["nominal"]
+    n0, n1 = out["nominal"], out["nominal_scores"]
     scale = render.K[0, 0] / out["nominal_k"][0, 0]   # the coarsest level's px -> the folder's px
     row = {"frame": frame, "solution": out["accepted"], "why": out["why"],
            "nominal_shift_u_px": n0.reg.shift_u_px * scale, "nominal_shift_v_px": n0.reg.shift_v_px * scale,
            "nominal_shift_deg": float(np.degrees(np.arctan(np.hypot(n0.reg.shift_u_px, n0.reg.shift_v_px)
                                                             / out["nominal_k"][0, 0]))),
            "nominal_rotation_deg": n0.reg.rotation_deg, "nominal_scale": n0.reg.scale,
-           "ncc_nominal": n0.ncc, "ssim_nominal": n0.ssim, "iou_nominal": n0.iou, "shadow_iou_nominal": n0.shadow_iou}
+           "ncc_nominal": n1.ncc, "ssim_nominal": n1.ssim, "iou_nominal": n1.iou, "shadow_iou_nominal": n1.shadow_iou,
+           "shadow_iou_rule_nominal": n1.shadow_iou_rule}
     for name in ("registered", "full"):
         pose, ev = out[name]
         for key, v in correction(render, nominal, pose, opts.spin_axis).items():
             row[f"{name}_{key}"] = v
         row.update({f"ncc_{name}": ev.ncc, f"ssim_{name}": ev.ssim, f"iou_{name}": ev.iou,
-                    f"shadow_iou_{name}": ev.shadow_iou})
+                    f"shadow_iou_{name}": ev.shadow_iou, f"shadow_iou_rule_{name}": ev.shadow_iou_rule})
     outer = out["outer"]
     for nm, v, s in zip(outer.names, outer.x, outer.sigma):
         row[f"full_{nm}_sigmas"] = float(v / s)
@@ -482,7 +488,7 @@ def summary(render: Render, rep: pd.DataFrame, corrs: list, opts: RefineOptions,
                          f"{f(r[f'ssim_{s}'])} | {f(r[f'iou_{s}'])} | {f(r[f'shadow_iou_{s}'])} |")
         lines.append(f"|  | kept: {r.solution} | {r.why} |" + " |" * 9)
     lines += ["", "Corrections are from the nominal rows; the nominal offset is where the real content lies "
-              "relative to the nominal render (px of the folder's camera). Metrics after registration.", ""]
+              "relative to the nominal render (px of the folder's camera). Metrics after registration, at the finest level (the trial renders: --spp, --bounces); the nominal offset from the coarsest.", ""]
     for (_, r), corr in zip(rep.iterrows(), corrs):
         if corr is None:
             continue
