@@ -488,7 +488,8 @@ def summary(render: Render, rep: pd.DataFrame, corrs: list, opts: RefineOptions,
                          f"{f(r[f'ssim_{s}'])} | {f(r[f'iou_{s}'])} | {f(r[f'shadow_iou_{s}'])} |")
         lines.append(f"|  | kept: {r.solution} | {r.why} |" + " |" * 9)
     lines += ["", "Corrections are from the nominal rows; the nominal offset is where the real content lies "
-              "relative to the nominal render (px of the folder's camera). Metrics after registration, at the finest level (the trial renders: --spp, --bounces); the nominal offset from the coarsest.", ""]
+              "relative to the nominal render (px of the folder's camera), from the coarsest level. Metrics "
+              "after registration, at the finest level (the trial renders: --spp, --bounces).", ""]
     for (_, r), corr in zip(rep.iterrows(), corrs):
         if corr is None:
             continue

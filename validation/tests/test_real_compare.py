@@ -17,22 +17,26 @@ from validation.io import Render
 REAL = ROOT / "data" / "real"
 MODELS = ROOT / "models"
 
-# name: (files, model, bin, sensor setting, {family: floors})
+# name: (files, model, bin, sensor setting, {family: floors}). Measured (16 spp, this test):
+# NavCam plain IoU 0.799, NCC 0.819, SSIM 0.638, shadow IoU 0.884; comet 0.626, 0.659, 0.598, 0.836;
+# MapCam plain 0.988, 0.654, 0.288, 0.438; rocky 0.989, 0.625, 0.273, 0.195;
+# MSI plain 0.728, 0.974, 0.645, 0.870; rocky 0.695, 0.743, 0.262, 0.572.
 PRODUCTS = {
     "navcam-67p": (["ROS_CAM1_20141024T113435F.FIT"], "67p.ply", 4, "sensor.noise=false",
-                   {"none": {"iou": 0.0, "ncc": 0.0, "ssim": 0.0, "shadow_iou": 0.0},
-                    "comet": {"iou": 0.0, "ncc": 0.0, "ssim": 0.0, "shadow_iou": 0.0}}),
+                   {"none": {"iou": 0.77, "ncc": 0.79, "ssim": 0.61, "shadow_iou": 0.86},
+                    "comet": {"iou": 0.60, "ncc": 0.63, "ssim": 0.57, "shadow_iou": 0.81}}),
     "mapcam-bennu": (["ocams20190314t190123s972_map_iofl2pan_77236.png", "M605862153F5.SUM"], "bennu.ply", 4,
                      "sensor.model=ideal",
-                     {"none": {"iou": 0.0, "ncc": 0.0, "ssim": 0.0, "shadow_iou": 0.0},
-                      "rocky": {"iou": 0.0, "ncc": 0.0, "ssim": 0.0, "shadow_iou": 0.0}}),
+                     {"none": {"iou": 0.97, "ncc": 0.62, "ssim": 0.26, "shadow_iou": 0.40},
+                      "rocky": {"iou": 0.97, "ncc": 0.59, "ssim": 0.25, "shadow_iou": 0.16}}),
     "msi-eros": (["m0126865998f4_2p_iof.lbl"], "eros.ply", 2, "sensor.model=ideal",
-                 {"none": {"iou": 0.0, "ncc": 0.0, "ssim": 0.0, "shadow_iou": 0.0},
-                  "rocky": {"iou": 0.0, "ncc": 0.0, "ssim": 0.0, "shadow_iou": 0.0}}),
+                 {"none": {"iou": 0.70, "ncc": 0.95, "ssim": 0.62, "shadow_iou": 0.84},
+                  "rocky": {"iou": 0.67, "ncc": 0.71, "ssim": 0.24, "shadow_iou": 0.54}}),
 }
 # Terrasaur's render (12.57 m model) against regolith's plain render and against the real frame.
+# Measured: IoU 0.982, NCC 0.617 against the render; 0.974, 0.523 against the real frame.
 PEER = REAL / "M605862153F5_12570.png"
-PEER_FLOORS = {"render": {"iou": 0.0, "ncc": 0.0}, "real": {"iou": 0.0, "ncc": 0.0}}
+PEER_FLOORS = {"render": {"iou": 0.96, "ncc": 0.59}, "real": {"iou": 0.95, "ncc": 0.49}}
 
 
 @pytest.fixture(scope="module")
