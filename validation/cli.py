@@ -143,14 +143,16 @@ def build_parser() -> argparse.ArgumentParser:
 REFINE_DESCRIPTION = """\
 Render-and-match refinement of a frame's pose from the folder's nominal rows, coarse to fine,
 by rendering with regolith ($REGOLITH_BIN or target/release/regolith): camera attitude and range
-from the registration (the "registered" solution: nominal + registration), then the body's
-rotation phase (and, with --position-sigma-km, the lateral position) by Gauss-Newton with priors
-(the "full" solution), kept only if it removes --min-gain of the misfit without losing IoU and
-within 3 sigma of its priors. Writes DIR/refine/: trajectory.csv (the kept rows, the trajectory
-CSV in the body frame), trajectory_registered.csv, trajectory_full.csv, report.csv (per frame:
-the nominal offset, both corrections in px, deg and km, their NCC, SSIM, IoU and shadow IoU, the
-1-sigma of each unknown and their correlations) and summary.md. Render the refined rows with
-`regolith render SCENARIO --trajectory DIR/refine/trajectory.csv` and compare again.
+from the registration (the "registered" solution: nominal + registration; "pointed": the
+attitude from a translation alone), then the body's rotation phase (and, with
+--position-sigma-km, the lateral position) by Gauss-Newton with priors (the "full" solution),
+kept only if it removes --min-gain of the better base's misfit without losing IoU and within 3
+sigma of its priors. Writes DIR/refine/: trajectory.csv (the kept rows, the trajectory CSV in
+the body frame), trajectory_pointed.csv, trajectory_registered.csv, trajectory_full.csv,
+report.csv (per frame: the nominal offset, each solution's correction in px, deg and km, their
+NCC, SSIM, IoU and shadow IoU, the 1-sigma of each unknown and their correlations) and
+summary.md. Render the refined rows with `regolith render SCENARIO --trajectory
+DIR/refine/trajectory.csv` and compare again.
 """
 
 

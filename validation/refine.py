@@ -31,12 +31,14 @@ binnings that keep `--max-size` px):
    Derivatives by central differences of renders (steps that move the body's points by ~1 px);
    then step 1 again at the new pose. On a synthetic frame (s -> 0) the priors fade and the pose
    is recovered; on a real one the model error sets s and the priors hold what the data do not.
-3. Acceptance: the full solution is kept only if it removes at least `--min-gain` (10 %) of the
-   registered solution's misfit (1 - NCC), does not lower the silhouette or shadow IoU by more
-   than 0.01 (the shadows by the same rule on both images), and each prior parameter stays within
-   3 sigma; else the registered one is kept.
-   Both are reported.
-4. Observability (`--no-covariance` to skip): at the finest level, the Jacobian of the residual
+3. "pointed" solution, at the finest level: the nominal attitude turned by a translation-only
+   registration (the pointing alone). The base is whichever of pointed and registered matches
+   better (roll and scale from a frame's registration can follow model error, not the pose).
+4. Acceptance: the full solution is kept only if it removes at least `--min-gain` (10 %) of the
+   base's misfit (1 - NCC), does not lower the silhouette or shadow IoU by more than 0.01 (the
+   shadows by the same rule on both images), and each prior parameter stays within 3 sigma;
+   else the base is kept. All three are reported.
+5. Observability (`--no-covariance` to skip): at the finest level, the Jacobian of the residual
    in all seven unknowns (14 renders), its information matrix (the weight above), and from its
    inverse the 1-sigma of each unknown the frame alone gives and their correlations.
 
@@ -45,8 +47,8 @@ effects, stars and motion blur off, the exposure fixed at the folder's full scal
 samples and `--bounces` bounces.
 
 Writes DIR/refine/: trajectory.csv (the accepted rows: the contract's CSV in the body frame:
-frame, time, cam_x..z, sun_x..z, q_cam_w..z, exposure_s), trajectory_registered.csv and
-trajectory_full.csv (both solutions), report.csv (per frame: the nominal offset; for each
+frame, time, cam_x..z, sun_x..z, q_cam_w..z, exposure_s), trajectory_pointed.csv,
+trajectory_registered.csv and trajectory_full.csv (the three solutions), report.csv (per frame: the nominal offset; for each
 solution the correction from nominal: attitude angle, boresight and roll, deg; image shift at
 the principal point, px; range and lateral position, km; phase, deg; and NCC, SSIM, IoU, shadow
 IoU; which one was accepted and why; the observability), summary.md.
@@ -113,14 +115,15 @@ class Eval:
 
 
 def evaluate(real: np.ndarray, trial, k: np.ndarray, shadow_fraction: float, region: np.ndarray | None = None,
-             initial: np.ndarray | None = None, full: bool = True, register: bool = True) -> Eval:
+             initial: np.ndarray | None = None, full: bool = True, register: bool = True,
+             motion: str = "similarity") -> Eval:
     """Registers the render (similarity) and measures it against the real frame. With `region`
     the residual is taken there (fixed across the trials of one derivative); `full` adds SSIM and
     the IoUs; `register=False` keeps the identity warp (the covariance's raw derivatives)."""
     image, mask, shadow = trial
     c = (k[0, 2], k[1, 2])
     if register:
-        reg = reg_mod.register(real, image, c, "similarity", initial=initial)
+        reg = reg_mod.register(real, image, c, motion, initial=initial)
     else:
         reg = reg_mod.Registration(np.array([[1.0, 0, 0], [0, 1.0, 0]]), "none", 0.0, 0.0, 0.0, 1.0, (0.0, 0.0),
                                    float("nan"), float("nan"), True)
@@ -192,11 +195,12 @@ def settled(reg: reg_mod.Registration) -> bool:
         and abs(reg.scale - 1) < 1e-4
 
 
-def settle(real, pose: Pose, renderer: LevelRenderer, opts: RefineOptions, rounds: int = 6):
+def settle(real, pose: Pose, renderer: LevelRenderer, opts: RefineOptions, rounds: int = 6,
+           motion: str = "similarity"):
     """Step 1: attitude and range from the registration until it is the identity; returns the
     pose and its (full) evaluation."""
     for i in range(rounds + 1):
-        ev = evaluate(real, renderer(pose), renderer.k, opts.shadow_fraction)
+        ev = evaluate(real, renderer(pose), renderer.k, opts.shadow_fraction, motion=motion)
         if settled(ev.reg) or i == rounds:
             return pose, ev
         pose = attitude_from(pose, ev.reg, renderer.k)
@@ -285,6 +289,7 @@ def gauss_newton(real, pose: Pose, outer: Outer, renderer: LevelRenderer, opts: 
 
 
 # --- observability --------------------------------------------------------------------------------
+SOLUTIONS = ("pointed", "registered", "full")
 UNKNOWNS = ["att_u_deg", "att_v_deg", "roll_deg", "range_pct", "lateral_a_km", "lateral_b_km", "phase_deg"]
 
 
@@ -360,8 +365,16 @@ def refine_frame(real_full: np.ndarray, render: Render, frame: int, opts: Refine
     last = out["renderer"]
     fine = evaluate(out["real"], last(nominal), last.k, opts.shadow_fraction)
     out["nominal_scores"] = fine
-    accept, why = acceptance(out["registered"][1], out["full"][1], outer, opts.min_gain)
-    out["accepted"], out["why"] = ("full" if accept else "registered"), why
+    # The pointing alone (translation: the camera turned, nothing else) at the finest level: the
+    # roll and scale the similarity registration finds are kept only if they match better.
+    out["pointed"] = settle(out["real"], nominal, last, opts, motion="translation")
+    pe, re_ = out["pointed"][1], out["registered"][1]
+    base = "registered" if re_.misfit <= pe.misfit else "pointed"
+    log(f"  frame {frame}: pointed: NCC {pe.ncc:.4f}; registered: NCC {re_.ncc:.4f}: {base} is the base")
+    accept, why = acceptance(out[base][1], out["full"][1], outer, opts.min_gain)
+    if base == "pointed" and not accept:
+        why += "; roll and scale of the registration do not match better than the pointing alone"
+    out["accepted"], out["why"] = ("full" if accept else base), why
     out["outer"] = outer
     if opts.covariance:
         p = out[out["accepted"]][0]
@@ -426,7 +439,7 @@ def report_row(render: Render, frame: int, nominal: Pose, out: dict, opts: Refin
            "nominal_rotation_deg": n0.reg.rotation_deg, "nominal_scale": n0.reg.scale,
            "ncc_nominal": n1.ncc, "ssim_nominal": n1.ssim, "iou_nominal": n1.iou, "shadow_iou_nominal": n1.shadow_iou,
            "shadow_iou_rule_nominal": n1.shadow_iou_rule}
-    for name in ("registered", "full"):
+    for name in SOLUTIONS:
         pose, ev = out[name]
         for key, v in correction(render, nominal, pose, opts.spin_axis).items():
             row[f"{name}_{key}"] = v
@@ -480,7 +493,7 @@ def summary(render: Render, rep: pd.DataFrame, corrs: list, opts: RefineOptions,
         lines.append(f"| {r.frame} | nominal | {f(r.nominal_shift_u_px, 2)}, {f(r.nominal_shift_v_px, 2)} (offset) "
                      f"| | | | | | {f(r.ncc_nominal)} | {f(r.ssim_nominal)} | {f(r.iou_nominal)} | "
                      f"{f(r.shadow_iou_nominal)} |")
-        for s in ("registered", "full"):
+        for s in SOLUTIONS:
             mark = " (kept)" if r.solution == s else ""
             lines.append(f"| {r.frame} | {s}{mark} | {f(r[f'{s}_shift_u_px'], 2)}, {f(r[f'{s}_shift_v_px'], 2)} | "
                          f"{f(r[f'{s}_attitude_deg'])} | {f(r[f'{s}_roll_deg'])} | {f(r[f'{s}_range_km'])} | "
@@ -516,7 +529,7 @@ def run(reals: list[Path], render: Render, frames: list[int] | None, opts: Refin
     # Trial renders are small and many: in memory where there is a tmpfs (regolith syncs every file).
     shm = Path("/dev/shm")
     scratch = Path(tempfile.mkdtemp(prefix="regolith-refine-", dir=shm if shm.is_dir() else None))
-    rows, corrs, traj = [], [], {"": [], "_registered": [], "_full": []}
+    rows, corrs, traj = [], [], {"": [], **{f"_{s}": [] for s in SOLUTIONS}}
     try:
         for real_path, f in pairs_of(reals, render, frames):
             rf = realframe.read(real_path, opts.orientation, opts.real_unit)
@@ -529,14 +542,14 @@ def run(reals: list[Path], render: Render, frames: list[int] | None, opts: Refin
             rows.append({"real": real_path.name, **report_row(render, f, nominal, res, opts)})
             corrs.append(res.get("_corr"))
             traj[""].append(trajectory_row(render, f, res[res["accepted"]][0]))
-            traj["_registered"].append(trajectory_row(render, f, res["registered"][0]))
-            traj["_full"].append(trajectory_row(render, f, res["full"][0]))
+            for s in SOLUTIONS:
+                traj[f"_{s}"].append(trajectory_row(render, f, res[s][0]))
     finally:
         shutil.rmtree(scratch, ignore_errors=True)
     rep = pd.DataFrame(rows)
     rep.to_csv(out / "report.csv", index=False, float_format="%.6f")
-    for suffix, what in (("", "accepted poses"), ("_registered", "registered poses (attitude and range)"),
-                         ("_full", "full solutions")):
+    for suffix, what in (("", "accepted poses"), ("_pointed", "pointed poses (attitude from the translation)"),
+                         ("_registered", "registered poses (attitude and range)"), ("_full", "full solutions")):
         write_trajectory(out / f"trajectory{suffix}.csv", render, traj[suffix], what)
     (out / "summary.md").write_text(summary(render, rep, corrs, opts, argv))
     return rep
@@ -546,7 +559,7 @@ def one_line(rep: pd.DataFrame) -> str:
     def m(c):
         return float(rep[c].mean()) if c in rep and len(rep) else float("nan")
     kept = ", ".join(rep["solution"]) if "solution" in rep else ""
-    s = "full" if kept and all(x == "full" for x in rep["solution"]) else "registered"
+    s = rep["solution"].iloc[0] if kept else "registered"
     return (f"refine: {len(rep)} frame(s), kept {kept}: nominal offset ({m('nominal_shift_u_px'):.2f}, "
             f"{m('nominal_shift_v_px'):.2f}) px; correction {m(f'{s}_attitude_deg'):.4f} deg, range "
             f"{m(f'{s}_range_km'):+.4g} km, phase {m(f'{s}_phase_deg'):+.3f} deg; ncc {m('ncc_nominal'):.3f} -> "
