@@ -94,6 +94,7 @@ class RefineOptions:
 
 STEP_PX = 1.0          # finite-difference steps move the body's points by about this much
 PRIOR_LIMIT = 3.0      # a full solution beyond this many sigma of its prior is refused
+IOU_LOSS = 0.02        # a step that lowers the silhouette IoU by more is refused
 
 
 # --- matching ---------------------------------------------------------------------------------
@@ -198,11 +199,16 @@ def settled(reg: reg_mod.Registration) -> bool:
 def settle(real, pose: Pose, renderer: LevelRenderer, opts: RefineOptions, rounds: int = 6,
            motion: str = "similarity"):
     """Step 1: attitude and range from the registration until it is the identity; returns the
-    pose and its (full) evaluation."""
+    pose and its (full) evaluation. A round that loses silhouette IoU (0.02) is undone: the
+    registration's NCC can rise on a shrinking overlap (a runaway scale) while the pose worsens."""
+    prev = None
     for i in range(rounds + 1):
         ev = evaluate(real, renderer(pose), renderer.k, opts.shadow_fraction, motion=motion)
+        if prev is not None and np.isfinite(prev[1].iou) and not ev.iou >= prev[1].iou - IOU_LOSS:
+            return prev
         if settled(ev.reg) or i == rounds:
             return pose, ev
+        prev = (pose, ev)
         pose = attitude_from(pose, ev.reg, renderer.k)
     raise AssertionError("unreachable")
 
@@ -279,8 +285,12 @@ def gauss_newton(real, pose: Pose, outer: Outer, renderer: LevelRenderer, opts: 
         if not accepted:
             log(f"    Gauss-Newton: no step lowers the cost (iteration {it + 1}); stopped")
             break
+        new_pose, new_base = settle(real, cand, renderer, opts)
+        if not new_base.iou >= base.iou - IOU_LOSS:
+            log(f"    Gauss-Newton: the step loses silhouette IoU ({base.iou:.3f} -> {new_base.iou:.3f}); stopped")
+            break
         outer.x = outer.x + dx
-        pose, base = settle(real, cand, renderer, opts)
+        pose, base = new_pose, new_base
         log("    Gauss-Newton " + ", ".join(f"{nm} {np.degrees(v):+.4f} deg" for nm, v in zip(outer.names, outer.x))
             + f": NCC {base.ncc:.5f}")
         if np.all(np.abs(dx) < 0.05 * h):
@@ -369,7 +379,7 @@ def refine_frame(real_full: np.ndarray, render: Render, frame: int, opts: Refine
     # roll and scale the similarity registration finds are kept only if they match better.
     out["pointed"] = settle(out["real"], nominal, last, opts, motion="translation")
     pe, re_ = out["pointed"][1], out["registered"][1]
-    base = "registered" if re_.misfit <= pe.misfit else "pointed"
+    base = "registered" if re_.misfit <= pe.misfit and not re_.iou < pe.iou - IOU_LOSS else "pointed"
     log(f"  frame {frame}: pointed: NCC {pe.ncc:.4f}; registered: NCC {re_.ncc:.4f}: {base} is the base")
     accept, why = acceptance(out[base][1], out["full"][1], outer, opts.min_gain)
     if base == "pointed" and not accept:
