@@ -245,7 +245,7 @@ def body_px(pose: Pose, k: np.ndarray, radius_km: float) -> float:
 
 
 def gauss_newton(real, pose: Pose, outer: Outer, renderer: LevelRenderer, opts: RefineOptions, radius_km: float,
-                 log=print):
+                 log=print, motion: str = "similarity"):
     """Levenberg-Marquardt on outer.x (in place) from a settled pose; returns (pose, evaluation)."""
     axis = np.asarray(opts.spin_axis, float)
     axis /= np.linalg.norm(axis)
@@ -253,17 +253,17 @@ def gauss_newton(real, pose: Pose, outer: Outer, renderer: LevelRenderer, opts: 
     n = len(outer.names)
     h = np.full(n, STEP_PX / max(body_px(pose, k, radius_km), 1.0))
     lam_prior = 1.0 / outer.sigma ** 2
-    base = evaluate(real, renderer(pose), k, sf)
+    base = evaluate(real, renderer(pose), k, sf, motion=motion)
     mu = 1e-3
     for it in range(opts.iterations):
         region = fixed_region(base.region)
-        b0 = evaluate(real, renderer(pose), k, sf, region=region, initial=base.reg.warp, full=False)
+        b0 = evaluate(real, renderer(pose), k, sf, region=region, initial=base.reg.warp, full=False, motion=motion)
         r0 = b0.residual
         trials = []
         for i in range(n):
             for s in (1, -1):
                 trials.append(moved(pose, outer.names, s * h[i] * np.eye(n)[i], axis))
-        evs = [evaluate(real, t, k, sf, region=region, initial=base.reg.warp, full=False)
+        evs = [evaluate(real, t, k, sf, region=region, initial=base.reg.warp, full=False, motion=motion)
                for t in renderer.many(trials)]
         jac = np.stack([(evs[2 * i].residual - evs[2 * i + 1].residual) / (2 * h[i]) for i in range(n)], axis=1)
         s2 = float(np.mean(r0 ** 2))
@@ -275,7 +275,7 @@ def gauss_newton(real, pose: Pose, outer: Outer, renderer: LevelRenderer, opts: 
         for _ in range(5):
             dx = np.linalg.solve(hess + mu * np.diag(np.diag(hess)), -grad)
             cand = moved(pose, outer.names, dx, axis)
-            ce = evaluate(real, renderer(cand), k, sf, region=region, initial=base.reg.warp, full=False)
+            ce = evaluate(real, renderer(cand), k, sf, region=region, initial=base.reg.warp, full=False, motion=motion)
             cost = w * float(ce.residual @ ce.residual) + float(lam_prior @ (outer.x + dx) ** 2)
             if cost < cost0:
                 accepted = True
@@ -285,7 +285,7 @@ def gauss_newton(real, pose: Pose, outer: Outer, renderer: LevelRenderer, opts: 
         if not accepted:
             log(f"    Gauss-Newton: no step lowers the cost (iteration {it + 1}); stopped")
             break
-        new_pose, new_base = settle(real, cand, renderer, opts)
+        new_pose, new_base = settle(real, cand, renderer, opts, motion=motion)
         if not new_base.iou >= base.iou - IOU_LOSS:
             log(f"    Gauss-Newton: the step loses silhouette IoU ({base.iou:.3f} -> {new_base.iou:.3f}); stopped")
             break
@@ -352,19 +352,25 @@ def refine_frame(real_full: np.ndarray, render: Render, frame: int, opts: Refine
     outer = Outer.of(opts, float(np.linalg.norm(nominal.cam_body_km)))
     reg_pose = full_pose = nominal
     out = {"nominal": None}
+    # A roll of the camera is a rotation of the image only where pixels are square: with unequal
+    # focal lengths (NEAR MSI: 10527 x 6211 px) the registration is a translation (pointing).
+    k = render.K
+    motion = "similarity" if abs(k[0, 0] / k[1, 1] - 1) < 0.01 else "translation"
+    if motion == "translation":
+        log(f"  frame {frame}: non-square pixels (fx/fy {k[0, 0] / k[1, 1]:.3f}): roll and range not registered")
     for b in levels_of(render, opts):
         renderer = LevelRenderer(render, frame, b, opts.spp, opts.bounces, scratch, opts.threads)
         real = binned(real_full, b)[: renderer.height, : renderer.width]
         if out["nominal"] is None:
             out["nominal"] = evaluate(real, renderer(nominal), renderer.k, opts.shadow_fraction)
             out["nominal_k"] = renderer.k
-        reg_pose, reg_ev = settle(real, reg_pose, renderer, opts)
+        reg_pose, reg_ev = settle(real, reg_pose, renderer, opts, motion=motion)
         log(f"  frame {frame}, 1/{b}: registered: NCC {reg_ev.ncc:.4f}, IoU {reg_ev.iou:.4f}, "
             f"shadow IoU {reg_ev.shadow_iou:.4f}")
         if outer.names and opts.iterations > 0:
             start = reg_pose if full_pose is nominal else full_pose
-            full_pose, full_ev = settle(real, start, renderer, opts)
-            full_pose, full_ev = gauss_newton(real, full_pose, outer, renderer, opts, radius, log)
+            full_pose, full_ev = settle(real, start, renderer, opts, motion=motion)
+            full_pose, full_ev = gauss_newton(real, full_pose, outer, renderer, opts, radius, log, motion)
             log(f"  frame {frame}, 1/{b}: full: NCC {full_ev.ncc:.4f}, IoU {full_ev.iou:.4f}, "
                 f"shadow IoU {full_ev.shadow_iou:.4f} ({renderer.count} renders)")
         else:
