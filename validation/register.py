@@ -14,7 +14,9 @@ Angles on the sky: shift_deg = atan(|shift| / f) (f from the render's K, per axi
    stretch: a square root or a log does not commute with sub-pixel resampling (a known shift of
    a render came back 0.05 px off through a square root).
 2. cv2.phaseCorrelate (Hann window) finds the integer-to-sub-pixel translation at any size up to
-   half the frame.
+   half the frame. Where the body fills the frame its peak can be a wrong one (on the NavCam
+   frame of 67P, 18 px away, NCC 0.819 against 0.846 at the right one 1 px from the start), so
+   step 3 runs from the peak and from no shift, and the end better correlated wins.
 3. Lucas-Kanade refinement, the Gauss-Newton form of ECC's criterion with the brightness gain
    and offset as explicit unknowns: translation, + rotation about c (`euclidean`), + scale
    (`similarity`). Each round brings the real frame onto the render's grid through the current
@@ -128,19 +130,30 @@ def register(real: np.ndarray, render: np.ndarray, centre_uv, motion: str = "tra
     if initial is None:
         win = cv2.createHanningWindow((w, h), cv2.CV_32F)
         (du, dv), response = cv2.phaseCorrelate(a.astype(np.float32), b.astype(np.float32), win)
-        warp = np.array([[1, 0, du], [0, 1, dv]], np.float32)
+        # Two starts, the phase-correlation peak and no shift: where the body fills the frame
+        # the peak can be a wrong one tens of px away; the start that ends better correlated wins.
+        starts = [np.array([[1, 0, du], [0, 1, dv]], np.float64)]
+        if np.hypot(du, dv) > 1.0:
+            starts.append(np.array([[1, 0, 0], [0, 1, 0]], np.float64))
     else:
         du, dv, response = float(initial[0, 2]), float(initial[1, 2]), float("nan")
-        warp = np.asarray(initial, np.float32).copy()
-    note = ""
-    try:
-        warp, ecc, converged, moved = _lucas_kanade(a, b, warp.astype(np.float64), motion, c, rounds)
-        if not converged:
-            note = f"registration still moving after {rounds} rounds (last step {moved:.2g} px)"
-    except np.linalg.LinAlgError:
+        starts = [np.asarray(initial, np.float64).copy()]
+    note, best = "", None
+    for start in starts:
+        try:
+            got = _lucas_kanade(a, b, start, motion, c, rounds)
+        except np.linalg.LinAlgError:
+            continue
+        if best is None or (np.isfinite(got[1]) and not got[1] <= best[1]):
+            best = got
+    if best is None:
         ecc, converged = float("nan"), False
         note = "registration singular (a flat image?): phase correlation kept"
         warp = np.array([[1, 0, du], [0, 1, dv]], np.float64)
+    else:
+        warp, ecc, converged, moved = best
+        if not converged:
+            note = f"registration still moving after {rounds} rounds (last step {moved:.2g} px)"
     shift, rot, scale = _decompose(warp, c)
     return Registration(warp, motion, float(shift[0]), float(shift[1]), rot, scale, (float(du), float(dv)),
                         float(response), float(ecc), converged, note)
