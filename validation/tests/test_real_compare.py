@@ -18,13 +18,13 @@ REAL = ROOT / "data" / "real"
 MODELS = ROOT / "models"
 
 # name: (files, model, bin, sensor setting, {family: floors}). Measured (16 spp, this test):
-# NavCam plain IoU 0.799, NCC 0.819, SSIM 0.638, shadow IoU 0.884; comet 0.626, 0.659, 0.598, 0.836;
+# NavCam plain IoU 0.878, NCC 0.846, SSIM 0.657, shadow IoU 0.907; comet 0.654, 0.676, 0.598, 0.845;
 # MapCam plain 0.988, 0.654, 0.288, 0.438; rocky 0.989, 0.625, 0.273, 0.195;
 # MSI plain 0.728, 0.974, 0.645, 0.870; rocky 0.695, 0.743, 0.262, 0.572.
 PRODUCTS = {
     "navcam-67p": (["ROS_CAM1_20141024T113435F.FIT"], "67p.ply", 4, "sensor.noise=false",
-                   {"none": {"iou": 0.77, "ncc": 0.79, "ssim": 0.61, "shadow_iou": 0.86},
-                    "comet": {"iou": 0.60, "ncc": 0.63, "ssim": 0.57, "shadow_iou": 0.81}}),
+                   {"none": {"iou": 0.85, "ncc": 0.82, "ssim": 0.63, "shadow_iou": 0.88},
+                    "comet": {"iou": 0.62, "ncc": 0.65, "ssim": 0.57, "shadow_iou": 0.82}}),
     "mapcam-bennu": (["ocams20190314t190123s972_map_iofl2pan_77236.png", "M605862153F5.SUM"], "bennu.ply", 4,
                      "sensor.model=ideal",
                      {"none": {"iou": 0.97, "ncc": 0.62, "ssim": 0.26, "shadow_iou": 0.40},
