@@ -90,7 +90,8 @@ impl Prepared {
     }
 
     /// The one exposure of the whole sequence (all rows, whatever is selected).
-    pub fn choose_exposure(&self) -> ExposureInfo {
+    /// Err when auto exposure finds nothing to expose for (see [`crate::exposure`]).
+    pub fn choose_exposure(&self) -> Result<ExposureInfo> {
         crate::exposure::choose_exposure(&ExposureInputs {
             scenario: &self.scenario,
             trajectory: &self.trajectory,
@@ -399,7 +400,7 @@ pub fn render_row(
     } else {
         FrameView { motion: Vec::new(), ..view.clone() }
     };
-    let (radiance, stars) = p.imaging.radiance(&p.scene, &view, &film);
+    let (radiance, stars) = p.imaging.radiance(&p.scene, &view, &film, exposure.full_scale_radiance_w_m2_sr);
     let dn = p.imaging.expose(&radiance, exposure, row.exposure_s, row.frame);
     let (w, h) = (film.width, film.height);
     let name = format!("{:06}", row.frame);
@@ -475,6 +476,8 @@ pub fn run(resolved: &Resolved, opts: &RunOptions) -> Result<RunSummary> {
     let p = prepare(resolved)?;
     let chosen = select(&p.trajectory, opts)?;
     let selection = select(&p.trajectory, &RunOptions { shard: None, ..opts.clone() })?;
+    // Before anything is written: auto exposure may find nothing to expose for.
+    let exposure_info = p.choose_exposure()?;
     let out = PathBuf::from(&p.scenario.output.dir);
     prepare_out_dir(&out, opts, &digest(&p.scenario), lease)?;
     let ids = |rows: &[usize]| rows.iter().map(|&i| p.trajectory.rows[i].frame).collect::<Vec<u64>>();
@@ -484,7 +487,6 @@ pub fn run(resolved: &Resolved, opts: &RunOptions) -> Result<RunSummary> {
         frame_writer::write_atomic(&out.join(path), bytes)?;
     }
 
-    let exposure_info = p.choose_exposure();
     let tables = tables(&p, &exposure_info, &catalogue);
     tables.save(&out)?;
     let setup_seconds = start.elapsed().as_secs_f64();

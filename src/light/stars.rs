@@ -37,9 +37,13 @@ pub struct CatalogStar {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StarImage {
     pub hip: u32,
-    /// Image position, px (through the lens model).
+    /// Image position at mid-exposure, px (through the lens model).
     pub u: f64,
     pub v: f64,
+    /// Image positions at the exposure's start and end, px (the same as (u, v) unless the
+    /// camera turns during the exposure; NaN where the star is then behind the camera).
+    pub uv_start: (f64, f64),
+    pub uv_end: (f64, f64),
     pub v_mag: f32,
     /// Irradiance at the camera, W/m^2.
     pub irradiance_w_m2: f64,
@@ -94,6 +98,8 @@ pub fn in_view(k: &Intrinsics, cam_from_w: DQuat, mag_limit: f32, margin_px: f64
                 hip: s.hip,
                 u,
                 v,
+                uv_start: (u, v),
+                uv_end: (u, v),
                 v_mag: s.v_mag,
                 irradiance_w_m2: irradiance_w_m2(s.v_mag as f64, solar_1au),
                 dir: s.dir,

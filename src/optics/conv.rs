@@ -73,6 +73,11 @@ impl Conv2d {
         self.k[self.oy * self.kw + self.ox] as f64
     }
 
+    /// Farthest pixel of the kernel from its centre, along either axis.
+    pub(super) fn reach(&self) -> usize {
+        self.ox.max(self.kw - 1 - self.ox).max(self.oy).max(self.kh - 1 - self.oy)
+    }
+
     /// Adds e times the kernel centred on pixel (x, y).
     pub(super) fn splat(&self, x: i64, y: i64, e: f64, out: &mut [f32], w: usize, h: usize) {
         for (m, &k) in self.k.iter().enumerate() {

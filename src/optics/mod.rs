@@ -7,15 +7,35 @@
 //! bit-identical.
 //!
 //! Order of the effects, and why:
-//! 1. **Vignetting** (cos^4 of the field angle, times an optional polynomial): the share of the
-//!    light from a field direction that the pupil passes is fixed by where that light comes
-//!    from, before it is spread; so it weights the scene, and a star is weighted by the factor
-//!    at its own position. (cos^4 varies slowly, so this matters little next to the PSF.)
+//! 1. **Vignetting** (natural vignetting of the field angle theta, times an optional polynomial
+//!    for the pupil's mechanical vignetting): the share of the light from a field direction
+//!    that reaches the detector is fixed by where that light comes from, before it is spread;
+//!    so it weights the scene, and a star is weighted by its own factor at its own position.
+//!    The image is detector-equivalent radiance: the power a pixel collects over the on-axis
+//!    pixel's etendue A Omega_0 (aperture area A, Omega_0 = 1 / (fx fy) sr), the quantity the
+//!    detector converts. Then (the cosine-fourth law: Reiss 1945, JOSA 35, 283; Slater 1980,
+//!    *Remote Sensing: Optics and Optical Systems*, ch. 7; Smith, *Modern Optical Engineering*):
+//!    - an extended source of radiance L gives L cos^4 theta: cos theta for the aperture seen
+//!      obliquely (its projected area), cos^3 theta for the pixel's smaller solid angle as
+//!      seen through the pupil (cos^2 for its greater distance along the chief ray, cos for
+//!      its tilt to that ray);
+//!    - a point source of irradiance E (on a plane normal to its direction) sends E A cos theta
+//!      watts through the pupil, all of them into the PSF wherever it lands: only the pupil's
+//!      cos theta applies. The cos^3 belongs to the pixel grid, which a point's PSF does not
+//!      see. A star 20 deg off axis keeps cos 20 = 94.0 % of its on-axis flux (cos^4 would
+//!      give 78.0 %).
+//!
+//!    `off`: no field dependence for either (every pixel behaves as the on-axis one). The field
+//!    angle is that of the image position through a pinhole (tan theta = |((u - cx) / fx,
+//!    (v - cy) / fy)|); under lens distortion the change of the pixel's solid angle is not
+//!    included (fit it with `poly`).
 //! 2. **Chromatic aberration** (lateral colour): each wavelength is imaged at its own
 //!    magnification, which decides where the light lands.
 //! 3. **PSF**: how the light of each wavelength is spread around where it lands.
 //! 4. **Glare**: Blender's compositor effect, applied to the finished optical image as the
-//!    PoliMi tool's compositor does after rendering; its threshold sees what the detector sees.
+//!    PoliMi tool's compositor does after rendering; its threshold is a share of the sequence's
+//!    full-scale radiance (the exposure's white, as Blender's node sees 1.0), so the same
+//!    radiance glares in every frame.
 //!
 //! Lens *distortion* is not done here: the camera traces rays through OpenCV's
 //! radial-tangential model, so the image and the truth maps stay consistent. Its coefficients
@@ -79,13 +99,16 @@ pub struct OpticsConfig {
     /// Lateral colour: relative magnification spread between the extreme wavelengths (1e-4 is
     /// a good refractor); 0 = off.
     pub chromatic: f64,
-    /// Glare source: radiance above this fraction of the image's maximum (per frame).
+    /// Glare source: radiance above this share of the sequence's full-scale radiance (the
+    /// exposure's white, one radiance for the whole sequence; > 1: only light beyond white).
     pub glare_threshold: f64,
     /// Glare added: `strength` times the blurred excess over the threshold; 0 = off.
     pub glare_strength: f64,
     /// Half size of the fog-glow kernel, px (Blender's glare size n is a radius of 2^(n-1) px).
     pub glare_radius_px: f64,
-    /// `off`, `cos4` (natural vignetting) or `poly` (cos4 times 1 + v2 r^2 + v4 r^4).
+    /// `off`, `cos4` (natural vignetting: cos^4 of the field angle for extended sources, cos for
+    /// point sources; see the module doc) or `poly` (that times 1 + v2 r^2 + v4 r^4, the
+    /// pupil's mechanical vignetting, which weights both kinds of source alike).
     pub vignetting: String,
     /// `[v2, v4]` of `poly`; r is the radius in normalised image coordinates ((u - cx) / fx,
     /// (v - cy) / fy), i.e. tan of the field angle, as in OpenCV's distortion model.
@@ -156,8 +179,8 @@ impl OpticsConfig {
         if !within(self.chromatic, 0.0, 0.01) {
             return bad("chromatic", format!("expected a magnification spread in [0, 0.01], got {}", self.chromatic));
         }
-        if !within(self.glare_threshold, 0.0, 1.0) {
-            let m = format!("expected a fraction of the image maximum in [0, 1], got {}", self.glare_threshold);
+        if !within(self.glare_threshold, 0.0, 1000.0) {
+            let m = format!("expected a share of the full-scale radiance in [0, 1000], got {}", self.glare_threshold);
             return bad("glare_threshold", m);
         }
         if !within(self.glare_strength, 0.0, 100.0) {
@@ -186,7 +209,7 @@ impl OpticsConfig {
             "core-halo" => self.psf_sigma_px == 0.0 && self.halo_fraction == 0.0,
             _ => false,
         };
-        let no_glare = self.glare_strength == 0.0 || self.glare_threshold >= 1.0;
+        let no_glare = self.glare_strength == 0.0;
         no_psf && self.chromatic == 0.0 && no_glare && self.vignetting == "off"
     }
 }
@@ -247,7 +270,7 @@ impl Optics {
             }
             _ => {}
         }
-        let glare = (cfg.glare_strength > 0.0 && cfg.glare_threshold < 1.0).then(|| Glare {
+        let glare = (cfg.glare_strength > 0.0).then(|| Glare {
             threshold: cfg.glare_threshold as f32,
             strength: cfg.glare_strength as f32,
             conv: Conv2d::new(fog_glow_kernel(cfg.glare_radius_px), w, h, None),
@@ -257,7 +280,10 @@ impl Optics {
     }
 
     /// The image through the optics (radiance in, radiance out; width x height, row-major).
-    pub fn apply(&self, radiance: &[f32]) -> Vec<f32> {
+    /// `full_scale_radiance` is the sequence's exposure (W m^-2 sr^-1 at the largest DN, the
+    /// manifest's `exposure.full_scale_radiance_w_m2_sr`): glare's threshold is a fraction of
+    /// it, so one radiance for every frame of the sequence. Nothing else looks at it.
+    pub fn apply(&self, radiance: &[f32], full_scale_radiance: f64) -> Vec<f32> {
         let (w, h) = (self.width, self.height);
         assert_eq!(radiance.len(), w * h, "optics: image size");
         let mut img = radiance.to_vec();
@@ -274,27 +300,77 @@ impl Optics {
             img = self.blur(&img);
         }
         if let Some(g) = &self.glare {
-            g.apply(&mut img, w, h);
+            g.apply(&mut img, w, h, g.threshold * full_scale_radiance as f32);
         }
         img
     }
 
     /// Adds a point source (a star) of total `power` (image units times pixels: what it adds
     /// sums to `power` when it lies well inside the image) at sub-pixel (u, v), pixel centres at
-    /// integers: vignetted at (u, v), split over the wavelengths' magnifications, spread by the
-    /// PSF analytically (erf boxes for Gaussians; a bilinear splat then the kernel for kernels).
-    /// With no PSF it falls in the one pixel containing it, as a box pixel does with a point.
-    /// Glare is not added (it is a compositing effect of the whole image).
+    /// integers: vignetted at (u, v) by the pupil's share (cos theta times the polynomial; not
+    /// the pixel's cos^3: see the module doc), split over the wavelengths' magnifications,
+    /// spread by the PSF analytically (erf boxes for Gaussians; a bilinear splat then the
+    /// kernel for kernels). With no PSF it falls in the one pixel containing it, as a box pixel
+    /// does with a point. Glare is not added (it is a compositing effect of the whole image).
     pub fn point_source(&self, u: f64, v: f64, power: f32, out: &mut [f32]) {
         let (w, h) = (self.width, self.height);
         assert_eq!(out.len(), w * h, "optics: image size");
-        let p = power as f64 * self.vignette.as_ref().map_or(1.0, |vg| vg.at(u, v));
+        self.splat_point(u, v, power as f64, out, (0, 0), (w, h));
+    }
+
+    /// The brightest pixel `point_source` would make of a point of `power` at (u, v) (borders
+    /// aside): computed in a window around it, so cheap enough for the exposure's preview.
+    pub fn point_peak(&self, u: f64, v: f64, power: f64) -> f64 {
+        let chroma = self.chromatic.as_ref().map_or(0.0, |c| c.spread * (u - c.cx).hypot(v - c.cy));
+        let r = (self.psf_reach() as f64 + chroma).ceil() as i64 + 2;
+        let origin = (u.floor() as i64 - r, v.floor() as i64 - r);
+        let n = 2 * r as usize + 2;
+        let mut window = vec![0.0f32; n * n];
+        self.splat_point(u, v, power, &mut window, origin, (n, n));
+        window.iter().fold(0.0f64, |m, &x| m.max(x as f64))
+    }
+
+    /// Sub-step (px) at which a moving point is laid down so that the sum of its splats is the
+    /// line integral of its image: the midpoint rule on a Gaussian of sigma s errs by about
+    /// exp(-2 pi^2 s^2 / step^2) (nothing at s / 2); a bilinear splat is exact at 1/2 px; a
+    /// box pixel (no PSF) keeps its edges to 1/64 px.
+    pub fn streak_step_px(&self) -> f64 {
+        let narrowest = self.psf.iter().map(|(_, c)| match c {
+            Psf::Gauss(g) => g.sigma() / 2.0,
+            Psf::Kernel(_) => 0.5,
+        });
+        match narrowest.fold(f64::INFINITY, f64::min) {
+            s if s.is_finite() && s > 0.0 => s.min(0.5),
+            _ => 1.0 / 64.0,
+        }
+    }
+
+    /// How far (px) a point's PSF reaches from the pixel it is in.
+    fn psf_reach(&self) -> usize {
+        self.psf
+            .iter()
+            .map(|(_, c)| match c {
+                Psf::Gauss(g) => g.radius() + 1,
+                Psf::Kernel(k) => k.reach() + 1,
+            })
+            .max()
+            .unwrap_or(1)
+    }
+
+    /// `point_source` into `out`, a `size` window of the image whose pixel (0, 0) is image
+    /// pixel `origin` (vignetting and colour at the true position, then shifted by whole
+    /// pixels, which leaves every PSF weight as it is).
+    fn splat_point(&self, u: f64, v: f64, power: f64, out: &mut [f32], origin: (i64, i64), size: (usize, usize)) {
+        let (w, h) = size;
+        let p = power * self.vignette.as_ref().map_or(1.0, |vg| vg.point_at(u, v));
         let copies = match &self.chromatic {
             Some(c) => c.mags.map(|m| c.magnify(m, u, v)).to_vec(),
             None => vec![(u, v)],
         };
         let share = p / copies.len() as f64;
+        let (ox, oy) = (origin.0 as f64, origin.1 as f64);
         for (x, y) in copies {
+            let (x, y) = (x - ox, y - oy);
             if self.psf.is_empty() {
                 Gauss::new(0.0).splat(x, y, share, out, w, h);
             }
@@ -339,7 +415,7 @@ impl Optics {
     }
 }
 
-/// cos^4 of the field angle (times the polynomial), per pixel centre.
+/// Natural vignetting (times the polynomial): the extended-source factor per pixel centre.
 struct Vignette {
     k: [f64; 4],
     poly: Option<[f64; 2]>,
@@ -361,12 +437,25 @@ impl Vignette {
         Ok(v)
     }
 
-    /// The factor at image position (u, v): cos^4 = 1 / (1 + tan^2)^2.
+    /// The factor of an extended source at image position (u, v): cos^4 = 1 / (1 + tan^2)^2,
+    /// times the polynomial.
     fn at(&self, u: f64, v: f64) -> f64 {
+        let (t2, poly) = self.tan2_poly(u, v);
+        poly / (1.0 + t2).powi(2)
+    }
+
+    /// The factor of a point source at (u, v): the pupil's share alone, cos = 1 / sqrt(1 +
+    /// tan^2), times the polynomial.
+    fn point_at(&self, u: f64, v: f64) -> f64 {
+        let (t2, poly) = self.tan2_poly(u, v);
+        poly / (1.0 + t2).sqrt()
+    }
+
+    /// tan^2 of the field angle at (u, v), and the polynomial there.
+    fn tan2_poly(&self, u: f64, v: f64) -> (f64, f64) {
         let [fx, fy, cx, cy] = self.k;
         let t2 = ((u - cx) / fx).powi(2) + ((v - cy) / fy).powi(2);
-        let poly = self.poly.map_or(1.0, |[a, b]| 1.0 + a * t2 + b * t2 * t2);
-        poly / (1.0 + t2).powi(2)
+        (t2, self.poly.map_or(1.0, |[a, b]| 1.0 + a * t2 + b * t2 * t2))
     }
 }
 
@@ -384,6 +473,8 @@ impl Vignette {
 /// principal point is untouched.
 struct Chromatic {
     mags: [f64; WAVELENGTHS],
+    /// Magnification spread between the extreme wavelengths.
+    spread: f64,
     /// c^2 mean(t^2), px^2 per px^2 of radius.
     k: f64,
     cx: f64,
@@ -394,7 +485,7 @@ impl Chromatic {
     fn new(spread: f64, cx: f64, cy: f64) -> Self {
         let mags = std::array::from_fn(|k| 1.0 + spread * (k as f64 / (WAVELENGTHS - 1) as f64 - 0.5));
         let k = mags.iter().map(|m| (m - 1.0).powi(2)).sum::<f64>() / WAVELENGTHS as f64;
-        Chromatic { mags, k, cx, cy }
+        Chromatic { mags, spread, k, cx, cy }
     }
 
     /// Where (u, v) lands at magnification m (as a displacement, so m = 1 is exact).
@@ -452,21 +543,24 @@ fn bilinear(u: f64, v: f64, mut add: impl FnMut(i64, i64, f64)) {
     }
 }
 
-/// Fog-glow glare: `strength` times the fog-glow blur of the excess over `threshold` times the
-/// image maximum, added. A compositing effect, as in Blender: it adds light and conserves no
-/// energy; the physical scattered-light model is the core-halo PSF.
+/// Fog-glow glare: `strength` times the fog-glow blur of the excess over a threshold radiance,
+/// added. A compositing effect, as in Blender: it adds light and conserves no energy; the
+/// physical scattered-light model is the core-halo PSF. Blender's glare node thresholds the
+/// composited image, where 1 is the exposure's white; here that is `threshold` times the
+/// sequence's full-scale radiance, the same radiance in every frame (a threshold relative to
+/// each frame's own maximum would make glare flicker along a sequence).
 struct Glare {
+    /// Share of the full-scale radiance.
     threshold: f32,
     strength: f32,
     conv: Conv2d,
 }
 
 impl Glare {
-    fn apply(&self, img: &mut [f32], w: usize, h: usize) {
-        let max = img.iter().copied().fold(0.0f32, f32::max);
-        let t = self.threshold * max;
-        let excess: Vec<f32> = img.iter().map(|&l| (l - t).max(0.0)).collect();
-        if max <= 0.0 || excess.iter().all(|&e| e == 0.0) {
+    /// Adds the glow of what lies above `threshold_radiance` (W m^-2 sr^-1).
+    fn apply(&self, img: &mut [f32], w: usize, h: usize, threshold_radiance: f32) {
+        let excess: Vec<f32> = img.iter().map(|&l| (l - threshold_radiance).max(0.0)).collect();
+        if excess.iter().all(|&e| e == 0.0) {
             return;
         }
         let glow = self.conv.apply(&excess, w, h);
@@ -479,6 +573,8 @@ mod tests {
     use super::*;
 
     const F: f64 = 100.0;
+    /// Full-scale radiance of the tests' exposure (only glare looks at it).
+    const FS: f64 = 10.0;
 
     fn optics(cfg: &OpticsConfig, w: usize, h: usize) -> Optics {
         let (cx, cy) = ((w as f64 - 1.0) / 2.0, (h as f64 - 1.0) / 2.0);
@@ -589,20 +685,20 @@ mod tests {
         ];
         for cfg in &cfgs {
             let o = optics(cfg, w, h);
-            let out = o.apply(&img);
+            let out = o.apply(&img, FS);
             let sum: f64 = out.iter().map(|&l| l as f64).sum();
             assert!((sum / total - 1.0).abs() < 1e-3, "{cfg:?}: {sum} vs {total}");
             assert!(out.iter().all(|&l| l >= 0.0));
             // A single lit pixel comes out with unit sum: the kernel file was normalised.
-            let one: f64 = o.apply(&delta(w, h, 48, 40, 1.0)).iter().map(|&l| l as f64).sum();
+            let one: f64 = o.apply(&delta(w, h, 48, 40, 1.0), FS).iter().map(|&l| l as f64).sum();
             assert!((one - 1.0).abs() < 1e-5, "{cfg:?}: {one}");
         }
         // The kernel's centre of mass is kept: no PSF moves the image.
         let o = optics(&cfgs[4], w, h);
-        let m = moments(&o.apply(&delta(w, h, 48, 40, 1.0)), w);
+        let m = moments(&o.apply(&delta(w, h, 48, 40, 1.0), FS), w);
         assert!((m[1] - 48.0).abs() < 1e-4 && (m[2] - 40.0).abs() < 1e-4, "{m:?}");
         // A source at the border loses what falls off the image (zero padding).
-        let edge: f32 = optics(&gaussian(1.5), w, h).apply(&delta(w, h, 0, 40, 1.0)).iter().sum();
+        let edge: f32 = optics(&gaussian(1.5), w, h).apply(&delta(w, h, 0, 40, 1.0), FS).iter().sum();
         let kept = 0.5 * (1.0 + libm::erf(0.5 / (1.5 * std::f64::consts::SQRT_2)));
         assert!((edge as f64 - kept).abs() < 1e-6, "{edge} vs {kept}");
     }
@@ -610,13 +706,13 @@ mod tests {
     #[test]
     fn gaussian_width_and_central_pixel_fraction_are_pixel_integrated() {
         let (w, h) = (64, 64);
-        let m = moments(&optics(&gaussian(1.5), w, h).apply(&delta(w, h, 32, 32, 1.0)), w);
+        let m = moments(&optics(&gaussian(1.5), w, h).apply(&delta(w, h, 32, 32, 1.0), FS), w);
         // The pixel box adds 1/12 px^2 to sigma^2.
         assert!((m[3] / (1.5 * 1.5 + 1.0 / 12.0) - 1.0).abs() < 0.01, "{m:?}");
         assert!((m[4].sqrt() / 1.5 - 1.0).abs() < 0.1 && m[5].abs() < 1e-9);
         let o = optics(&gaussian(0.4), w, h);
         let expect = libm::erf(0.5 / (0.4 * std::f64::consts::SQRT_2)).powi(2);
-        let out = o.apply(&delta(w, h, 32, 32, 1.0));
+        let out = o.apply(&delta(w, h, 32, 32, 1.0), FS);
         assert!((out[32 * w + 32] as f64 - expect).abs() < 1e-6, "{} vs {expect}", out[32 * w + 32]);
         assert!((o.central_pixel_fraction() - expect).abs() < 1e-6);
         let navcam = optics(&gaussian(0.38), w, h).central_pixel_fraction();
@@ -636,11 +732,14 @@ mod tests {
                 let m = moments(&out, w);
                 assert!((m[0] / 7.5 - 1.0).abs() < 1e-5, "{cfg:?} ({u}, {v}): power {}", m[0]);
                 assert!((m[1] - u).abs() < 0.01 && (m[2] - v).abs() < 0.01, "{cfg:?} ({u}, {v}): {m:?}");
+                // The windowed peak (for the exposure) is the full image's brightest pixel.
+                let peak = out.iter().fold(0.0f32, |a, &b| a.max(b)) as f64;
+                assert!((o.point_peak(u, v, 7.5) / peak - 1.0).abs() < 1e-6, "{cfg:?} ({u}, {v}): {peak}");
             }
             // On a pixel centre it is exactly what apply makes of that lit pixel.
             let mut star = vec![0.0f32; w * h];
             o.point_source(30.0, 29.0, 2.0, &mut star);
-            let blurred = o.apply(&delta(w, h, 30, 29, 2.0));
+            let blurred = o.apply(&delta(w, h, 30, 29, 2.0), FS);
             let err = star.iter().zip(&blurred).map(|(a, b)| (a - b).abs()).fold(0.0, f32::max);
             assert!(err < 1e-6, "{cfg:?}: {err}");
         }
@@ -649,6 +748,14 @@ mod tests {
         optics(&OpticsConfig::default(), w, h).point_source(10.4, 20.6, 1.0, &mut out);
         assert_eq!(out[21 * w + 10], 1.0);
         assert_eq!(out.iter().sum::<f32>(), 1.0);
+        assert_eq!(optics(&OpticsConfig::default(), w, h).point_peak(10.4, 20.6, 1.0), 1.0);
+        // Lateral colour and vignetting reach into the peak too.
+        let cfg = OpticsConfig { chromatic: 0.01, vignetting: "cos4".into(), ..gaussian(0.5) };
+        let o = optics(&cfg, w, h);
+        let mut out = vec![0.0f32; w * h];
+        o.point_source(55.2, 8.7, 3.0, &mut out);
+        let peak = out.iter().fold(0.0f32, |a, &b| a.max(b)) as f64;
+        assert!((o.point_peak(55.2, 8.7, 3.0) / peak - 1.0).abs() < 1e-6, "{peak}");
     }
 
     #[test]
@@ -665,7 +772,7 @@ mod tests {
             e
         };
         let img = delta(w, h, c, c, 1.0);
-        let out = optics(&core_halo("gaussian", 0.5, 12.0, 0.2), w, h).apply(&img);
+        let out = optics(&core_halo("gaussian", 0.5, 12.0, 0.2), w, h).apply(&img, FS);
         let p_in = |sigma: f64, r: f64| libm::erf((r + 0.5) / (sigma * std::f64::consts::SQRT_2)).powi(2);
         let expect = 0.2 * (1.0 - p_in(12.0, 4.0)) + 0.8 * (1.0 - p_in(0.5, 4.0));
         let got = outside(&out, 4);
@@ -673,7 +780,7 @@ mod tests {
         // Power law (1 + r^2 / 4)^(-3/2) cut at 20 px; expectation by quadrature on a 0.05 px grid.
         let mut cfg = core_halo("power-law", 0.5, 2.0, 0.3);
         cfg.halo_index = 3.0;
-        let out = optics(&cfg, w, h).apply(&img);
+        let out = optics(&cfg, w, h).apply(&img, FS);
         let (mut all, mut out_sq) = (0.0, 0.0);
         let n = 20.0 / 0.05;
         for i in 0..(2.0 * n) as usize {
@@ -700,8 +807,8 @@ mod tests {
         let cfg = OpticsConfig { chromatic: 0.01, ..OpticsConfig::default() };
         let o = Optics::new(&cfg, w as u32, h as u32, F, F, 128.0, 100.0).unwrap();
         let centre = delta(w, h, 128, 100, 1.0);
-        assert_eq!(o.apply(&centre), centre);
-        let along_x = |r: usize| moments(&o.apply(&delta(w, h, 128 + r, 100, 1.0)), w);
+        assert_eq!(o.apply(&centre, FS), centre);
+        let along_x = |r: usize| moments(&o.apply(&delta(w, h, 128 + r, 100, 1.0), FS), w);
         let (near, far) = (along_x(30), along_x(120));
         for m in [near, far] {
             assert!((m[0] - 1.0).abs() < 1e-6 && m[4] == 0.0, "{m:?}");
@@ -710,7 +817,7 @@ mod tests {
         // Copies at 120 * 0.01 * {-1/2, -1/4, 0, 1/4, 1/2} px: variance 0.18 px^2, exactly.
         assert!((near[3] - 0.18 / 16.0).abs() < 1e-6 && (far[3] - 0.18).abs() < 1e-6, "{near:?} {far:?}");
         let radial_tangential = |x: usize, y: usize| {
-            let m = moments(&o.apply(&delta(w, h, x, y, 1.0)), w);
+            let m = moments(&o.apply(&delta(w, h, x, y, 1.0), FS), w);
             let (dx, dy) = (x as f64 - 128.0, y as f64 - 100.0);
             let (c, s) = (dx / dx.hypot(dy), dy / dx.hypot(dy));
             let radial = c * c * m[3] + s * s * m[4] + 2.0 * c * s * m[5];
@@ -724,7 +831,7 @@ mod tests {
         assert!((r / expect - 1.0).abs() < 0.03 && t < r / 4.0, "{r} {t} {expect}");
         // Far out (spread > 1 px) the copies are splatted: still radial, centred, energy kept.
         let o2 = Optics::new(&cfg, w as u32, h as u32, F, F, -60.0, 50.0).unwrap();
-        let m = moments(&o2.apply(&delta(w, h, 250, 50, 1.0)), w);
+        let m = moments(&o2.apply(&delta(w, h, 250, 50, 1.0), FS), w);
         assert!((m[0] - 1.0).abs() < 1e-6 && (m[1] - 250.0).abs() < 1e-4 && m[4] == 0.0, "{m:?}");
         assert!(m[3] >= 0.125 * 3.1f64.powi(2) && m[3] < 0.125 * 3.1f64.powi(2) + 0.25, "{m:?}");
         // point_source places the copies analytically (apply splats them bilinearly): the same
@@ -733,7 +840,7 @@ mod tests {
         let o = Optics::new(&cfg, w as u32, h as u32, F, F, 128.0, 100.0).unwrap();
         let mut star = vec![0.0f32; w * h];
         o.point_source(248.0, 100.0, 1.0, &mut star);
-        let (a, b) = (moments(&star, w), moments(&o.apply(&delta(w, h, 248, 100, 1.0)), w));
+        let (a, b) = (moments(&star, w), moments(&o.apply(&delta(w, h, 248, 100, 1.0), FS), w));
         assert!((a[0] - b[0]).abs() < 1e-5 && (a[1] - b[1]).abs() < 1e-4 && (a[2] - b[2]).abs() < 1e-4, "{a:?} {b:?}");
         let psf_var = 0.64 + 1.0 / 12.0;
         for m in [a, b] {
@@ -742,7 +849,7 @@ mod tests {
     }
 
     #[test]
-    fn glare_comes_from_above_the_threshold_only_and_adds_light() {
+    fn glare_comes_from_above_a_radiance_threshold_the_same_in_every_frame() {
         let (w, h) = (128, 128);
         let mut bright = vec![0.0f32; w * h];
         for y in 20..23 {
@@ -754,13 +861,13 @@ mod tests {
         for (i, l) in img.iter_mut().enumerate() {
             let (x, y) = (i % w, i / w);
             if (25..30).contains(&x) && (18..26).contains(&y) || (90..120).contains(&x) && (90..110).contains(&y) {
-                *l = 1.0 + (i % 5) as f32; // up to 5: not above threshold 0.5 * 10
+                *l = 1.0 + (i % 5) as f32; // up to 5: not above the threshold 0.5 * FS = 5
             }
         }
         let cfg =
             OpticsConfig { glare_threshold: 0.5, glare_strength: 1.0, glare_radius_px: 16.0, ..Default::default() };
         let o = optics(&cfg, w, h);
-        let (out, out_bright) = (o.apply(&img), o.apply(&bright));
+        let (out, out_bright) = (o.apply(&img, FS), o.apply(&bright, FS));
         for i in 0..w * h {
             let (x, y) = (i % w, i / w);
             if x.abs_diff(21) > 17 || y.abs_diff(21) > 17 {
@@ -773,30 +880,50 @@ mod tests {
         // Not energy-conserving: it adds strength times the excess over the threshold.
         let added: f32 = out_bright.iter().sum::<f32>() - bright.iter().sum::<f32>();
         assert!((added / (9.0 * 5.0) - 1.0).abs() < 1e-3, "{added}");
-        let off = OpticsConfig { glare_threshold: 1.0, ..cfg };
+        // Another frame of the sequence, ten times brighter at its peak (a spot far away): the
+        // patch glares exactly as before, since the threshold is a radiance, not a share of the
+        // frame's own maximum (which would be 50 here, above the patch).
+        let mut brighter = bright.clone();
+        brighter[100 * w + 100] = 100.0;
+        let out_brighter = o.apply(&brighter, FS);
+        for y in 0..60 {
+            for x in 0..60 {
+                let i = y * w + x;
+                let (a, b) = (out_brighter[i] - brighter[i], out_bright[i] - bright[i]);
+                assert!((a - b).abs() < 1e-5, "({x}, {y}): glare {a} vs {b}");
+            }
+        }
+        assert!(out_bright[21 * w + 25] - bright[21 * w + 25] > 1e-4, "{}", out_bright[21 * w + 25]);
+        // The threshold follows the exposure: at twice the full scale the patch is below it.
+        assert_eq!(o.apply(&bright, 2.0 * FS), bright);
+        let off = OpticsConfig { glare_strength: 0.0, ..cfg };
         assert!(off.is_identity());
-        assert_eq!(optics(&off, w, h).apply(&img), img);
+        assert_eq!(optics(&off, w, h).apply(&img, FS), img);
     }
 
     #[test]
-    fn vignetting_is_cos4_of_the_field_angle() {
+    fn vignetting_is_cos4_for_extended_sources_and_cos_for_point_sources() {
         let (w, h) = (65, 65);
         let f = 32.0 * std::f64::consts::SQRT_2; // corner pixel centres at 45 deg off axis
         let make = |name: &str, poly| {
             let cfg = OpticsConfig { vignetting: name.into(), vignetting_poly: poly, ..OpticsConfig::default() };
             Optics::new(&cfg, w as u32, h as u32, f, f, 32.0, 32.0)
         };
-        let out = make("cos4", [0.0; 2]).unwrap().apply(&vec![2.0; w * h]);
+        let out = make("cos4", [0.0; 2]).unwrap().apply(&vec![2.0; w * h], FS);
         assert_eq!(out[32 * w + 32], 2.0);
         assert!((out[0] - 2.0 * 0.25).abs() < 1e-6, "{}", out[0]);
         let edge = 2.0 * (32.0f64 / f).atan().cos().powi(4);
         assert!((out[32 * w] as f64 - edge).abs() < 1e-6);
         let o = make("poly", [0.1, -0.05]).unwrap();
-        let out = o.apply(&vec![1.0; w * h]);
+        let out = o.apply(&vec![1.0; w * h], FS);
         assert!((out[w * h - 1] - 0.25 * 1.05).abs() < 1e-6);
         let mut star = vec![0.0f32; w * h];
         o.point_source(0.0, 0.0, 1.0, &mut star);
-        assert!((star[0] - 0.25 * 1.05).abs() < 1e-6);
+        // A point source at 45 deg: the pupil's cos alone (times the polynomial), not cos^4.
+        assert!((star[0] as f64 - 0.5f64.sqrt() * 1.05).abs() < 1e-6, "{}", star[0]);
+        let mut star = vec![0.0f32; w * h];
+        make("cos4", [0.0; 2]).unwrap().point_source(32.0, 0.0, 1.0, &mut star);
+        assert!((star[32] as f64 - (32.0f64 / f).atan().cos()).abs() < 1e-6, "{}", star[32]);
         let err = make("poly", [-2.0, 0.0]).err().unwrap();
         assert!(err.starts_with("optics.vignetting_poly"), "{err}");
     }
@@ -807,10 +934,10 @@ mod tests {
         let img: Vec<f32> = (0..w * h).map(|i| ((i * 2654435761) % 1000) as f32 * 0.0137).collect();
         let id = OpticsConfig::default();
         assert!(id.is_identity());
-        assert_eq!(optics(&id, w, h).apply(&img), img);
+        assert_eq!(optics(&id, w, h).apply(&img, FS), img);
         let id2 = core_halo("gaussian", 0.0, 5.0, 0.0);
         assert!(id2.is_identity());
-        assert_eq!(optics(&id2, w, h).apply(&img), img);
+        assert_eq!(optics(&id2, w, h).apply(&img, FS), img);
         let mut all = core_halo("power-law", 0.7, 2.0, 0.1);
         all.halo_radius_px = 40.0; // FFT
         all.chromatic = 1e-3;
@@ -821,8 +948,8 @@ mod tests {
         fn shareable<T: Send + Sync>(_: &T) {}
         let o = optics(&all, w, h);
         shareable(&o);
-        let a = o.apply(&img);
-        assert_eq!(a, optics(&all, w, h).apply(&img));
+        let a = o.apply(&img, FS);
+        assert_eq!(a, optics(&all, w, h).apply(&img, FS));
         assert_ne!(a, img);
     }
 
@@ -841,7 +968,7 @@ mod tests {
             ("optics.distortion", |c| c.distortion[1] = f64::NAN),
             ("optics.distortion", |c| c.distortion[4] = f64::INFINITY),
             ("optics.chromatic", |c| c.chromatic = -1e-4),
-            ("optics.glare_threshold", |c| c.glare_threshold = 1.5),
+            ("optics.glare_threshold", |c| c.glare_threshold = -0.5),
             ("optics.glare_radius_px", |c| c.glare_radius_px = 0.0),
             ("optics.vignetting_poly", |c| c.vignetting_poly[0] = f64::NAN),
             ("optics.kernel", |c| *c = kernel_cfg("/nonexistent/psf.png".into())),

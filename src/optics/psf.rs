@@ -40,8 +40,12 @@ impl Gauss {
         (self.taps[0] as f64).powi(2)
     }
 
-    fn radius(&self) -> usize {
+    pub(super) fn radius(&self) -> usize {
         self.taps.len() - 1
+    }
+
+    pub(super) fn sigma(&self) -> f64 {
+        self.sigma
     }
 
     pub(super) fn apply(&self, img: &[f32], w: usize, h: usize) -> Vec<f32> {
