@@ -161,7 +161,7 @@ fn load_trajectory(resolved: &Resolved, bounding_radius_km: f64) -> Result<Traje
     if !t.file.is_empty() {
         return trajectory::csv::read_csv(Path::new(&t.file));
     }
-    let radius = if t.radius_km > 0.0 { t.radius_km } else { 4.0 * bounding_radius_km };
+    let radius = if t.radius_km > 0.0 { t.radius_km } else { t.radius_bounding_radii * bounding_radius_km };
     let blame = |e: Error| match e {
         Error::Input(i) => resolved.bad(
             &format!("trajectory.{}", i.location.unwrap_or_default().trim_start_matches("--").replace('-', "_")),

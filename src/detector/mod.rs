@@ -1060,6 +1060,8 @@ mod tests {
             DetectorConfig::preset_table("rosetta-navcam").unwrap()["optics"]["psf_sigma_px"].as_float().unwrap();
         let central = libm::erf(0.5 / (sigma * std::f64::consts::SQRT_2)).powi(2);
         assert!((0.65..=0.70).contains(&central), "{central}");
+        // The README's 68 % (67.8 % at 0.37 px).
+        assert!((central - 0.678).abs() < 5e-4, "{central}");
         assert!(DetectorConfig::preset_table("vesta").is_none());
         // The defaults serialise and come back, and check.
         let text = toml::to_string(&DetectorConfig::default()).unwrap();

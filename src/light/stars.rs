@@ -132,7 +132,9 @@ mod tests {
     #[test]
     fn the_catalogue_holds_the_bright_stars_where_they_are() {
         let stars = hipparcos();
-        assert!(stars.len() > 40_000, "{}", stars.len());
+        // The README's count, and the faintest: V = 8 (to the catalogue's 0.01 mag).
+        assert_eq!(stars.len(), 41_013);
+        assert_eq!(stars.last().map(|s| s.v_mag), Some(7.99));
         // Sirius (HIP 32349, V -1.44) is the brightest; Betelgeuse (HIP 27989) near RA 88.79,
         // Dec +7.41 (J2000).
         assert_eq!(stars[0].hip, 32349);

@@ -253,6 +253,17 @@ mod tests {
         assert!(out.iter().zip(&splat).all(|(a, b)| (a - b).abs() < 1e-6));
     }
 
+    /// The README's "FFT from 23 x 23 px kernels on a 1024 x 1024 image".
+    #[test]
+    fn a_1024_image_switches_to_the_fft_at_23_px_kernels() {
+        let uses_fft = |k: usize| {
+            let kernel = Kernel { w: k, h: k, ox: k / 2, oy: k / 2, v: vec![1.0 / (k * k) as f64; k * k] };
+            Conv2d::new(kernel, 1024, 1024, None).uses_fft()
+        };
+        let first = (1..40).step_by(2).find(|&k| uses_fft(k)).unwrap();
+        assert_eq!(first, 23, "first odd kernel convolved by FFT");
+    }
+
     #[test]
     fn good_sizes_are_5_smooth() {
         assert_eq!([good_size(1), good_size(7), good_size(1039), good_size(1152)], [1, 8, 1080, 1152]);

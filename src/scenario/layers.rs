@@ -62,19 +62,67 @@ fn section(name: &str, table: Table) -> Table {
     t
 }
 
+/// Label of the built-in default body's layer, in messages and provenance.
+pub const DEFAULT_BODY: &str = "built-in default body";
+
+/// The built-in default body: the generated potato refined by the `rocky` family with 10,000
+/// small boulders instead of 300,000 (they are under a pixel at this range), seen from five
+/// bounding radii rather than four, so that the default 8-frame run renders in under a minute
+/// on 2 cores, under Bennu's photometry. It sits under the user's layers, and only where they
+/// leave it alone: choosing a model (`model.file` or `model.shape`) replaces all of it,
+/// `body.family` its refinement (and the distance), any `photometry` key its photometry. Its
+/// other keys the user may change one by one, as under a family.
+const DEFAULT_BODY_REFINEMENT: &str = r#"
+[body]
+family = "rocky"
+boulders.small = { count = [10000, 10000] }
+[trajectory]
+radius_bounding_radii = 5.0
+"#;
+const DEFAULT_BODY_PHOTOMETRY: &str = r#"
+[photometry]
+preset = "bennu"
+"#;
+
+/// The parts of the built-in default body the user's layers (whose keys `user_keys` holds,
+/// with the layer that set each) leave alone, as one layer.
+fn default_body_layer(user_keys: &BTreeMap<String, String>) -> Table {
+    let touches = |prefix: &str| user_keys.keys().any(|k| k == prefix || k.starts_with(&format!("{prefix}.")));
+    let own_model = touches("model.file") || touches("model.shape");
+    let mut layer = Table::new();
+    let mut add = |text: &str| {
+        let t: Table = text.parse().expect("the built-in default body is valid TOML");
+        merge(&mut layer, t, "", "", &mut BTreeMap::new());
+    };
+    if !own_model && !touches("body.family") {
+        add(DEFAULT_BODY_REFINEMENT);
+    }
+    if !own_model && !touches("photometry") {
+        add(DEFAULT_BODY_PHOTOMETRY);
+    }
+    layer
+}
+
 /// Builds the scenario from an optional file and the command-line overrides, in order.
 pub fn resolve(file: Option<&Path>, overrides: &[Override]) -> Result<Resolved> {
     let mut user = Table::new();
     let mut provenance = BTreeMap::new();
+    let mut user_layers = Vec::new();
     if let Some(path) = file {
         let table = read_file_layer(path)?;
+        user_layers.push(path.display().to_string());
         merge(&mut user, table, &path.display().to_string(), "", &mut provenance);
     }
     for o in overrides {
         let table = nest(&o.key, o.value.clone());
         check_layer(&table).map_err(|m| Error::input(o.label.clone(), m))?;
+        user_layers.push(o.label.clone());
         merge(&mut user, table, &o.label, "", &mut provenance);
     }
+    let default_body = default_body_layer(&provenance);
+    // Preset names come from the user's layers, over the default body's.
+    let mut named = default_body.clone();
+    merge(&mut named, user.clone(), "", "", &mut BTreeMap::new());
 
     let mut merged = Table::try_from(Scenario::default()).expect("defaults serialise");
     // Presets named by the user's layers sit between the defaults and those layers. A preset
@@ -89,7 +137,7 @@ pub fn resolve(file: Option<&Path>, overrides: &[Override]) -> Result<Resolved> 
         ("sensor.preset", DetectorConfig::preset_table, DetectorConfig::PRESETS),
     ];
     for (key, lookup_preset, names) in presets {
-        let Some(name) = lookup(&user, key).and_then(Value::as_str).filter(|n| !n.is_empty()) else { continue };
+        let Some(name) = lookup(&named, key).and_then(Value::as_str).filter(|n| !n.is_empty()) else { continue };
         let Some(layer) = lookup_preset(name) else {
             let source = provenance.get(key).cloned().unwrap_or_default();
             return Err(Error::input_at(
@@ -104,21 +152,36 @@ pub fn resolve(file: Option<&Path>, overrides: &[Override]) -> Result<Resolved> 
             provenance.entry(k).or_insert(v);
         }
     }
+    let mut default_prov = BTreeMap::new();
+    merge(&mut merged, default_body, DEFAULT_BODY, "", &mut default_prov);
+    for (k, v) in default_prov {
+        provenance.entry(k).or_insert(v);
+    }
+    // What the layers beneath the user's give: a user's key that would do nothing is refused
+    // only where it changes that.
+    let base = absolute_paths(merged.clone());
     merge(&mut merged, user, "", "", &mut BTreeMap::new());
-    // Paths become absolute, so a manifest's scenario works from any folder.
+    let merged = absolute_paths(merged);
+    let typed = |t: Table| {
+        Scenario::deserialize(t).map_err(|e| Error::other(format!("scenario layers do not combine (a bug): {e}")))
+    };
+    let resolved = Resolved { scenario: typed(merged)?, provenance, user_layers };
+    resolved.validate()?;
+    super::inert::check(&resolved, &typed(base)?)?;
+    Ok(resolved)
+}
+
+/// Paths made absolute, so a manifest's scenario works from any folder.
+fn absolute_paths(mut t: Table) -> Table {
     for key in PATH_KEYS {
-        if let Some(Value::String(p)) = lookup_mut(&mut merged, key)
+        if let Some(Value::String(p)) = lookup_mut(&mut t, key)
             && !p.is_empty()
             && let Ok(abs) = std::path::absolute(p.as_str())
         {
             *p = abs.display().to_string();
         }
     }
-    let scenario = Scenario::deserialize(merged)
-        .map_err(|e| Error::other(format!("scenario layers do not combine (a bug): {e}")))?;
-    let resolved = Resolved { scenario, provenance };
-    resolved.validate()?;
-    Ok(resolved)
+    t
 }
 
 /// A scenario file as a TOML table: syntax and schema checked with line and column, paths

@@ -5,6 +5,7 @@
 //! `--set key=value`. A bad key or value is an input error naming where it came from
 //! ([`layers`]). Paths in a scenario file are relative to that file.
 
+pub mod inert;
 pub mod layers;
 
 use std::collections::BTreeMap;
@@ -57,8 +58,11 @@ pub struct TrajectoryConfig {
     /// `orbit`, `flyby` or `approach`.
     pub kind: String,
     pub frames: usize,
-    /// Orbit radius, km; 0: four times the body's bounding radius (the PoliMi set-up's camera).
+    /// Orbit radius, km; 0: `radius_bounding_radii` times the body's bounding radius.
     pub radius_km: f64,
+    /// Orbit radius when `radius_km` is 0, in bounding radii (4, the PoliMi set-up's camera;
+    /// the built-in default body is seen from 5).
+    pub radius_bounding_radii: f64,
     pub inclination_deg: f64,
     /// Phase angle at the first frame (orbit: also its minimum), deg.
     pub phase_deg: f64,
@@ -166,6 +170,7 @@ impl Default for TrajectoryConfig {
             kind: "orbit".into(),
             frames: 8,
             radius_km: 0.0,
+            radius_bounding_radii: 4.0,
             inclination_deg: 20.0,
             phase_deg: 30.0,
             sun_distance_au: 1.0,
@@ -229,6 +234,8 @@ impl Default for OutputConfig {
 pub struct Resolved {
     pub scenario: Scenario,
     pub provenance: BTreeMap<String, String>,
+    /// Labels of the user's layers (the scenario file, each option), in the order applied.
+    pub user_layers: Vec<String>,
 }
 
 impl Resolved {
@@ -282,6 +289,11 @@ impl Resolved {
                 ["orbit", "flyby", "approach"].contains(&t.kind.as_str()),
                 "trajectory.kind",
                 format!("expected orbit, flyby or approach, got `{}`", t.kind),
+            )?;
+            check(
+                t.radius_bounding_radii > 1.0 && t.radius_bounding_radii <= 1e6,
+                "trajectory.radius_bounding_radii",
+                format!("expected more than 1 (outside the body) and at most 1e6, got {}", t.radius_bounding_radii),
             )?;
             check(
                 ["geometric", "linear"].contains(&t.spacing.as_str()),

@@ -317,6 +317,14 @@ impl Layout {
         };
         let cam_w_km = f.position(self.cam, "the camera")?;
         let sun_w_km = f.position(self.sun, "the Sun")?;
+        super::check_positions(cam_w_km, sun_w_km).map_err(|(which, m)| {
+            let cols = match which {
+                super::Positions::Camera => self.cam.to_vec(),
+                super::Positions::Sun => self.sun.to_vec(),
+                super::Positions::Both => self.cam.iter().chain(&self.sun).copied().collect(),
+            };
+            f.group_err(&cols, m)
+        })?;
         let cam_from_w = self.q_cam.map(|c| f.quaternion(c)).transpose()?;
         let body_from_w = self.q_body.map(|c| f.quaternion(c)).transpose()?;
         let exposure_s = match self.exposure {
@@ -613,6 +621,15 @@ first, 0.2, 2e7, 2000-01-01T12:00:00Z, 3.5, 10, 0.6, 1.5, 0.1, 1.5e8, 0.01, 0.8,
         expect_err(&file(H, &["5,10,0,0,1e8,0,0", "7,10,0,0,1e8,0,0", "6,1,0,0,1e8,0,0"]), 6, &["line 5", "frame 7"]);
         expect_err(&two("1,0,0,-0,1e8,0,0"), 5, &["columns cam_x, cam_y, cam_z", "camera", "body centre"]);
         expect_err(&two("1,10,0,0,0,0,0.0"), 5, &["columns sun_x, sun_y, sun_z", "Sun", "body centre"]);
+        // Finite numbers whose range or direction is not: refused, naming the columns.
+        expect_err(&two("1,1e308,0,0,1e8,0,0"), 5, &["columns cam_x, cam_y, cam_z", "camera", "range", "finite"]);
+        expect_err(&two("1,1e-200,0,0,1e8,0,0"), 5, &["columns cam_x, cam_y, cam_z", "direction"]);
+        expect_err(&two("1,10,0,0,1e200,1e200,0"), 5, &["columns sun_x, sun_y, sun_z", "Sun"]);
+        expect_err(
+            &two("1,1.2e154,0,0,-1.2e154,0,0"),
+            5,
+            &["columns cam_x, cam_y, cam_z, sun_x, sun_y, sun_z", "camera-to-Sun"],
+        );
     }
 
     #[test]
@@ -692,7 +709,8 @@ first, 0.2, 2e7, 2000-01-01T12:00:00Z, 3.5, 10, 0.6, 1.5, 0.1, 1.5e8, 0.01, 0.8,
             line: 0,
             time,
             cam_w_km: DVec3::new(0.1 + 0.2, 1e-300, 123456.789e10),
-            sun_w_km: DVec3::new(-1.0 / 3.0, f64::MAX, -f64::MIN_POSITIVE * 3.0),
+            // Ugly but usable: a range whose square stays finite (f64::MAX's would not).
+            sun_w_km: DVec3::new(-1.0 / 3.0, 1.797_693_134_862_315_7e150, -f64::MIN_POSITIVE * 3.0),
             cam_from_w: Some(DQuat::from_axis_angle(DVec3::new(1.0, 2.0, 3.0).normalize(), 2.9)),
             // Negative w kept as is (not flipped to the canonical sign).
             body_from_w: Some(DQuat::from_xyzw(0.1, 0.2, 0.3, -(1.0f64 - 0.14).sqrt())),

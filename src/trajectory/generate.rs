@@ -134,7 +134,7 @@ pub fn orbit(p: &OrbitParams) -> Result<Trajectory> {
             row(k, p.start_et_s + k as f64 * p.step_s, cam_w_km, sun_w_km)
         })
         .collect();
-    Ok(generated(check.0, rows))
+    generated(check.0, rows)
 }
 
 /// A straight-line flyby.
@@ -165,7 +165,7 @@ pub fn flyby(p: &FlybyParams) -> Result<Trajectory> {
             row(k, p.start_et_s + (half + t), cam_w_km, sun_w_km)
         })
         .collect();
-    Ok(generated(check.0, rows))
+    generated(check.0, rows)
 }
 
 /// A radial approach along +x_W.
@@ -200,7 +200,7 @@ pub fn approach(p: &ApproachParams) -> Result<Trajectory> {
             row(k, et, DVec3::new(range_km, 0.0, 0.0), sun_w_km)
         })
         .collect();
-    Ok(generated(check.0, rows))
+    generated(check.0, rows)
 }
 
 /// The Sun `au` from the body centre along `cos(phase) a + sin(phase) b` (a, b unit and
@@ -225,8 +225,15 @@ fn row(k: usize, et_s: f64, cam_w_km: DVec3, sun_w_km: DVec3) -> TrajectoryRow {
     }
 }
 
-fn generated(source: &str, rows: Vec<TrajectoryRow>) -> Trajectory {
-    Trajectory { source: source.to_string(), rows, extra_columns: Vec::new() }
+/// The trajectory of generated `rows`, once every row's positions have finite ranges and
+/// directions (parameters in range can still overflow them: a radius of 1e300 km).
+fn generated(source: &'static str, rows: Vec<TrajectoryRow>) -> Result<Trajectory> {
+    for r in &rows {
+        super::check_positions(r.cam_w_km, r.sun_w_km).map_err(|(_, m)| {
+            Error::input_at(source, format!("frame {}", r.frame), format!("{m} (check the distances given)"))
+        })?;
+    }
+    Ok(Trajectory { source: source.to_string(), rows, extra_columns: Vec::new() })
 }
 
 /// Parameter checks; the source names the command.
@@ -293,6 +300,14 @@ mod tests {
             start_et_s: 1000.0,
             step_s: 60.0,
         }
+    }
+
+    #[test]
+    fn distances_that_overflow_the_derived_geometry_are_refused() {
+        let e = orbit(&OrbitParams { radius_km: 1e300, ..orbit_params() }).unwrap_err();
+        assert!(e.is_input() && e.to_string().contains("frame 0") && e.to_string().contains("camera"), "{e}");
+        let e = orbit(&OrbitParams { sun_distance_au: 1e300, ..orbit_params() }).unwrap_err();
+        assert!(e.to_string().contains("the Sun"), "{e}");
     }
 
     /// Writes and re-reads a generated trajectory: it passes every check a file gets.

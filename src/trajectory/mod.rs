@@ -85,6 +85,46 @@ impl TrajectoryRow {
     }
 }
 
+/// Which of a row's positions a [`check_positions`] failure is about.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Positions {
+    Camera,
+    Sun,
+    Both,
+}
+
+/// Checks what the renderer derives from a row's positions (W, km, relative to the body
+/// centre): the camera's and the Sun's ranges (non-zero) and unit directions, and the length
+/// of the camera-to-Sun vector, must all be finite. Every input may be finite while these are not (a
+/// camera at 1e308 km has an infinite squared range, one at 1e-200 km a zero one, and so no
+/// direction): Err names the position and the quantity.
+pub fn check_positions(cam_w_km: DVec3, sun_w_km: DVec3) -> Result<(), (Positions, String)> {
+    let derived = |v: DVec3| {
+        let r2 = v.length_squared();
+        let dir = v / r2.sqrt();
+        r2.is_finite() && r2 > 0.0 && dir.is_finite()
+    };
+    let show = |v: DVec3| format!("({:e}, {:e}, {:e}) km", v.x, v.y, v.z);
+    let why = "expected a position whose range and direction are finite (|r| between about 1e-150 and 1e150 km)";
+    if !derived(cam_w_km) {
+        let m = format!("the camera at {}: its range or direction from the body centre is not a finite number; {why}", show(cam_w_km));
+        return Err((Positions::Camera, m));
+    }
+    if !derived(sun_w_km) {
+        let m = format!("the Sun at {}: its range or direction from the body centre is not a finite number; {why}", show(sun_w_km));
+        return Err((Positions::Sun, m));
+    }
+    if !(sun_w_km - cam_w_km).length_squared().is_finite() {
+        let m = format!(
+            "the camera at {} and the Sun at {}: the camera-to-Sun vector's length is not a finite number; {why}",
+            show(cam_w_km),
+            show(sun_w_km)
+        );
+        return Err((Positions::Both, m));
+    }
+    Ok(())
+}
+
 /// A whole trajectory, as read from `source` (a file name, or `trajectory orbit` and the like
 /// for generated ones).
 #[derive(Debug, Clone, PartialEq)]
