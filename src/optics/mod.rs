@@ -55,21 +55,23 @@
 //! Determinism: every sum runs in a fixed order in one thread; FFTs use rustfft's scalar
 //! planner, which makes no run-time choice of SIMD code, so the same input gives the same bits.
 
+mod chromatic;
 mod conv;
+mod glare;
 mod psf;
+mod vignette;
 
 use serde::{Deserialize, Serialize};
 
+use chromatic::Chromatic;
 use conv::Conv2d;
-use psf::{Gauss, Kernel, Psf, fog_glow_kernel, load_kernel, power_law_kernel};
+use glare::Glare;
+use psf::{Gauss, Kernel, Psf, bilinear, fog_glow_kernel, load_kernel, power_law_kernel};
+use vignette::Vignette;
 
 pub const PSF_NAMES: [&str; 3] = ["gaussian", "core-halo", "kernel"];
 pub const HALO_NAMES: [&str; 2] = ["gaussian", "power-law"];
 pub const VIGNETTING_NAMES: [&str; 3] = ["off", "cos4", "poly"];
-
-/// Wavelengths averaged by the chromatic blur, equally weighted (a flat spectrum times the
-/// detector's response, for a grey image).
-const WAVELENGTHS: usize = 5;
 
 /// The scenario's `[optics]` table.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -412,159 +414,6 @@ impl Optics {
             out.iter_mut().zip(run(c)).for_each(|(o, b)| *o += weight * b);
         }
         out
-    }
-}
-
-/// Natural vignetting (times the polynomial): the extended-source factor per pixel centre.
-struct Vignette {
-    k: [f64; 4],
-    poly: Option<[f64; 2]>,
-    factor: Vec<f32>,
-}
-
-impl Vignette {
-    fn new(k: [f64; 4], poly: Option<[f64; 2]>, w: usize, h: usize) -> Result<Self, String> {
-        let mut v = Vignette { k, poly, factor: Vec::with_capacity(w * h) };
-        for y in 0..h {
-            for x in 0..w {
-                let f = v.at(x as f64, y as f64);
-                if f < 0.0 {
-                    return Err(format!("optics.vignetting_poly: the factor is negative ({f:.3}) at pixel ({x}, {y})"));
-                }
-                v.factor.push(f as f32);
-            }
-        }
-        Ok(v)
-    }
-
-    /// The factor of an extended source at image position (u, v): cos^4 = 1 / (1 + tan^2)^2,
-    /// times the polynomial.
-    fn at(&self, u: f64, v: f64) -> f64 {
-        let (t2, poly) = self.tan2_poly(u, v);
-        poly / (1.0 + t2).powi(2)
-    }
-
-    /// The factor of a point source at (u, v): the pupil's share alone, cos = 1 / sqrt(1 +
-    /// tan^2), times the polynomial.
-    fn point_at(&self, u: f64, v: f64) -> f64 {
-        let (t2, poly) = self.tan2_poly(u, v);
-        poly / (1.0 + t2).sqrt()
-    }
-
-    /// tan^2 of the field angle at (u, v), and the polynomial there.
-    fn tan2_poly(&self, u: f64, v: f64) -> (f64, f64) {
-        let [fx, fy, cx, cy] = self.k;
-        let t2 = ((u - cx) / fx).powi(2) + ((v - cy) / fy).powi(2);
-        (t2, self.poly.map_or(1.0, |[a, b]| 1.0 + a * t2 + b * t2 * t2))
-    }
-}
-
-/// Lateral colour: the grey image is the mean of copies at magnifications 1 + c t about the
-/// principal point, t evenly spread over [-1/2, 1/2] (mean magnification 1, so centroids stay).
-///
-/// A pixel at radius vector d from the principal point has its copies displaced by c t d: a
-/// line along d with mean 0 and covariance k d d^T, k = c^2 mean(t^2). Moving each copy and
-/// splatting it bilinearly would blur by up to |c t d| px^2 (30 times the true spread at
-/// c = 1e-4), so while the copies stay within about a pixel (k d^2 <= 1 on both axes) the
-/// pixel's light is spread by the non-negative 3 x 3 stencil with exactly that mean and
-/// covariance instead: a pair along the nearer axis and a pair along the nearer diagonal (the
-/// tangential variance it adds is at most 0.21 of the radial one, and none on the axes and
-/// diagonals). Farther out the copies are splatted bilinearly. Energy is kept exactly and the
-/// principal point is untouched.
-struct Chromatic {
-    mags: [f64; WAVELENGTHS],
-    /// Magnification spread between the extreme wavelengths.
-    spread: f64,
-    /// c^2 mean(t^2), px^2 per px^2 of radius.
-    k: f64,
-    cx: f64,
-    cy: f64,
-}
-
-impl Chromatic {
-    fn new(spread: f64, cx: f64, cy: f64) -> Self {
-        let mags = std::array::from_fn(|k| 1.0 + spread * (k as f64 / (WAVELENGTHS - 1) as f64 - 0.5));
-        let k = mags.iter().map(|m| (m - 1.0).powi(2)).sum::<f64>() / WAVELENGTHS as f64;
-        Chromatic { mags, spread, k, cx, cy }
-    }
-
-    /// Where (u, v) lands at magnification m (as a displacement, so m = 1 is exact).
-    fn magnify(&self, m: f64, u: f64, v: f64) -> (f64, f64) {
-        (u + (m - 1.0) * (u - self.cx), v + (m - 1.0) * (v - self.cy))
-    }
-
-    fn apply(&self, img: &[f32], w: usize, h: usize) -> Vec<f32> {
-        let mut out = vec![0.0f32; w * h];
-        let mut add = |x: i64, y: i64, e: f64| {
-            if x >= 0 && y >= 0 && (x as usize) < w && (y as usize) < h {
-                out[y as usize * w + x as usize] += e as f32;
-            }
-        };
-        for (i, &l) in img.iter().enumerate() {
-            if l == 0.0 {
-                continue;
-            }
-            let (x, y, l) = ((i % w) as i64, (i / w) as i64, l as f64);
-            let (dx, dy) = (x as f64 - self.cx, y as f64 - self.cy);
-            let (vx, vy, vxy) = (self.k * dx * dx, self.k * dy * dy, self.k * (dx * dy).abs());
-            if vx.max(vy) <= 1.0 {
-                // Axis pair (a/2 each side) plus diagonal pair (vxy/2): var = a + vxy on the
-                // nearer axis, vxy on the other, covariance +-vxy.
-                let ((ax, ay), a) = if vx >= vy { ((1, 0), vx - vxy) } else { ((0, 1), vy - vxy) };
-                let sy = if dx * dy >= 0.0 { 1 } else { -1 };
-                add(x, y, l * (1.0 - a - vxy));
-                for s in [-1, 1] {
-                    add(x + s * ax, y + s * ay, l * a / 2.0);
-                    add(x + s, y + s * sy, l * vxy / 2.0);
-                }
-            } else {
-                for m in self.mags {
-                    let (u, v) = self.magnify(m, x as f64, y as f64);
-                    bilinear(u, v, |px, py, f| add(px, py, l * f / WAVELENGTHS as f64));
-                }
-            }
-        }
-        out
-    }
-}
-
-/// Calls `add(x, y, weight)` for the four pixels sharing a point at (u, v) bilinearly (weights
-/// of 0 skipped, so an integer position touches one pixel).
-fn bilinear(u: f64, v: f64, mut add: impl FnMut(i64, i64, f64)) {
-    let (x0, y0) = (u.floor(), v.floor());
-    let (fx, fy) = (u - x0, v - y0);
-    let (x0, y0) = (x0 as i64, y0 as i64);
-    for (dy, wy) in [(0, 1.0 - fy), (1, fy)] {
-        for (dx, wx) in [(0, 1.0 - fx), (1, fx)] {
-            if wx * wy > 0.0 {
-                add(x0 + dx, y0 + dy, wx * wy);
-            }
-        }
-    }
-}
-
-/// Fog-glow glare: `strength` times the fog-glow blur of the excess over a threshold radiance,
-/// added. A compositing effect, as in Blender: it adds light and conserves no energy; the
-/// physical scattered-light model is the core-halo PSF. Blender's glare node thresholds the
-/// composited image, where 1 is the exposure's white; here that is `threshold` times the
-/// sequence's full-scale radiance, the same radiance in every frame (a threshold relative to
-/// each frame's own maximum would make glare flicker along a sequence).
-struct Glare {
-    /// Share of the full-scale radiance.
-    threshold: f32,
-    strength: f32,
-    conv: Conv2d,
-}
-
-impl Glare {
-    /// Adds the glow of what lies above `threshold_radiance` (W m^-2 sr^-1).
-    fn apply(&self, img: &mut [f32], w: usize, h: usize, threshold_radiance: f32) {
-        let excess: Vec<f32> = img.iter().map(|&l| (l - threshold_radiance).max(0.0)).collect();
-        if excess.iter().all(|&e| e == 0.0) {
-            return;
-        }
-        let glow = self.conv.apply(&excess, w, h);
-        img.iter_mut().zip(glow).for_each(|(l, g)| *l += self.strength * g);
     }
 }
 

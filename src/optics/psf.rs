@@ -224,3 +224,18 @@ pub(super) fn load_kernel(path: &str) -> Result<(usize, usize, Vec<f64>), String
     }
     Ok((w, h, v))
 }
+
+/// Calls `add(x, y, weight)` for the four pixels sharing a point at (u, v) bilinearly (weights
+/// of 0 skipped, so an integer position touches one pixel).
+pub(super) fn bilinear(u: f64, v: f64, mut add: impl FnMut(i64, i64, f64)) {
+    let (x0, y0) = (u.floor(), v.floor());
+    let (fx, fy) = (u - x0, v - y0);
+    let (x0, y0) = (x0 as i64, y0 as i64);
+    for (dy, wy) in [(0, 1.0 - fy), (1, fy)] {
+        for (dx, wx) in [(0, 1.0 - fx), (1, fx)] {
+            if wx * wy > 0.0 {
+                add(x0 + dx, y0 + dy, wx * wy);
+            }
+        }
+    }
+}
