@@ -2,10 +2,17 @@
 //!
 //! At every surface vertex the Sun is sampled directly (one shadow ray to a point drawn
 //! uniformly over the disk), then the path continues in a cosine-distributed direction about
-//! the shading normal. Russian roulette from the first bounce on keeps a path alive with
-//! probability min(1, throughput), so on a dark body (albedo ~0.05) most paths stop after
-//! two rays while the expected value is unchanged: that, and sky pixels that never touch the
-//! tree, is where the speed comes from. The sky is black.
+//! the shading normal. The sky is black.
+//!
+//! Russian roulette: the first bounce is always traced; from the second on a path survives
+//! with probability min(1, throughput) (pbrt-v4's rule). Chosen by measured error at equal
+//! time (`regolith bench --equal-error`, Lambertian Bennu 512 x 512, 16 bounces): roulette
+//! from the first bounce (survival = albedo there, so weights of 1/albedo on the rare bounce
+//! rays that find lit terrain) took 3.8 CPU-s to 0.5 % RMS at albedo 0.18, sparing the first
+//! bounce 1.2 CPU-s; at albedo 0.05, 1.2 CPU-s against 0.6. Never rouletting, or sparing the
+//! first two bounces, measured the same as sparing one (within 5 %). The first bounce is where shadowed terrain lit by its
+//! surroundings gets its light, and a camera sample's own rays are cheap (per-pixel culling),
+//! so a bounce ray per sample costs less than the noise its roulette made.
 
 use std::f32::consts::PI;
 
@@ -80,10 +87,12 @@ pub fn path_radiance(
         if sp.n_geom.dot(wi) <= 0.0 {
             break;
         }
-        // brdf * cos / pdf with pdf = cos / pi.
-        throughput *= PI * scene.photometry.brdf(sp.n_shade.dot(wi), mu, wi.dot(wo));
-        let survive = throughput.min(1.0);
-        if survive.is_nan() || survive <= 0.0 || sampler.get_1d(index, pair + 2) >= survive {
+        // brdf * cos / pdf with pdf = cos / pi; capped where the law would return more light
+        // than arrives from wi (photometry::energy).
+        let mu_i = sp.n_shade.dot(wi);
+        throughput *= PI * scene.photometry.brdf(mu_i, mu, wi.dot(wo)) * scene.bounce_scale.at(mu_i);
+        let survive = if bounce == 0 { 1.0 } else { throughput.min(1.0) };
+        if survive.is_nan() || survive <= 0.0 || (survive < 1.0 && sampler.get_1d(index, pair + 2) >= survive) {
             break;
         }
         throughput /= survive;
@@ -117,5 +126,40 @@ mod tests {
         }
         mean /= (k * k) as f64;
         assert!((mean - 2.0 / 3.0).abs() < 1e-3, "{mean}");
+    }
+
+    /// `(cos theta, phi / 2 pi)` of `d` about `n`, azimuth from `n`'s own tangent frame.
+    fn polar(n: Vec3, d: Vec3) -> (f64, f64) {
+        let (t1, t2) = n.any_orthonormal_pair();
+        let phi = f64::from(d.dot(t2)).atan2(f64::from(d.dot(t1))).rem_euclid(std::f64::consts::TAU);
+        (f64::from(d.dot(n)), phi / std::f64::consts::TAU)
+    }
+
+    #[test]
+    fn cosine_directions_follow_the_cosine_density_by_chi_square() {
+        // Density cos(theta) / pi per sr is 2 cos(theta) per unit of (cos theta, phi / 2 pi).
+        let cosine_density = |c: f64, _: f64| 2.0 * c;
+        let n = Vec3::new(0.3, 0.8, -0.52).normalize();
+        let samples = 1_000_000;
+        let draws = || (0..samples).map(|i| crate::hash::chi_square::uniform_pair(11, i));
+        let r = crate::hash::chi_square::test(
+            draws().map(|(u1, u2)| polar(n, cosine_direction(n, u1, u2))),
+            16,
+            32,
+            cosine_density,
+        );
+        eprintln!("cosine_direction against cos / pi: {r:?}");
+        assert!(r.p_value > 1e-3, "{r:?}");
+        // A uniform-hemisphere sampler (cos theta = u1) put in its place fails.
+        let uniform = |u1: f32, u2: f32| {
+            let s = (1.0 - u1 * u1).max(0.0).sqrt();
+            let (sp, cp) = (std::f32::consts::TAU * u2).sin_cos();
+            let (t1, t2) = n.any_orthonormal_pair();
+            t1 * (s * cp) + t2 * (s * sp) + n * u1
+        };
+        let bad =
+            crate::hash::chi_square::test(draws().map(|(u1, u2)| polar(n, uniform(u1, u2))), 16, 32, cosine_density);
+        eprintln!("uniform hemisphere against cos / pi: {bad:?}");
+        assert!(bad.p_value < 1e-12, "{bad:?}");
     }
 }
