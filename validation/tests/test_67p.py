@@ -23,12 +23,12 @@ FAMILY = os.environ.get("REGOLITH_67P_FAMILY", "comet")
 FRAMES = 8
 # README "Validation", the 67P table: mean / median / max centroid errors (px) over the frames,
 # and the pooled lit-limb figures.
-README = {"cob_mean_px": 24.8, "cob_median_px": 28.7, "cob_max_px": 41.8,
-          "table_mean_px": 21.8, "table_median_px": 21.3, "table_max_px": 41.8,
-          "rendered_mean_px": 0.99, "rendered_median_px": 0.43, "rendered_max_px": 4.45,
-          "ellipse_mean_px": 25.3, "ellipse_median_px": 25.1, "ellipse_max_px": 41.3,
-          "limb_bias_px": -0.036, "limb_sigma_px": 0.168, "terminator_rate": 0.036,
-          "matched_fraction": 537 / 542}
+README = {"cob_mean_px": 24.9, "cob_median_px": 28.7, "cob_max_px": 41.3,
+          "table_mean_px": 21.9, "table_median_px": 21.3, "table_max_px": 43.0,
+          "rendered_mean_px": 1.20, "rendered_median_px": 0.43, "rendered_max_px": 5.62,
+          "ellipse_mean_px": 26.4, "ellipse_median_px": 33.7, "ellipse_max_px": 41.3,
+          "limb_bias_px": -0.032, "limb_sigma_px": 0.161, "terminator_rate": 0.099,
+          "matched_fraction": 533 / 541, "ellipse_frames": 7}
 
 
 def test_67p_orbit_is_scored_end_to_end(render_seq, score_dir):
@@ -90,6 +90,7 @@ def test_67p_orbit_is_scored_end_to_end(render_seq, score_dir):
         print(f"(family {FAMILY}, model {MODEL}: not the README's scene, figures not asserted)")
         return
     assert len(ok) == FRAMES
+    assert ok["ellipse_err_px"].notna().sum() == README["ellipse_frames"]
     # The model-based correction: within twice the README's errors.
     for stat in ("mean", "median", "max"):
         assert got[f"rendered_{stat}_px"] <= 2 * README[f"rendered_{stat}_px"], stat

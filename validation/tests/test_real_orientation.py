@@ -4,10 +4,10 @@ against the render.
 
 Orientation proof, for the chosen orientation and the three other flips of the real frame (rows,
 columns, both): both images are blurred (Gaussian, sigma 1 px) and scaled by their maximum, the
-translation between them found by OpenCV phase correlation (Hanning window), and over the overlap
+translation between them found by an exhaustive NCC search (within 12 binned px), and over the overlap
 the silhouette IoU (Otsu's threshold on each blurred image: body against sky, or for the NavCam
 frame, which the comet fills, lit surface against shadow) and the NCC of the blurred images are
-measured. The chosen orientation must clear the floors, beat every other flip's NCC by 0.15 and
+measured. The chosen orientation must clear the floors, beat every other flip's NCC by a margin and
 its IoU, with a shift of a pointing error's size. Frames are binned 4 x 4 (MSI 2 x 2) to keep the
 renders small."""
 import csv
@@ -26,10 +26,13 @@ DATA = ROOT / "data" / "real"
 MODELS = ROOT / "models"
 
 PRODUCTS = {
-    # name: (files, model, bin, IoU floor, NCC floor, largest shift in binned px)
-    "navcam-67p": (["ROS_CAM1_20141024T113435F.FIT"], "67p.ply", 4, 0.65, 0.75, 5.0),
-    "msi-eros": (["m0126865998f4_2p_iof.lbl"], "eros.ply", 2, 0.85, 0.95, 5.0),
-    "mapcam-bennu": (["ocams20190314t190123s972_map_iofl2pan_77236.png", "M605862153F5.SUM"], "bennu.ply", 4, 0.93, 0.95, 5.0),
+    # name: (files, model, bin, IoU floor, NCC floor, NCC margin over every other flip, largest
+    # shift in binned px). Floors, margins and shifts are about half (twice) the measured ones
+    # (README, "Real images"): the comet fills the NavCam frame, so its mirror image is a fair
+    # fit too (NCC 0.791 against 0.896); the Eros and Bennu flips are far off.
+    "navcam-67p": (["ROS_CAM1_20141024T113435F.FIT"], "67p.ply", 4, 0.65, 0.85, 0.05, 4.0),
+    "msi-eros": (["m0126865998f4_2p_iof.lbl"], "eros.ply", 2, 0.85, 0.95, 0.4, 2.0),
+    "mapcam-bennu": (["ocams20190314t190123s972_map_iofl2pan_77236.png", "M605862153F5.SUM"], "bennu.ply", 4, 0.93, 0.93, 0.3, 1.5),
 }
 
 
@@ -53,19 +56,26 @@ def mask(img):
     return m.astype(np.float64)
 
 
+SEARCH = 12  # binned px: the translations searched, larger than any product's pointing error
+
+
 def registered(real, render):
-    """(IoU, NCC, (du, dv)) of the real frame against the render after the translation that phase
-    correlation of the blurred images finds, over their overlap."""
-    a, b = smooth(real), smooth(render)
-    (dx, dy), _ = cv2.phaseCorrelate(b, a, cv2.createHanningWindow(a.shape[::-1], cv2.CV_64F))
-    m = np.float64([[1, 0, -dx], [0, 1, -dy]])
-    moved = cv2.warpAffine(a, m, a.shape[::-1], borderValue=np.nan)
-    moved_mask = cv2.warpAffine(mask(real), m, a.shape[::-1], flags=cv2.INTER_NEAREST, borderValue=-1)
-    valid = np.isfinite(moved) & (moved_mask >= 0)
-    p, q = (moved_mask > 0.5) & valid, (mask(render) > 0.5) & valid
-    x, y = moved[valid] - moved[valid].mean(), b[valid] - b[valid].mean()
-    ncc = float((x * y).sum() / np.sqrt((x * x).sum() * (y * y).sum())) if valid.sum() > 100 else -1.0
-    return (p & q).sum() / max((p | q).sum(), 1), ncc, (dx, dy)
+    """(IoU, NCC, (du, dv)) of the real frame against the render at the integer translation of
+    the real frame, within +-SEARCH px, that maximises the NCC of the blurred images (OpenCV
+    matchTemplate, TM_CCOEFF_NORMED: an exhaustive search, so a flip gets the same freedom as
+    the chosen orientation and no false peak of a phase correlation can be picked), over the
+    render's central window (the frame less SEARCH px on each side)."""
+    a, b = smooth(real).astype(np.float32), smooth(render).astype(np.float32)
+    s = SEARCH
+    window = b[s:-s, s:-s]
+    scores = cv2.matchTemplate(a, window, cv2.TM_CCOEFF_NORMED)
+    _, ncc, _, (x, y) = cv2.minMaxLoc(scores)
+    # The real frame's pixel (u + dx, v + dy) lies on the render's (u, v).
+    dx, dy = x - s, y - s
+    h, w = window.shape
+    p = mask(real)[y:y + h, x:x + w] > 0.5
+    q = mask(render)[s:-s, s:-s] > 0.5
+    return (p & q).sum() / max((p | q).sum(), 1), float(ncc), (float(dx), float(dy))
 
 
 FLIPS = {"chosen": lambda a: a, "rows": lambda a: a[::-1], "columns": lambda a: a[:, ::-1],
@@ -88,7 +98,7 @@ def views(tmp_path_factory):
 @pytest.mark.parametrize("name", list(PRODUCTS))
 def test_orientation_of_the_real_frame_against_a_render(views, name):
     d = views[name]
-    _files, _model, _bin, iou_floor, ncc_floor, max_shift = PRODUCTS[name]
+    _files, _model, _bin, iou_floor, ncc_floor, margin, max_shift = PRODUCTS[name]
     real = cv2.imread(str(d / "real" / "000000.png"), cv2.IMREAD_UNCHANGED)
     render = cv2.imread(str(d / "render" / "images" / "000000.png"), cv2.IMREAD_UNCHANGED)
     # Pixel-comparable: same size; the render's K is the fragment's.
@@ -103,7 +113,7 @@ def test_orientation_of_the_real_frame_against_a_render(views, name):
     print(name, {f: (round(v[0], 3), round(v[1], 3), round(v[2][0], 1), round(v[2][1], 1)) for f, v in scores.items()})
     others = [v for f, v in scores.items() if f != "chosen"]
     assert iou > iou_floor and ncc > ncc_floor, scores
-    assert all(ncc > o[1] + 0.15 and iou > o[0] for o in others), scores
+    assert all(ncc > o[1] + margin and iou > o[0] for o in others), scores
     assert abs(dx) < max_shift and abs(dy) < max_shift, scores
 
 

@@ -99,8 +99,9 @@ def test_truth_files_open_in_opencv_with_their_documented_layout(regolith, tmp_p
     assert image.dtype == np.uint8 and image.shape == (48, 64)
     assert mask.dtype == np.uint8 and set(np.unique(mask)) <= {0, 1, 2}
     assert depth.shape == (48, 64) and normals.shape == (48, 64, 3)
-    body = mask == 1
-    assert body.any() and (~body).any()
+    # The built-in default carries boulders (class 2): surface is every non-sky class.
+    body = mask >= 1
+    assert body.any() and (~body).any() and (mask == 2).any()
     assert np.all(np.isnan(depth[~body])) and np.all(np.isfinite(depth[body]))
     # OpenCV returns EXR channels as B, G, R = z, y, x; normals are unit on the body, 0 on sky.
     n = normals[..., ::-1]
