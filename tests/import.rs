@@ -62,10 +62,11 @@ fn navcam_fits_rows_and_checks() {
     // |SC-COM| = (7.928, 1.457, 5.621) km, rotated into the body frame: the length stays.
     let want = (7.928f64.powi(2) + 1.457f64.powi(2) + 5.621f64.powi(2)).sqrt();
     assert!((range(&row) - want).abs() < 1e-9, "{}", range(&row));
+    // The product's redundant values, held at ~2x what the README states (0.00009 km, 0.0021 deg).
     let (d, ok) = check(&rec, "|SC-COM| = TARGDIST");
-    assert!(ok && d.abs() < 1e-3, "{d}");
+    assert!(ok && d.abs() < 2e-4, "{d}");
     let (d, ok) = check(&rec, "Sun to boresight = SUNANGLE");
-    assert!(ok && d.abs() < 0.01, "{d}");
+    assert!(ok && d.abs() < 0.0045, "{d}");
     // The 67P pole against the product's own sub-spacecraft latitude (the CATT attitude).
     let (d, _) = check(&rec, "sub-spacecraft latitude from the 67p pole");
     assert!(d.abs() < 0.1, "{d}");
@@ -97,11 +98,12 @@ fn near_msi_detached_label_rows_and_checks() {
     assert_eq!(field(&row, "time"), "2000-02-25T05:16:12.656");
     assert!((num(&row, "exposure_s") - 0.089).abs() < 1e-12);
     assert_eq!(field(&row, "x_attitude"), "model:eros");
+    // README: 0.004 km and 0.00002 deg, held at 2x.
     let (d, ok) = check(&rec, "|target - spacecraft|");
-    assert!(ok && d.abs() < 0.05, "{d}");
+    assert!(ok && d.abs() < 0.008, "{d}");
     // The label's roll (clock angle, in its mirrored display) against the quaternion's.
     let (d, ok) = check(&rec, "roll:");
-    assert!(ok && d.abs() < 0.001, "{d}");
+    assert!(ok && d.abs() < 4e-5, "{d}");
     let (d, _) = check(&rec, "boresight:");
     assert!(d.abs() < 0.1, "{d}");
     let (d, _) = check(&rec, "phase at the body centre");
@@ -122,12 +124,13 @@ fn mapcam_png_with_its_sumfile() {
     assert!((num(&row, "cam_x") + 1.4378777439).abs() < 1e-9 && (num(&row, "cam_z") + 0.16471213851).abs() < 1e-9);
     assert_eq!(field(&row, "time"), "2019-03-14T19:01:23.973");
     assert!((num(&row, "exposure_s") - 0.002554475).abs() < 1e-15);
-    // The Bennu preset agrees with the products' own attitude to 0.001 deg.
+    // README: the Bennu preset agrees with the products' own attitude to 0.0002 deg; SZ 0.000001
+    // deg, SCOBJ 0.0035 deg, INST_Q 0.000000 deg (< 5e-7): each held at about 2x.
     let (d, ok) = check(&rec, "body attitude (SUMFILE axes + header WCS)");
-    assert!(ok && d.abs() < 0.001, "{d}");
-    assert!(check(&rec, "SZ vs the header's Sun direction").0.abs() < 1e-4);
-    assert!(check(&rec, "SCOBJ direction vs the header's target").0.abs() < 0.01);
-    assert!(check(&rec, "INST_QA..QZ vs the WCS attitude").0.abs() < 1e-4);
+    assert!(ok && d.abs() < 4e-4, "{d}");
+    assert!(check(&rec, "SZ vs the header's Sun direction").0.abs() < 2e-6);
+    assert!(check(&rec, "SCOBJ direction vs the header's target").0.abs() < 0.007);
+    assert!(check(&rec, "INST_QA..QZ vs the WCS attitude").0.abs() < 1e-6);
     // The Sun's distance from the header (SUNSCRNG 152,499,351.5 km), not 1 au.
     let sun = (num(&row, "sun_x").powi(2) + num(&row, "sun_y").powi(2) + num(&row, "sun_z").powi(2)).sqrt();
     assert!((sun - 152_499_351.5).abs() < 10.0, "{sun}");
@@ -151,8 +154,11 @@ fn osiris_attached_label() {
     assert!((range(&row) - 5_091_360.180_7).abs() < 0.01);
     // The label's SSP is in its own older IAU_67P frame: checked against the model, not used.
     assert_eq!(field(&row, "x_attitude"), "model:67p");
+    // README: 0.0003 km and 0.0008 km, held at 2x.
     let (d, ok) = check(&rec, "|SC_TARGET_POSITION_VECTOR|");
-    assert!(ok && d.abs() < 0.002, "{d}");
+    assert!(ok && d.abs() < 6e-4, "{d}");
+    let (d, ok) = check(&rec, "|SC_SUN_POSITION_VECTOR| = SPACECRAFT_SOLAR_DISTANCE");
+    assert!(ok && d.abs() < 0.0016, "{d}");
     // The label's PHASE_ANGLE is not the one its own vectors give (0.245 deg less), nor its
     // SOLAR_ELONGATION (0.025 deg): held here as measured, so a change shows.
     let (d, ok) = check(&rec, "phase (Sun-target-spacecraft)");

@@ -70,7 +70,7 @@ def test_projected_centre_matches_cv2_project_points(regolith, tmp_path):
         rvec = cv2.Rodrigues(R)[0]
         tvec = -R @ cam_body
         uv, _ = cv2.projectPoints(np.zeros((1, 3)), rvec, tvec, K, np.zeros(5))
-        assert np.hypot(*(uv.ravel() - [f.com_u, f.com_v])) < 0.01, (uv.ravel(), f.com_u, f.com_v)
+        assert np.hypot(*(uv.ravel() - [f.com_u, f.com_v])) < 2e-9, (uv.ravel(), f.com_u, f.com_v)
         assert abs(f.com_u - K[0, 2]) > 2.0  # really off centre
         # The depth map agrees with the pose: the depth of the pixel nearest the projected
         # centre, back along its ray, lands on the body surface (inside the bounding sphere).
