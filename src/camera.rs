@@ -273,6 +273,13 @@ mod tests {
         let yd = y * radial + 1e-3 * (r2 + 2.0 * y * y) + 2.0 * -5e-4 * x * y;
         let (gx, gy) = k.distort(x, y);
         assert!((gx - xd).abs() < 1e-15 && (gy - yd).abs() < 1e-15);
+        // Newton's inverse (README: to 1e-15): distort(undistort(p)) = p to 2e-15 in
+        // normalised coordinates, out to the corners of a 1024 px image.
+        for (x, y) in [(0.0, 0.0), (0.3, -0.2), (-0.36, 0.36), (0.1, 0.05), (0.36, 0.0)] {
+            let (ux, uy) = k.undistort(x, y);
+            let (dx, dy) = k.distort(ux, uy);
+            assert!((dx - x).abs() < 2e-15 && (dy - y).abs() < 2e-15, "({x}, {y}): ({dx}, {dy})");
+        }
         // Project then trace back: the same direction, over the whole image.
         for (u, v) in [(0.0, 0.0), (1023.0, 0.0), (511.5, 511.5), (100.25, 900.75), (1023.0, 1023.0)] {
             let d = k.ray_cam(u, v);

@@ -1061,6 +1061,21 @@ mod tests {
     }
 
     #[test]
+    fn eros_and_ryugu_presets_hold_the_published_values_the_readme_quotes() {
+        // (w, hg_b, hg_c, b0_sh, h_sh, theta_bar_deg): single-term HG asymmetry xi < 0 is
+        // hg_b = |xi| with hg_c = 1.
+        for (name, want) in [("eros", [0.33, 0.25, 1.0, 1.4, 0.022, 28.0]), ("ryugu", [0.040, 0.35, 1.0, 0.98, 0.11, 28.0])] {
+            let t = PhotometryConfig::preset_table(name).unwrap();
+            assert_eq!(t["law"].as_str(), Some("hapke"), "{name}");
+            let got: Vec<f64> = ["w", "hg_b", "hg_c", "b0_sh", "h_sh", "theta_bar_deg"]
+                .iter()
+                .map(|k| t[*k].as_float().unwrap())
+                .collect();
+            assert_eq!(got, want, "{name}");
+        }
+    }
+
+    #[test]
     fn presets_deserialize_and_resolve_to_their_laws() {
         assert_eq!(PhotometryConfig::PRESETS, ["67p", "bennu", "itokawa", "eros", "ryugu"]);
         for name in PhotometryConfig::PRESETS {

@@ -235,6 +235,14 @@ fn bad_inputs_exit_2_name_the_place_and_write_nothing() {
     refused(&out, &["--trajectory", &inside], &["inside.csv", "line 3", "inside the body"]);
     let sun = t("sun.csv", &format!("{good}0,-3,0,1000,0,0\n"));
     refused(&out, &["--trajectory", &sun], &["sun.csv", "line 2", "Sun"]);
+    // The bound itself: twice the solar radius (2 x 695,700 km; 100 body radii is less for this
+    // body): just inside is refused, just outside renders.
+    let near = t("near.csv", &format!("{good}0,-3,0,1391000,0,0\n"));
+    refused(&out, &["--trajectory", &near], &["near.csv", "line 2", "Sun", "1391400"]);
+    let grazing = t("grazing.csv", &format!("{good}0,-3,0,1392000,0,0\n"));
+    let o = regolith(&["render", "--out", root.join("grazing").to_str().unwrap(), "--width", "16", "--height", "16",
+        "--spp", "1", "--quiet", "--trajectory", &grazing]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
 
     let nowhere = root.join("nowhere.ply").display().to_string();
     refused(&out, &["--model", &nowhere], &["nowhere.ply", "cannot read"]);
@@ -280,6 +288,11 @@ fn auto_exposure_puts_the_brightest_body_pixel_near_the_top_for_the_whole_sequen
     ]));
     let manifest: serde_json::Value =
         serde_json::from_slice(&std::fs::read(out.join("manifest.json")).unwrap()).unwrap();
+    // The built-in default body as the README's first section states it.
+    let body = &manifest["body"];
+    assert_eq!((body["family"].as_str(), body["craters"].as_u64(), body["boulders"].as_u64()), (Some("rocky"), Some(1540), Some(10801)));
+    assert!((body["bounding_radius_km"].as_f64().unwrap() - 0.68).abs() < 0.005, "{body}");
+    assert_eq!(manifest["scenario"]["photometry"]["preset"], "bennu");
     let e = &manifest["exposure"];
     assert_eq!(e["mode"], "auto");
     assert_eq!(e["preview_frames"].as_array().unwrap().len(), 6);

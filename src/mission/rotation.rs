@@ -242,5 +242,20 @@ mod tests {
         assert!((period_h("67p") - 12.4043).abs() < 1e-6);
         assert!((period_h("bennu") - 4.29606).abs() < 1e-4);
         assert!((period_h("itokawa") - 12.132).abs() < 1e-3);
+        // The README's preset table: pole RA, Dec, W0, rate (deg, deg/day).
+        for (name, ra, dec, w0, w1) in [
+            ("67p", 69.54, 64.11, 285.011832, 696.5326540),
+            ("eros", 11.35, 17.22, 326.07, 1639.38864745),
+            ("bennu", 85.4567, -60.3574, 135.8156, 2011.14645095),
+            ("ryugu", 96.4, -66.4, 0.0, 360.0 * 24.0 / 7.63262),
+            ("itokawa", 90.53, -66.30, 0.0, 712.143),
+        ] {
+            let m = RotationModel::preset(name).unwrap();
+            let got = [m.pole_ra_deg, m.pole_dec_deg, m.w0_deg, m.w1_deg_per_day];
+            for (g, w) in got.iter().zip([ra, dec, w0, w1]) {
+                assert!((g - w).abs() < 1e-6, "{name}: {got:?}");
+            }
+        }
+        assert!((RotationModel::preset("bennu").unwrap().w2_deg_per_day2 - 1.815e-6).abs() < 1e-12);
     }
 }

@@ -141,7 +141,7 @@ mod tests {
         let law = Photometry::Lambert { albedo: 0.7 };
         for mu0 in incidence_grid() {
             let rho = law.directional_hemispherical(mu0);
-            assert!((rho - 0.7).abs() < 1e-4, "mu0 {mu0}: {rho}");
+            assert!((rho / 0.7 - 1.0).abs() < 2e-5, "mu0 {mu0}: {rho}");
         }
         assert!(!BounceScale::new(&Photometry::Lambert { albedo: 1.0 }).caps());
     }

@@ -332,10 +332,12 @@ mod tests {
         assert_eq!(rocky.boulders.small.count, [300_000, 300_000]);
         assert_eq!(rocky.boulders.small.size, BodyConfig::default().boulders.small.size);
         assert_eq!(rocky.boulders.large.count, [1, 8]);
+        assert_eq!(rocky.boulders.medium.count, [800, 800]);
         let comet = family("comet");
         assert_eq!(comet.craters.large.count, 0);
         assert_eq!(comet.roughness.style, "ridged");
         assert_eq!((comet.boulders.medium.count, comet.boulders.large.count), ([100, 100], [0, 1]));
+        assert_eq!(comet.boulders.small.count, [1000, 1000]);
         assert!(family_table("asteroid").is_none());
     }
 
