@@ -90,7 +90,8 @@ impl Prepared {
     }
 
     /// The one exposure of the whole sequence (all rows, whatever is selected).
-    pub fn choose_exposure(&self) -> ExposureInfo {
+    /// Err when auto exposure finds nothing to expose for (see [`crate::exposure`]).
+    pub fn choose_exposure(&self) -> Result<ExposureInfo> {
         crate::exposure::choose_exposure(&ExposureInputs {
             scenario: &self.scenario,
             trajectory: &self.trajectory,
@@ -160,7 +161,7 @@ fn load_trajectory(resolved: &Resolved, bounding_radius_km: f64) -> Result<Traje
     if !t.file.is_empty() {
         return trajectory::csv::read_csv(Path::new(&t.file));
     }
-    let radius = if t.radius_km > 0.0 { t.radius_km } else { 4.0 * bounding_radius_km };
+    let radius = if t.radius_km > 0.0 { t.radius_km } else { t.radius_bounding_radii * bounding_radius_km };
     let blame = |e: Error| match e {
         Error::Input(i) => resolved.bad(
             &format!("trajectory.{}", i.location.unwrap_or_default().trim_start_matches("--").replace('-', "_")),
@@ -401,7 +402,7 @@ pub fn render_row(
     } else {
         FrameView { motion: Vec::new(), ..view.clone() }
     };
-    let (radiance, stars) = p.imaging.radiance(&p.scene, &view, &film);
+    let (radiance, stars) = p.imaging.radiance(&p.scene, &view, &film, exposure.full_scale_radiance_w_m2_sr);
     let dn = p.imaging.expose(&radiance, exposure, row.exposure_s, row.frame);
     let (w, h) = (film.width, film.height);
     let name = format!("{:06}", row.frame);
@@ -478,6 +479,8 @@ pub fn run(resolved: &Resolved, opts: &RunOptions) -> Result<RunSummary> {
     let p = prepare(resolved)?;
     let chosen = select(&p.trajectory, opts)?;
     let selection = select(&p.trajectory, &RunOptions { shard: None, ..opts.clone() })?;
+    // Before anything is written: auto exposure may find nothing to expose for.
+    let exposure_info = p.choose_exposure()?;
     let out = PathBuf::from(&p.scenario.output.dir);
     prepare_out_dir(&out, opts, &digest(&p.scenario), lease)?;
     let ids = |rows: &[usize]| rows.iter().map(|&i| p.trajectory.rows[i].frame).collect::<Vec<u64>>();
@@ -487,7 +490,6 @@ pub fn run(resolved: &Resolved, opts: &RunOptions) -> Result<RunSummary> {
         frame_writer::write_atomic(&out.join(path), bytes)?;
     }
 
-    let exposure_info = p.choose_exposure();
     let tables = tables(&p, &exposure_info, &catalogue);
     tables.save(&out)?;
     let setup_seconds = start.elapsed().as_secs_f64();

@@ -40,8 +40,12 @@ impl Gauss {
         (self.taps[0] as f64).powi(2)
     }
 
-    fn radius(&self) -> usize {
+    pub(super) fn radius(&self) -> usize {
         self.taps.len() - 1
+    }
+
+    pub(super) fn sigma(&self) -> f64 {
+        self.sigma
     }
 
     pub(super) fn apply(&self, img: &[f32], w: usize, h: usize) -> Vec<f32> {
@@ -219,4 +223,19 @@ pub(super) fn load_kernel(path: &str) -> Result<(usize, usize, Vec<f64>), String
         return Err(format!("kernel `{path}`: expected finite values >= 0 with a positive sum"));
     }
     Ok((w, h, v))
+}
+
+/// Calls `add(x, y, weight)` for the four pixels sharing a point at (u, v) bilinearly (weights
+/// of 0 skipped, so an integer position touches one pixel).
+pub(super) fn bilinear(u: f64, v: f64, mut add: impl FnMut(i64, i64, f64)) {
+    let (x0, y0) = (u.floor(), v.floor());
+    let (fx, fy) = (u - x0, v - y0);
+    let (x0, y0) = (x0 as i64, y0 as i64);
+    for (dy, wy) in [(0, 1.0 - fy), (1, fy)] {
+        for (dx, wx) in [(0, 1.0 - fx), (1, fx)] {
+            if wx * wy > 0.0 {
+                add(x0 + dx, y0 + dy, wx * wy);
+            }
+        }
+    }
 }
