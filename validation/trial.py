@@ -145,6 +145,7 @@ class LevelRenderer:
         self.k = binned_k(render.K, binning)
         self.width, self.height = render.width // binning, render.height // binning
         cam["width"], cam["height"] = self.width, self.height
+        cam.pop("fov_deg", None)  # focal_px gives the focal lengths; regolith refuses both
         cam["focal_px"] = [self.k[0, 0], self.k[1, 1]]
         cam["principal_point"] = [self.k[0, 2], self.k[1, 2]]
         scn.setdefault("trajectory", {})["file"] = ""
@@ -153,8 +154,20 @@ class LevelRenderer:
         fs = render.full_scale
         if not fs:
             raise RenderFailed(f"{render.path}/manifest.json: no exposure.full_scale_radiance_w_m2_sr")
-        scn.setdefault("exposure", {}).update({"mode": "fixed", "full_scale_radiance": float(fs)})
+        exp = scn.setdefault("exposure", {})
+        for key in [k for k in exp if k == "fill" or k.startswith("preview")]:
+            del exp[key]  # auto exposure's settings: regolith refuses keys a fixed exposure does not read
+        exp["mode"] = "fixed"
         sensor = scn.setdefault("sensor", {})
+        if sensor.get("model", "ideal") == "ideal":
+            exp["full_scale_radiance"] = float(fs)
+        else:  # a detector model's scale follows from its exposure time
+            exp.pop("full_scale_radiance", None)
+            t = (render.manifest.get("exposure", {}) or {}).get("exposure_s")
+            if not t:
+                raise RenderFailed(f"{render.path}/manifest.json: no exposure.exposure_s for sensor.model "
+                                   f"{sensor.get('model')!r}")
+            sensor["exposure_s"] = float(t)
         sensor["bit_depth"] = 16
         sensor["noise"] = False
         for key in ("stars", "motion"):

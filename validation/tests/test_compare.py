@@ -30,9 +30,9 @@ def row_of(cam, r, sun):
 
 @pytest.fixture(scope="module")
 def body(render_seq):
-    """The built-in lumpy body at 128 px, phase 50 deg, 16-bit."""
+    """The built-in body without its procedural family (the potato alone) at 128 px, phase 50 deg, 16-bit."""
     return render_seq("cmp-body", [row_of(CAM, look_at(CAM), sun_at_phase(CAM, 50, 30))],
-                      "--width", 128, "--height", 128, "--fov-deg", 30, "--spp", 16, "--set", "sensor.bit_depth=16")
+                      "--width", 128, "--height", 128, "--fov-deg", 30, "--family", "none", "--spp", 16, "--set", "sensor.bit_depth=16")
 
 
 def synthetic(render: Render, warp, gain=1.7, offset=0.004, noise=0.0, seed=0):
@@ -101,7 +101,7 @@ def test_a_wrong_sun_lowers_the_shadow_agreement(render_seq, body):
     """The shadow IoU sees the Sun direction: the same body lit from 25 deg elsewhere."""
     from validation.compare import CompareOptions, compare_frame
     other = render_seq("cmp-sun", [row_of(CAM, look_at(CAM), sun_at_phase(CAM, 50, 55))],
-                       "--width", 128, "--height", 128, "--fov-deg", 30, "--spp", 16, "--set", "sensor.bit_depth=16")
+                       "--width", 128, "--height", 128, "--fov-deg", 30, "--family", "none", "--spp", 16, "--set", "sensor.bit_depth=16")
     r, o = Render(body), Render(other)
     real = realframe.RealFrame(Path("real"), r.i_over_f(0), "I/F", "as-stored")
     same = compare_frame(real, r, 0, CompareOptions()).row
@@ -192,7 +192,7 @@ def body8(render_seq):
     """The body fixture's view at 8 spp: the trial renders' sampling, so that a synthetic frame
     differs from the trial at its true pose by nothing but 16-bit rounding."""
     return render_seq("cmp-body8", [row_of(CAM, look_at(CAM), sun_at_phase(CAM, 50, 30))],
-                      "--width", 128, "--height", 128, "--fov-deg", 30, "--spp", 8, "--set", "sensor.bit_depth=16")
+                      "--width", 128, "--height", 128, "--fov-deg", 30, "--family", "none", "--spp", 8, "--set", "sensor.bit_depth=16")
 
 
 def test_refine_recovers_a_known_error_in_all_seven_unknowns(render_seq, body8, tmp_path):
@@ -211,7 +211,7 @@ def test_refine_recovers_a_known_error_in_all_seven_unknowns(render_seq, body8, 
     r_nom = axis_angle_matrix([0.3, 1, 0.2], np.radians(0.4)) @ p.r_cam_body
     cam_nom = p.cam_body_km * 1.01
     nominal = render_seq("cmp-nominal7", [row_of(cam_nom, r_nom, p.sun_body_km)], "--width", 128, "--height", 128,
-                         "--fov-deg", 30, "--spp", 8, "--set", "sensor.bit_depth=16")
+                         "--family", "none", "--fov-deg", 30, "--spp", 8, "--set", "sensor.bit_depth=16")
     k = Render(nominal).K
     nom = Pose(r_nom, cam_nom, r_nom @ p.sun_body_km / np.linalg.norm(p.sun_body_km), 1.0)
     assert _reprojection_px(k, nom, truth) > 1.5
