@@ -192,8 +192,8 @@ def body8(render_seq):
     """The body fixture's view at 8 spp and 2 bounces: the trial renders' sampling, so that a
     synthetic frame differs from the trial at its true pose by nothing but 16-bit rounding."""
     return render_seq("cmp-body8", [row_of(CAM, look_at(CAM), sun_at_phase(CAM, 50, 30))],
-                      "--width", 128, "--height", 128, "--fov-deg", 30, "--family", "none", "--spp", 8, "--set", "sensor.bit_depth=16",
-                      "--set", "render.max_bounces=2")
+                      "--width", 128, "--height", 128, "--fov-deg", 30, "--family", "none", "--spp", 8,
+                      "--set", "sensor.bit_depth=16", "--set", "render.max_bounces=2")
 
 
 def test_refine_recovers_a_known_error_in_all_seven_unknowns(render_seq, body8, tmp_path):
