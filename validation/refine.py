@@ -48,10 +48,11 @@ samples and `--bounces` bounces.
 
 Writes DIR/refine/: trajectory.csv (the accepted rows: the contract's CSV in the body frame:
 frame, time, cam_x..z, sun_x..z, q_cam_w..z, exposure_s), trajectory_pointed.csv,
-trajectory_registered.csv and trajectory_full.csv (the three solutions), report.csv (per frame: the nominal offset; for each
-solution the correction from nominal: attitude angle, boresight and roll, deg; image shift at
-the principal point, px; range and lateral position, km; phase, deg; and NCC, SSIM, IoU, shadow
-IoU; which one was accepted and why; the observability), summary.md.
+trajectory_registered.csv and trajectory_full.csv (the three solutions), report.csv (per frame:
+the nominal offset; for each solution the correction from nominal: attitude angle, boresight
+and roll, deg; image shift at the principal point, px; range and lateral position, km; phase,
+deg; and NCC, SSIM, IoU, shadow IoU; which one was accepted and why; the observability),
+summary.md.
 """
 from __future__ import annotations
 

@@ -32,7 +32,8 @@ def row_of(cam, r, sun):
 def body(render_seq):
     """The built-in body without its procedural family (the potato alone) at 128 px, phase 50 deg, 16-bit."""
     return render_seq("cmp-body", [row_of(CAM, look_at(CAM), sun_at_phase(CAM, 50, 30))],
-                      "--width", 128, "--height", 128, "--fov-deg", 30, "--family", "none", "--spp", 16, "--set", "sensor.bit_depth=16")
+                      "--width", 128, "--height", 128, "--fov-deg", 30, "--family", "none", "--spp", 16,
+                      "--set", "sensor.bit_depth=16")
 
 
 def synthetic(render: Render, warp, gain=1.7, offset=0.004, noise=0.0, seed=0):
@@ -101,7 +102,8 @@ def test_a_wrong_sun_lowers_the_shadow_agreement(render_seq, body):
     """The shadow IoU sees the Sun direction: the same body lit from 25 deg elsewhere."""
     from validation.compare import CompareOptions, compare_frame
     other = render_seq("cmp-sun", [row_of(CAM, look_at(CAM), sun_at_phase(CAM, 50, 55))],
-                       "--width", 128, "--height", 128, "--fov-deg", 30, "--family", "none", "--spp", 16, "--set", "sensor.bit_depth=16")
+                       "--width", 128, "--height", 128, "--fov-deg", 30, "--family", "none", "--spp", 16,
+                      "--set", "sensor.bit_depth=16")
     r, o = Render(body), Render(other)
     real = realframe.RealFrame(Path("real"), r.i_over_f(0), "I/F", "as-stored")
     same = compare_frame(real, r, 0, CompareOptions()).row
