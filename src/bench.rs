@@ -71,6 +71,12 @@ pub struct BenchArgs {
     pub error_size: u32,
     #[arg(long, value_delimiter = ',', default_value = "4,8,16,32,64,128,256")]
     pub error_spp: Vec<u32>,
+    /// --equal-error: adaptive sampling's noise targets (relative standard error of each
+    /// pixel's mean, `render.noise_target`) and the most samples a pixel may take; empty: none.
+    #[arg(long, value_delimiter = ',', default_value = "0.08,0.04,0.02,0.01,0.005")]
+    pub noise_targets: Vec<f32>,
+    #[arg(long, default_value_t = 1024)]
+    pub adaptive_spp: u32,
     #[arg(long, default_value_t = 2048)]
     pub reference_spp: u32,
     /// --equal-error: the Lambert albedo of the body (both renderers).
@@ -198,7 +204,7 @@ fn bench_scene(path: &Path, args: &BenchArgs) -> Result<()> {
     reset_peak_rss();
     let PeerScene { scene, view, load_s, body_s, build_s, faces, craters, boulders } =
         peer_scene(path, &args.family, &args.set, args.size, 0.18)?;
-    let settings = RenderSettings { spp: args.spp, max_bounces: args.max_bounces, seed: 1, pixel_culling: true };
+    let settings = RenderSettings { spp: args.spp, max_bounces: args.max_bounces, seed: 1, pixel_culling: true, noise_target: 0.0 };
     let mut seconds = 0.0;
     let mut fastest = f64::INFINITY;
     let mut rays = 0u64;

@@ -129,6 +129,7 @@ pub fn prepare(resolved: &Resolved) -> Result<Prepared> {
         max_bounces: s.render.max_bounces,
         seed: s.seed,
         pixel_culling: s.render.pixel_culling,
+        noise_target: s.render.noise_target,
     };
     let imaging = Imaging::new(&s, &intrinsics)?;
     let times = if s.motion.enabled {

@@ -40,7 +40,19 @@ pub struct RenderSettings {
     /// Gather per pixel the triangles its camera and first shadow rays can meet and test only
     /// those (exact; off only to check that it is).
     pub pixel_culling: bool,
+    /// Adaptive sampling: a pixel stops after a round of samples ([`sampler::rounds`]) once the
+    /// standard error of its mean is below this share of the mean (of [`ADAPTIVE_FLOOR`] of a
+    /// Sun-facing surface's radiance, for darker pixels); 0: every pixel takes `spp`.
+    pub noise_target: f32,
 }
+
+/// Pixels darker than this share of the radiance of a surface facing the Sun, seen along its
+/// normal, are held to the noise target of that radiance (an absolute floor, so deep shadow
+/// does not take every sample for a relative error no one sees).
+pub const ADAPTIVE_FLOOR: f32 = 0.1;
+
+/// Candidates that send every query to the full trees.
+static INCOMPLETE: Candidates = Candidates::incomplete();
 
 /// Which independent random stream a render draws from (the frames, the exposure preview).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -87,6 +99,9 @@ pub struct Film {
     pub mask: Vec<u8>,
     /// Rays traced (camera, shadow and bounce), for the benchmark.
     pub rays: u64,
+    /// Samples taken over all pixels (less than width x height x spp with adaptive sampling
+    /// or where no ray can meet the body).
+    pub samples: u64,
 }
 
 /// Renders one frame. `progress` is called with the number of samples finished, now and then.
@@ -105,11 +120,13 @@ pub fn render_frame(
     let tiles: Vec<(u32, u32)> =
         (0..h.div_ceil(TILE)).flat_map(|ty| (0..w.div_ceil(TILE)).map(move |tx| (tx * TILE, ty * TILE))).collect();
     let rays = AtomicU64::new(0);
+    let samples = AtomicU64::new(0);
     let results: Vec<Vec<PixelResult>> = tiles
         .par_iter()
         .map(|&(x0, y0)| {
             let mut out = Vec::with_capacity((TILE * TILE) as usize);
             let mut tile_rays = 0u64;
+            let mut tile_samples = 0u64;
             let mut scratch = PixelScratch::default();
             for y in y0..(y0 + TILE).min(h) {
                 for x in x0..(x0 + TILE).min(w) {
@@ -124,11 +141,13 @@ pub fn render_frame(
                         x,
                         y,
                         &mut tile_rays,
+                        &mut tile_samples,
                         &mut scratch,
                     ));
                 }
             }
             rays.fetch_add(tile_rays, Ordering::Relaxed);
+            samples.fetch_add(tile_samples, Ordering::Relaxed);
             progress(out.len() as u64 * settings.spp as u64);
             out
         })
@@ -143,6 +162,7 @@ pub fn render_frame(
         normal_cam: vec![[0.0; 3]; n],
         mask: vec![0; n],
         rays: rays.into_inner(),
+        samples: samples.into_inner(),
     };
     for (&(x0, y0), tile) in tiles.iter().zip(results) {
         let mut it = tile.into_iter();
@@ -192,6 +212,7 @@ fn render_pixel(
     x: u32,
     y: u32,
     rays: &mut u64,
+    samples: &mut u64,
     scratch: &mut PixelScratch,
 ) -> PixelResult {
     let mut result = PixelResult { radiance: 0.0, depth_km: f32::NAN, normal_cam: [0.0; 3], mask: 0 };
@@ -222,6 +243,9 @@ fn render_pixel(
     let culling = settings.pixel_culling && motion.is_empty();
     if culling {
         scene.accel.gather(|b| frustum.keep(b), Some((centre, pixel_spread)), CANDIDATE_LIMIT, &mut scratch.camera);
+        if scratch.camera.is_empty() {
+            return result; // no camera ray of this pixel can meet anything: exactly black
+        }
     } else {
         scratch.camera.complete = false;
     }
@@ -229,56 +253,83 @@ fn render_pixel(
     // bounding sphere's diameter.
     let lead = 2.02 * scene.bounding_radius_km * pixel_spread + scene.ray_offset_km;
     scene.accel.sort_along(&mut scratch.camera, centre, lead);
-    scratch.hits.clear();
-    let (mut lo, mut hi) = (Vec3A::splat(f32::INFINITY), Vec3A::splat(f32::NEG_INFINITY));
-    for s in 0..settings.spp {
-        let (jx, jy) = sampler.get_2d(s, integrator::PIXEL_PAIR);
-        let slice = if motion.is_empty() {
-            0
-        } else {
-            ((sampler.get_1d(s, TIME_PAIR) * motion.len() as f32) as usize).min(motion.len() - 1)
-        };
-        let c = motion.get(slice).map_or(caster, |m| &m.0);
-        let hit = c.ray(xf + jx as f64 - 0.5, yf + jy as f64 - 0.5).and_then(|ray| {
-            *rays += 1;
-            let (_, sp) = scene.intersect_in(&scratch.camera, ray.origin, ray.dir, 0.0, f32::INFINITY)?;
-            let leave = Vec3A::from(sp.p + sp.n_geom * scene.ray_offset_km);
-            lo = lo.min(leave);
-            hi = hi.max(leave);
-            Some((sp, Vec3::from(ray.dir), slice))
-        });
-        scratch.hits.push(hit);
-    }
-    if lo.x > hi.x {
-        return result;
-    }
 
-    // First shadow rays: from the box of hit points towards the solar disk.
     let sun = &view.sun;
     let reach = 2.0 * scene.bounding_radius_km * 1.01;
-    let sweep = ConeSweep::new(lo, hi, sun.dir, sun.half_angle_rad(), reach, scene.ray_offset_km);
     let sun_spread = sun.half_angle_rad().sin() * 1.001 + 1e-4;
-    if culling {
-        scene.accel.gather(|b| sweep.keep(b), Some((sun.dir.into(), sun_spread)), CANDIDATE_LIMIT, &mut scratch.shadow);
-    } else {
-        scratch.shadow.complete = false;
+    // Adaptive sampling stops once the mean's standard error is below this share of the
+    // pixel's mean (or of the floor, for dark pixels).
+    let floor = ADAPTIVE_FLOOR * sun.radiance * sun.solid_angle_sr * scene.photometry.reflectance(1.0, 1.0, 1.0);
+    let (mut sum, mut sum_sq, mut taken) = (0.0f64, 0.0f64, 0u32);
+    // Box of the first round's hit points, pushed off the surface (the shadow sweep's start).
+    let mut swept: Option<(Vec3A, Vec3A)> = None;
+    for (start, end) in sampler::rounds(settings.spp) {
+        scratch.hits.clear();
+        let (mut lo, mut hi) = (Vec3A::splat(f32::INFINITY), Vec3A::splat(f32::NEG_INFINITY));
+        for s in start..end {
+            let (jx, jy) = sampler.get_2d(s, integrator::PIXEL_PAIR);
+            let slice = if motion.is_empty() {
+                0
+            } else {
+                ((sampler.get_1d(s, TIME_PAIR) * motion.len() as f32) as usize).min(motion.len() - 1)
+            };
+            let c = motion.get(slice).map_or(caster, |m| &m.0);
+            let hit = c.ray(xf + jx as f64 - 0.5, yf + jy as f64 - 0.5).and_then(|ray| {
+                *rays += 1;
+                let (_, sp) = scene.intersect_in(&scratch.camera, ray.origin, ray.dir, 0.0, f32::INFINITY)?;
+                let leave = Vec3A::from(sp.p + sp.n_geom * scene.ray_offset_km);
+                lo = lo.min(leave);
+                hi = hi.max(leave);
+                Some((sp, Vec3::from(ray.dir), slice))
+            });
+            scratch.hits.push(hit);
+        }
+        // First shadow rays: gathered once, from the first round's hit points towards the
+        // solar disk; a later sample whose hit lies outside that box traces its ray in full.
+        if swept.is_none() && lo.x <= hi.x {
+            swept = Some((lo, hi));
+            let sweep = ConeSweep::new(lo, hi, sun.dir, sun.half_angle_rad(), reach, scene.ray_offset_km);
+            if culling {
+                scene.accel.gather(|b| sweep.keep(b), Some((sun.dir.into(), sun_spread)), CANDIDATE_LIMIT, &mut scratch.shadow);
+            } else {
+                scratch.shadow.complete = false;
+            }
+        }
+        for (k, hit) in scratch.hits.iter().enumerate() {
+            let value = match hit {
+                None => 0.0,
+                Some((first, dir, slice)) => {
+                    let leave = Vec3A::from(first.p + first.n_geom * scene.ray_offset_km);
+                    let inside = swept.is_some_and(|(lo, hi)| leave.cmpge(lo).all() && leave.cmple(hi).all());
+                    integrator::path_radiance(
+                        scene,
+                        motion.get(*slice).map_or(sun, |m| &m.1),
+                        *first,
+                        if inside { &scratch.shadow } else { &INCOMPLETE },
+                        *dir,
+                        &sampler,
+                        start + k as u32,
+                        settings.max_bounces,
+                        rays,
+                    ) as f64
+                }
+            };
+            sum += value;
+            sum_sq += value * value;
+        }
+        taken = end;
+        if settings.noise_target > 0.0 && end < settings.spp {
+            // Standard error of the mean from the samples' own spread (conservative for
+            // stratified samples, whose mean converges faster than independent ones').
+            let n = f64::from(end);
+            let var = ((sum_sq - sum * sum / n) / (n - 1.0).max(1.0)).max(0.0);
+            let tol = f64::from(settings.noise_target) * (sum / n).max(f64::from(floor));
+            if var / n <= tol * tol {
+                break;
+            }
+        }
     }
-
-    let mut sum = 0.0f64;
-    for (s, hit) in scratch.hits.iter().enumerate() {
-        let Some((first, dir, slice)) = hit else { continue };
-        sum += integrator::path_radiance(
-            scene,
-            motion.get(*slice).map_or(sun, |m| &m.1),
-            *first,
-            &scratch.shadow,
-            *dir,
-            &sampler,
-            s as u32,
-            settings.max_bounces,
-            rays,
-        ) as f64;
-    }
-    result.radiance = (sum / settings.spp as f64) as f32;
+    *samples += u64::from(taken);
+    result.radiance = (sum / f64::from(taken.max(1))) as f32;
     result
 }

@@ -84,6 +84,10 @@ pub struct RenderConfig {
     /// Test a pixel's camera and first shadow rays only against the triangles its frustum and
     /// shadow volume can reach (exact, about twice as fast; off only to check that).
     pub pixel_culling: bool,
+    /// Adaptive sampling (0: off): each pixel stops taking samples once the standard error of
+    /// its mean falls below this share of the mean (dark pixels: of a tenth of a Sun-facing
+    /// surface's radiance); `spp` is then the most a pixel takes.
+    pub noise_target: f32,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -182,7 +186,7 @@ impl Default for TrajectoryConfig {
 
 impl Default for RenderConfig {
     fn default() -> Self {
-        RenderConfig { spp: 128, max_bounces: 16, pixel_culling: true }
+        RenderConfig { spp: 128, max_bounces: 16, pixel_culling: true, noise_target: 0.0 }
     }
 }
 
@@ -333,6 +337,11 @@ impl Resolved {
             s.render.max_bounces <= 1024,
             "render.max_bounces",
             format!("expected 0 to 1024, got {}", s.render.max_bounces),
+        )?;
+        check(
+            (0.0..1.0).contains(&s.render.noise_target),
+            "render.noise_target",
+            format!("expected 0 (off) or a relative standard error below 1, got {}", s.render.noise_target),
         )?;
         check(
             s.sun.radius_km > 0.0 && s.sun.radius_km.is_finite(),
