@@ -41,6 +41,9 @@ pub struct BenchArgs {
     pub spp: u32,
     #[arg(long, default_value_t = 16)]
     pub max_bounces: u32,
+    /// Bounce rays per camera sample from its first hit (`render.first_bounce_rays`).
+    #[arg(long, default_value_t = 1)]
+    pub first_bounce_rays: u32,
     /// Procedural family of the bodies (none, rocky, comet); Blender then runs the peer
     /// script with --procedural.
     #[arg(long, default_value = "none", value_parser = ["none", "rocky", "comet"])]
@@ -71,12 +74,6 @@ pub struct BenchArgs {
     pub error_size: u32,
     #[arg(long, value_delimiter = ',', default_value = "4,8,16,32,64,128,256")]
     pub error_spp: Vec<u32>,
-    /// --equal-error: adaptive sampling's noise targets (relative standard error of each
-    /// pixel's mean, `render.noise_target`) and the most samples a pixel may take; empty: none.
-    #[arg(long, value_delimiter = ',', default_value = "0.08,0.04,0.02,0.01,0.005")]
-    pub noise_targets: Vec<f32>,
-    #[arg(long, default_value_t = 1024)]
-    pub adaptive_spp: u32,
     #[arg(long, default_value_t = 2048)]
     pub reference_spp: u32,
     /// --equal-error: the Lambert albedo of the body (both renderers).
@@ -96,6 +93,20 @@ pub struct BenchArgs {
     /// Subdivide each model (Loop) to at least this many faces first (geometry scale).
     #[arg(long, value_name = "N")]
     pub faces: Option<usize>,
+}
+
+/// CPU time of this process so far (user and system, all threads), s; 0 off Linux.
+pub(crate) fn cpu_seconds() -> f64 {
+    #[cfg(target_os = "linux")]
+    {
+        // SAFETY: rusage is plain data that getrusage fills.
+        let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
+        if unsafe { libc::getrusage(libc::RUSAGE_SELF, &mut usage) } == 0 {
+            let s = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
+            return s(usage.ru_utime) + s(usage.ru_stime);
+        }
+    }
+    0.0
 }
 
 /// Peak resident memory of this process since the last reset, bytes (Linux).
@@ -165,6 +176,8 @@ pub(crate) struct PeerScene {
     pub load_s: f64,
     pub body_s: f64,
     pub build_s: f64,
+    /// CPU time of the body build (all threads), s.
+    pub body_cpu_s: f64,
     pub faces: usize,
     pub craters: usize,
     pub boulders: usize,
@@ -181,13 +194,14 @@ pub(crate) fn peer_scene(path: &Path, family: &str, set: &[String], size: u32, a
     let load_s = t_load.elapsed().as_secs_f64();
     let r = base.info.bounding_radius_km;
     let k = Intrinsics::from_fov(size, size, 39.6);
-    let t_body = Instant::now();
+    let (t_body, cpu_body) = (Instant::now(), cpu_seconds());
     let built = body::refine(base, &resolved.scenario.body, resolved.scenario.seed, Some((3.0 * r / k.fx) as f32));
     let field = built.instance_field();
     let (faces, craters, boulders) = (built.mesh.face_count(), built.craters.len(), built.boulders.len());
     let scene =
         Scene::with_tree(built.mesh, built.tree, field, Photometry::Lambert { albedo }).with_relief(built.relief);
     let body_s = t_body.elapsed().as_secs_f64();
+    let body_cpu_s = cpu_seconds() - cpu_body;
     let build_s = scene.accel.body.build_time.as_secs_f64();
     let pose = FramePose::from_w(DVec3::new(0.0, -4.0 * r, 0.0), peer_sun_dir() * AU_KM, None, None);
     let view = FrameView {
@@ -197,23 +211,25 @@ pub(crate) fn peer_scene(path: &Path, family: &str, set: &[String], size: u32, a
         frame: 0,
         motion: Vec::new(),
     };
-    Ok(PeerScene { scene, view, load_s, body_s, build_s, faces, craters, boulders })
+    Ok(PeerScene { scene, view, load_s, body_s, build_s, body_cpu_s, faces, craters, boulders })
 }
 
 fn bench_scene(path: &Path, args: &BenchArgs) -> Result<()> {
     reset_peak_rss();
-    let PeerScene { scene, view, load_s, body_s, build_s, faces, craters, boulders } =
+    let PeerScene { scene, view, load_s, body_s, build_s, body_cpu_s, faces, craters, boulders } =
         peer_scene(path, &args.family, &args.set, args.size, 0.18)?;
-    let settings = RenderSettings { spp: args.spp, max_bounces: args.max_bounces, seed: 1, pixel_culling: true, noise_target: 0.0 };
+    let settings = RenderSettings { spp: args.spp, max_bounces: args.max_bounces, seed: 1, pixel_culling: true, first_bounce_rays: args.first_bounce_rays };
     let mut seconds = 0.0;
+    let mut cpu = 0.0;
     let mut fastest = f64::INFINITY;
     let mut rays = 0u64;
     let mut lit = 0usize;
     for k in 0..args.repeat.max(1) {
         let v = FrameView { frame: k as u64, ..view.clone() };
-        let t = Instant::now();
+        let (t, cpu0) = (Instant::now(), cpu_seconds());
         let film = render::render_frame(&scene, &v, &settings, Stream::Image, true, &|_| {});
         let s = t.elapsed().as_secs_f64();
+        cpu += cpu_seconds() - cpu0;
         seconds += s;
         fastest = fastest.min(s);
         rays += film.rays;
@@ -228,12 +244,14 @@ fn bench_scene(path: &Path, args: &BenchArgs) -> Result<()> {
     }
     let n = args.repeat.max(1) as f64;
     println!(
-        "  {} ({} family): {faces} faces, {craters} craters, {boulders} boulders; load {load_s:.3} s, body build {body_s:.2} s (body tree {build_s:.3} s); {:.2} s/frame{}, {:.2} M rays/s ({:.1} M rays/frame), body covers {:.1} % of the image, peak memory {:.0} MiB",
+        "  {} ({} family): {faces} faces, {craters} craters, {boulders} boulders; load {load_s:.3} s, body build {body_s:.2} s (CPU {body_cpu_s:.2} s; body tree {build_s:.3} s); {:.2} s/frame{} (CPU {:.2} s/frame), {:.2} M rays/s, {:.2} M rays per CPU-s ({:.1} M rays/frame), body covers {:.1} % of the image, peak memory {:.0} MiB",
         path.file_name().map(|f| f.to_string_lossy()).unwrap_or_default(),
         args.family,
         seconds / n,
         if n > 1.0 { format!(" (mean of {n}; fastest {fastest:.2} s)") } else { String::new() },
+        cpu / n,
         rays as f64 / seconds / 1e6,
+        rays as f64 / cpu.max(1e-9) / 1e6,
         rays as f64 / n / 1e6,
         100.0 * lit as f64 / (args.size as f64 * args.size as f64),
         peak_rss_bytes().unwrap_or(0) as f64 / (1024.0 * 1024.0)

@@ -60,6 +60,8 @@ pub struct RunSummary {
     pub body_seconds: f64,
     /// Wall time before the first frame (body, checks, folder, exposure preview), s.
     pub setup_seconds: f64,
+    /// Wall time of the exposure preview (part of the set-up), s.
+    pub exposure_seconds: f64,
 }
 
 /// Everything a run needs, loaded and checked; nothing written yet.
@@ -129,7 +131,7 @@ pub fn prepare(resolved: &Resolved) -> Result<Prepared> {
         max_bounces: s.render.max_bounces,
         seed: s.seed,
         pixel_culling: s.render.pixel_culling,
-        noise_target: s.render.noise_target,
+        first_bounce_rays: s.render.first_bounce_rays,
     };
     let imaging = Imaging::new(&s, &intrinsics)?;
     let times = if s.motion.enabled {
@@ -485,7 +487,9 @@ pub fn run(resolved: &Resolved, opts: &RunOptions) -> Result<RunSummary> {
         frame_writer::write_atomic(&out.join(path), bytes)?;
     }
 
+    let exposure_start = Instant::now();
     let exposure_info = p.choose_exposure();
+    let exposure_seconds = exposure_start.elapsed().as_secs_f64();
     let tables = tables(&p, &exposure_info, &catalogue);
     tables.save(&out)?;
     let setup_seconds = start.elapsed().as_secs_f64();
@@ -591,7 +595,7 @@ pub fn run(resolved: &Resolved, opts: &RunOptions) -> Result<RunSummary> {
     let seconds = start.elapsed().as_secs_f64();
     log(format!("regolith: {} frame(s) in {seconds:.1} s; outputs in {}", rendered.len(), out.display()));
     let body_seconds = p.body_seconds;
-    Ok(RunSummary { out, rendered, skipped, seconds, rays, exposure: exposure_info, body_seconds, setup_seconds })
+    Ok(RunSummary { out, rendered, skipped, seconds, rays, exposure: exposure_info, body_seconds, setup_seconds, exposure_seconds })
 }
 
 /// How often a writer whose remaining frames are all claimed by others looks again.

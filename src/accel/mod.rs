@@ -68,18 +68,6 @@ pub struct Candidates {
 }
 
 impl Candidates {
-    /// A list that sends every query to the full trees.
-    pub const fn incomplete() -> Self {
-        Candidates {
-            body: Vec::new(),
-            boulders: Vec::new(),
-            keys: Vec::new(),
-            boulder_keys: Vec::new(),
-            sorted: None,
-            complete: false,
-        }
-    }
-
     /// Complete and empty: no ray of the region meets anything.
     pub fn is_empty(&self) -> bool {
         self.complete && self.body.is_empty() && self.boulders.is_empty()

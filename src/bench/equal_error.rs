@@ -25,7 +25,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::Instant;
 
-use super::{BenchArgs, PeerScene, peer_scene, wait_with_peak_memory};
+use super::{BenchArgs, PeerScene, cpu_seconds, peer_scene, wait_with_peak_memory};
 use crate::error::{Error, Result};
 use crate::render::{self, RenderSettings, Stream};
 
@@ -41,10 +41,6 @@ const TARGETS: [f64; 2] = [0.01, 0.005];
 #[derive(Debug, Clone, Copy)]
 struct Point {
     spp: u32,
-    /// Adaptive sampling's noise target (0: every pixel takes `spp`).
-    noise_target: f32,
-    /// Mean samples per pixel that took any (None: not known).
-    mean_spp: Option<f64>,
     seconds: f64,
     /// Rays traced (None: the renderer does not say).
     rays: Option<u64>,
@@ -74,11 +70,12 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let interior = erode(&mask_of(&peer, args.max_bounces), size as usize);
     let scored = interior.iter().filter(|&&m| m).count();
     println!(
-        "regolith {} bench --equal-error: {} (Lambert {}), {size} x {size} px, {} bounces, {threads} thread(s); error = relative RMS over {scored} body-interior pixels against each renderer's own {}-spp reference (its own noise removed); time to error interpolated in log-log",
+        "regolith {} bench --equal-error: {} (Lambert {}), {size} x {size} px, {} bounces, {} first-bounce ray(s) per sample, {threads} thread(s); error = relative RMS over {scored} body-interior pixels against each renderer's own {}-spp reference (its own noise removed); time to error interpolated in log-log",
         env!("CARGO_PKG_VERSION"),
         args.error_model,
         args.error_albedo,
         args.max_bounces,
+        args.first_bounce_rays,
         args.reference_spp,
     );
     if !args.set.is_empty() {
@@ -87,14 +84,8 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let cache = &args.reference_cache;
     std::fs::create_dir_all(cache).map_err(|e| Error::other(format!("cannot create {}: {e}", cache.display())))?;
 
-    let (fixed, adaptive, our_reference) = pool.install(|| measure_regolith(&peer, &interior, args))?;
-    print_table("regolith, every pixel at the given spp", &fixed);
-    let ours = if adaptive.is_empty() {
-        vec![("regolith", fixed)]
-    } else {
-        print_table(&format!("regolith, adaptive sampling (at most {} spp)", args.adaptive_spp), &adaptive);
-        vec![("regolith", fixed), ("regolith adaptive", adaptive)]
-    };
+    let (ours, our_reference) = pool.install(|| measure_regolith(&peer, &interior, args))?;
+    print_table("regolith", &ours);
     let cycles = match &args.blender {
         Some(script) => match measure_cycles(script, &model, &interior, &our_reference, args) {
             Ok(points) => {
@@ -109,28 +100,26 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         None => None,
     };
     for target in TARGETS {
-        let t_cycles = cycles.as_ref().map(|c| time_to(c, target));
-        let mut line = format!("  time to {:.1} % RMS:", 100.0 * target);
-        for (name, points) in &ours {
-            let t = time_to(points, target);
-            let by_cpu: Vec<Point> = points.iter().filter_map(|p| Some(Point { seconds: p.cpu?, ..*p })).collect();
-            line += &format!(" {name} {} (CPU {})", show_time(t), show_time(time_to(&by_cpu, target)));
-            if let Some(tc) = t_cycles {
-                line += &format!(" = {:.2}x Cycles", tc.0 / t.0);
-            }
-            line += ";";
-        }
-        if let Some(tc) = t_cycles {
-            line += &format!(" Cycles {}", show_time(tc));
-        }
-        println!("{}", line.trim_end_matches(';'));
+        let t_ours = time_to(&ours, target);
+        let line = match cycles.as_ref().map(|c| time_to(c, target)) {
+            Some(t_cycles) => format!(
+                "  time to {:.1} % RMS: regolith {}, Cycles {}: regolith is {:.2}x Cycles at equal error",
+                100.0 * target,
+                show_time(t_ours),
+                show_time(t_cycles),
+                t_cycles.0 / t_ours.0
+            ),
+            None => format!("  time to {:.1} % RMS: regolith {}", 100.0 * target, show_time(t_ours)),
+        };
+        let by_cpu: Vec<Point> = ours.iter().filter_map(|p| Some(Point { seconds: p.cpu?, ..*p })).collect();
+        println!("{line} (regolith's CPU time: {})", show_time(time_to(&by_cpu, target)));
     }
     Ok(())
 }
 
 /// The body mask (class > 0) at the pixel centres.
 fn mask_of(peer: &PeerScene, max_bounces: u32) -> Vec<bool> {
-    let settings = RenderSettings { spp: 0, max_bounces, seed: IMAGE_SEED, pixel_culling: true, noise_target: 0.0 };
+    let settings = RenderSettings { spp: 0, max_bounces, seed: IMAGE_SEED, pixel_culling: true, first_bounce_rays: 1 };
     let film = render::render_frame(&peer.scene, &peer.view, &settings, Stream::Image, true, &|_| {});
     film.mask.iter().map(|&m| m > 0).collect()
 }
@@ -172,23 +161,15 @@ fn reference_of(a: &[f32], b: &[f32], interior: &[bool]) -> Reference {
 }
 
 /// The measured points and the reference image.
-/// Pixels that took samples, for the mean sample count: those the body can cover (at least the
-/// scored interior).
-fn scored_or_lit(film: &render::Film, interior: &[bool]) -> f64 {
-    let seen = film.radiance.iter().filter(|&&l| l > 0.0).count();
-    seen.max(interior.iter().filter(|&&m| m).count()).max(1) as f64
-}
-
-/// The measured points at fixed sample counts, those of adaptive sampling, and the reference
-/// image.
-#[allow(clippy::type_complexity)]
-fn measure_regolith(
-    peer: &PeerScene,
-    interior: &[bool],
-    args: &BenchArgs,
-) -> Result<(Vec<Point>, Vec<Point>, Vec<f32>)> {
-    let render = |spp: u32, seed: u64, noise_target: f32| {
-        let settings = RenderSettings { spp, max_bounces: args.max_bounces, seed, pixel_culling: true, noise_target };
+fn measure_regolith(peer: &PeerScene, interior: &[bool], args: &BenchArgs) -> Result<(Vec<Point>, Vec<f32>)> {
+    let render = |spp: u32, seed: u64| {
+        let settings = RenderSettings {
+            spp,
+            max_bounces: args.max_bounces,
+            seed,
+            pixel_culling: true,
+            first_bounce_rays: args.first_bounce_rays,
+        };
         let (t, cpu) = (Instant::now(), cpu_seconds());
         let film = render::render_frame(&peer.scene, &peer.view, &settings, Stream::Image, false, &|_| {});
         (film, t.elapsed().as_secs_f64(), cpu_seconds() - cpu)
@@ -212,7 +193,7 @@ fn measure_regolith(
         None => {
             let t = Instant::now();
             let h: Vec<Vec<f32>> =
-                REFERENCE_SEEDS.iter().map(|&s| render(args.reference_spp / 2, s, 0.0).0.radiance).collect();
+                REFERENCE_SEEDS.iter().map(|&s| render(args.reference_spp / 2, s).0.radiance).collect();
             println!("  regolith reference: {} spp in {:.1} s", args.reference_spp, t.elapsed().as_secs_f64());
             write_halves(&path, &h[0], &h[1])?;
             [h[0].clone(), h[1].clone()]
@@ -220,22 +201,20 @@ fn measure_regolith(
     };
     let reference = reference_of(&halves[0], &halves[1], interior);
     println!("  regolith reference's own error: {:.3} %", 100.0 * reference.noise_var.sqrt() / reference.scale);
-    let measure = |spp: u32, noise_target: f32| {
+    let mut points = Vec::new();
+    for &spp in &args.error_spp {
         let mut best: Option<(render::Film, f64, f64)> = None;
         for _ in 0..args.repeat.max(1) {
-            let (film, s, cpu) = render(spp, IMAGE_SEED, noise_target);
+            let (film, s, cpu) = render(spp, IMAGE_SEED);
             if best.as_ref().is_none_or(|b| s < b.1) {
                 best = Some((film, s, cpu));
             }
         }
         let (film, seconds, cpu) = best.expect("at least one render");
         let error = error_against(&film.radiance, &reference, interior);
-        let mean_spp = film.samples as f64 / scored_or_lit(&film, interior);
-        Point { spp, noise_target, mean_spp: Some(mean_spp), seconds, rays: Some(film.rays), cpu: Some(cpu), error }
-    };
-    let fixed = args.error_spp.iter().map(|&spp| measure(spp, 0.0)).collect();
-    let adaptive = args.noise_targets.iter().map(|&t| measure(args.adaptive_spp, t)).collect();
-    Ok((fixed, adaptive, reference.mean))
+        points.push(Point { spp, seconds, rays: Some(film.rays), cpu: Some(cpu), error });
+    }
+    Ok((points, reference.mean))
 }
 
 /// `ours`: regolith's reference, to check that Cycles saw the same view.
@@ -352,15 +331,7 @@ fn measure_cycles(
             }
         }
         let (img, seconds) = best.expect("at least one render");
-        points.push(Point {
-            spp,
-            noise_target: 0.0,
-            mean_spp: None,
-            seconds,
-            rays: None,
-            cpu: None,
-            error: error_against(&img, &reference, interior),
-        });
+        points.push(Point { spp, seconds, rays: None, cpu: None, error: error_against(&img, &reference, interior) });
     }
     Ok(points)
 }
@@ -408,20 +379,6 @@ fn read_exr_grey(path: &Path, size: usize) -> std::result::Result<Vec<f32>, Stri
         return Err(format!("{} has no R, G or B channel", path.display()));
     }
     Ok((0..size * size).map(|i| channels.iter().map(|c| c[i]).sum::<f32>() / channels.len() as f32).collect())
-}
-
-/// CPU time of this process so far (user and system, all threads), s; 0 off Linux.
-fn cpu_seconds() -> f64 {
-    #[cfg(target_os = "linux")]
-    {
-        // SAFETY: rusage is plain data that getrusage fills.
-        let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
-        if unsafe { libc::getrusage(libc::RUSAGE_SELF, &mut usage) } == 0 {
-            let s = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
-            return s(usage.ru_utime) + s(usage.ru_stime);
-        }
-    }
-    0.0
 }
 
 /// The running executable, as its size and modification time: a rebuilt renderer gets a new
@@ -483,18 +440,14 @@ fn show_time((t, extrapolated): (f64, bool)) -> String {
 
 fn print_table(name: &str, points: &[Point]) {
     println!("  {name}:");
-    println!(
-        "  | spp | noise target | mean spp | seconds | CPU s | error | M rays | M rays/s | M rays/CPU-s | error at 10^8 rays |"
-    );
-    println!("  |---|---|---|---|---|---|---|---|---|---|");
+    println!("  | spp | seconds | CPU s | error | M rays | M rays/s | M rays/CPU-s | error at 10^8 rays |");
+    println!("  |---|---|---|---|---|---|---|---|");
     let show = |v: Option<f64>, f: &dyn Fn(f64) -> String| v.map_or("-".to_string(), f);
     for p in points {
         let rays = p.rays.map(|r| r as f64);
         println!(
-            "  | {} | {} | {} | {:.2} | {} | {:.2} % | {} | {} | {} | {} |",
+            "  | {} | {:.2} | {} | {:.2} % | {} | {} | {} | {} |",
             p.spp,
-            if p.noise_target > 0.0 { format!("{:.2} %", 100.0 * p.noise_target) } else { "-".into() },
-            show(p.mean_spp, &|m| format!("{m:.1}")),
             p.seconds,
             show(p.cpu, &|c| format!("{c:.2}")),
             100.0 * p.error,
@@ -511,7 +464,7 @@ mod tests {
     use super::*;
 
     fn point(spp: u32, seconds: f64, error: f64) -> Point {
-        Point { spp, noise_target: 0.0, mean_spp: None, seconds, rays: None, cpu: None, error }
+        Point { spp, seconds, rays: None, cpu: None, error }
     }
 
     #[test]

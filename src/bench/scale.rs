@@ -14,7 +14,7 @@ use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use super::BenchArgs;
+use super::{BenchArgs, cpu_seconds};
 use crate::error::{Error, Result};
 use crate::scenario::layers::{Override, resolve};
 use crate::sequence::{self, RunOptions};
@@ -28,17 +28,6 @@ fn status_bytes(field: &str) -> Option<u64> {
 
 fn mib(b: u64) -> f64 {
     b as f64 / (1024.0 * 1024.0)
-}
-
-/// CPU time of this process so far (user + system), s.
-fn cpu_seconds() -> f64 {
-    // SAFETY: rusage is plain data that getrusage fills.
-    let mut u: libc::rusage = unsafe { std::mem::zeroed() };
-    if unsafe { libc::getrusage(libc::RUSAGE_SELF, &mut u) } != 0 {
-        return 0.0;
-    }
-    let t = |tv: libc::timeval| tv.tv_sec as f64 + tv.tv_usec as f64 * 1e-6;
-    t(u.ru_utime) + t(u.ru_stime)
 }
 
 /// One memory sample during the run.
@@ -138,8 +127,15 @@ pub fn run_scale(args: &BenchArgs, frames: u32) -> Result<()> {
     let render_s = s.seconds - s.setup_seconds;
     let per_frame = render_s / n;
     println!(
-        "  set-up once per process: {:.2} s, of which body build {:.2} s ({} faces, {} craters, {} boulders); the rest is checks and the exposure preview",
-        s.setup_seconds, s.body_seconds, body["faces"], body["craters"], body["boulders"]
+        "  set-up once per process: {:.2} s, of which body build {:.2} s ({} faces, {} craters, {} boulders) and exposure preview {:.2} s ({} frames at {} spp); the rest is checks",
+        s.setup_seconds,
+        s.body_seconds,
+        body["faces"],
+        body["craters"],
+        body["boulders"],
+        s.exposure_seconds,
+        s.exposure.preview_frames.len(),
+        s.exposure.preview_spp.unwrap_or(0)
     );
     println!(
         "  {} frames in {:.1} s after set-up: {:.3} s/frame, {:.0} frames/hour, {:.0} frames/hour/core ({threads} threads); CPU time {:.0} s: {:.0} frames per CPU-hour",

@@ -23,10 +23,13 @@ use crate::accel::Candidates;
 use crate::light::sun::SunDisk;
 use crate::scene::{Scene, SurfacePoint};
 
-/// Sampler dimension pairs per bounce: Sun disk, bounce direction, roulette.
-const PAIRS_PER_BOUNCE: u32 = 3;
-/// Pair 0 is the position inside the pixel.
+/// Pair 0 is the position inside the pixel, pair 1 the point on the solar disk seen from the
+/// first hit (both of the camera sample).
 pub const PIXEL_PAIR: u32 = 0;
+const FIRST_SUN_PAIR: u32 = 1;
+/// Pairs of each bounce in the bounce sampler: direction, roulette, Sun disk at the next hit.
+const PAIRS_PER_BOUNCE: u32 = 3;
+const FIRST_BOUNCE_PAIR: u32 = 2;
 
 /// A direction about `n` with density cos(theta) / pi.
 #[inline]
@@ -37,10 +40,26 @@ fn cosine_direction(n: Vec3, u1: f32, u2: f32) -> Vec3 {
     (t1 * (r * c) + t2 * (r * s) + n * (1.0 - u1).max(0.0).sqrt()).normalize()
 }
 
+/// Where a camera sample's paths draw their numbers: the camera sample's own sampler and
+/// index (pixel position, first Sun point), and the bounce sampler, which has `split` points
+/// per camera sample (`split` x spp in all), so the pixel's first-bounce directions are one
+/// stratified set of that many points.
+pub struct PathSamples<'a> {
+    pub camera: &'a PixelSampler,
+    pub index: u32,
+    pub bounce: &'a PixelSampler,
+    pub split: u32,
+}
+
 /// Radiance (W m^-2 sr^-1) arriving along `-dir` from the first surface hit `first`, which
-/// the camera ray with unit direction `dir` met. `sampler` and `index` pick the sample;
-/// `rays` counts the shadow and bounce rays traced. The first shadow ray is tested against
-/// `first_shadow`, the candidates gathered for all first shadow rays of the pixel.
+/// the camera ray with unit direction `dir` met. `rays` counts the shadow and bounce rays
+/// traced. The first shadow ray is tested against `first_shadow`, the candidates gathered for
+/// all first shadow rays of the pixel.
+///
+/// The first hit sends `samples.split` bounce rays (their mean is the estimate): the direct
+/// light of a camera sample is cheap (per-pixel culling) and its noise small, while the light
+/// scattered in from the surroundings is what the noise is made of, so each camera sample
+/// buys more of the latter.
 #[allow(clippy::too_many_arguments)]
 #[inline]
 pub fn path_radiance(
@@ -49,54 +68,95 @@ pub fn path_radiance(
     first: SurfacePoint,
     first_shadow: &Candidates,
     dir: Vec3,
+    samples: &PathSamples,
+    max_bounces: u32,
+    rays: &mut u64,
+) -> f32 {
+    let wo = -dir;
+    let (u1, u2) = samples.camera.get_2d(samples.index, FIRST_SUN_PAIR);
+    let mut radiance = direct(scene, sun, &first, wo, u1, u2, Some(first_shadow), rays);
+    if max_bounces == 0 {
+        return radiance;
+    }
+    let mut scattered = 0.0f32;
+    for j in 0..samples.split {
+        let index = samples.index * samples.split + j;
+        scattered += scattered_path(scene, sun, first, wo, samples.bounce, index, max_bounces, rays);
+    }
+    radiance += scattered / samples.split as f32;
+    radiance
+}
+
+/// Sunlight reflected at `sp` towards `wo` through one shadow ray to the disk point (u1, u2);
+/// `shadow`: candidates gathered for it (None: the full trees).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn direct(
+    scene: &Scene,
+    sun: &SunDisk,
+    sp: &SurfacePoint,
+    wo: Vec3,
+    u1: f32,
+    u2: f32,
+    shadow: Option<&Candidates>,
+    rays: &mut u64,
+) -> f32 {
+    let wi = sun.sample(u1, u2);
+    let mu0 = sp.n_shade.dot(wi);
+    if !(mu0 > 0.0 && sp.n_geom.dot(wi) > 0.0) {
+        return 0.0;
+    }
+    *rays += 1;
+    let leave = Vec3A::from(sp.p + sp.n_geom * scene.ray_offset_km);
+    let blocked = match shadow {
+        Some(c) => scene.occluded_in(c, leave, wi.into(), 0.0, f32::INFINITY),
+        None => scene.occluded(leave, wi.into(), 0.0, f32::INFINITY),
+    };
+    if blocked {
+        return 0.0;
+    }
+    let mu = sp.n_shade.dot(wo).max(0.0);
+    sun.radiance * sun.solid_angle_sr * scene.photometry.reflectance(mu0, mu, wi.dot(wo))
+}
+
+/// Light scattered at `first` towards `wo` from the surroundings: one path of up to
+/// `max_bounces` bounces with next-event estimation at each hit, its numbers from `sampler`
+/// at `index`.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn scattered_path(
+    scene: &Scene,
+    sun: &SunDisk,
+    first: SurfacePoint,
+    wo: Vec3,
     sampler: &PixelSampler,
     index: u32,
     max_bounces: u32,
     rays: &mut u64,
 ) -> f32 {
-    let sun_power = sun.radiance * sun.solid_angle_sr;
     let mut radiance = 0.0f32;
     let mut throughput = 1.0f32;
     let mut sp = first;
-    let mut wo = -dir;
-    for bounce in 0..=max_bounces {
-        let pair = 1 + PAIRS_PER_BOUNCE * bounce;
-        let mu = sp.n_shade.dot(wo).max(0.0);
-        let leave = Vec3A::from(sp.p + sp.n_geom * scene.ray_offset_km);
-
-        let (u1, u2) = sampler.get_2d(index, pair);
-        let wi = sun.sample(u1, u2);
-        let mu0 = sp.n_shade.dot(wi);
-        if mu0 > 0.0 && sp.n_geom.dot(wi) > 0.0 && {
-            *rays += 1;
-            let blocked = if bounce == 0 {
-                scene.occluded_in(first_shadow, leave, wi.into(), 0.0, f32::INFINITY)
-            } else {
-                scene.occluded(leave, wi.into(), 0.0, f32::INFINITY)
-            };
-            !blocked
-        } {
-            radiance += throughput * sun_power * scene.photometry.reflectance(mu0, mu, wi.dot(wo));
-        }
-        if bounce == max_bounces {
-            break;
-        }
-
-        let (u3, u4) = sampler.get_2d(index, pair + 1);
+    let mut wo = wo;
+    for bounce in 0..max_bounces {
+        let pair = FIRST_BOUNCE_PAIR + PAIRS_PER_BOUNCE * bounce;
+        let (u3, u4) = sampler.get_2d(index, pair);
         let wi = cosine_direction(sp.n_shade, u3, u4);
         if sp.n_geom.dot(wi) <= 0.0 {
             break;
         }
         // brdf * cos / pdf with pdf = cos / pi; capped where the law would return more light
         // than arrives from wi (photometry::energy).
+        let mu = sp.n_shade.dot(wo).max(0.0);
         let mu_i = sp.n_shade.dot(wi);
         throughput *= PI * scene.photometry.brdf(mu_i, mu, wi.dot(wo)) * scene.bounce_scale.at(mu_i);
         let survive = if bounce == 0 { 1.0 } else { throughput.min(1.0) };
-        if survive.is_nan() || survive <= 0.0 || (survive < 1.0 && sampler.get_1d(index, pair + 2) >= survive) {
+        if survive.is_nan() || survive <= 0.0 || (survive < 1.0 && sampler.get_1d(index, pair + 1) >= survive) {
             break;
         }
         throughput /= survive;
         *rays += 1;
+        let leave = Vec3A::from(sp.p + sp.n_geom * scene.ray_offset_km);
         match scene.intersect(leave, wi.into(), 0.0, f32::INFINITY) {
             Some((_, next)) => {
                 sp = next;
@@ -104,6 +164,8 @@ pub fn path_radiance(
             }
             None => break,
         }
+        let (u1, u2) = sampler.get_2d(index, pair + 2);
+        radiance += throughput * direct(scene, sun, &sp, wo, u1, u2, None, rays);
     }
     radiance
 }

@@ -40,19 +40,11 @@ pub struct RenderSettings {
     /// Gather per pixel the triangles its camera and first shadow rays can meet and test only
     /// those (exact; off only to check that it is).
     pub pixel_culling: bool,
-    /// Adaptive sampling: a pixel stops after a round of samples ([`sampler::rounds`]) once the
-    /// standard error of its mean is below this share of the mean (of [`ADAPTIVE_FLOOR`] of a
-    /// Sun-facing surface's radiance, for darker pixels); 0: every pixel takes `spp`.
-    pub noise_target: f32,
+    /// Bounce rays each camera sample sends from its first hit (at least 1).
+    pub first_bounce_rays: u32,
 }
 
-/// Pixels darker than this share of the radiance of a surface facing the Sun, seen along its
-/// normal, are held to the noise target of that radiance (an absolute floor, so deep shadow
-/// does not take every sample for a relative error no one sees).
-pub const ADAPTIVE_FLOOR: f32 = 0.1;
 
-/// Candidates that send every query to the full trees.
-static INCOMPLETE: Candidates = Candidates::incomplete();
 
 /// Which independent random stream a render draws from (the frames, the exposure preview).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -234,6 +226,8 @@ fn render_pixel(
         return result;
     }
     let sampler = PixelSampler::new(settings.seed, stream as u64, view.frame, x, y, settings.spp);
+    let split = settings.first_bounce_rays.max(1);
+    let bounce_sampler = PixelSampler::new(settings.seed, stream as u64, view.frame, x, y, settings.spp * split);
 
     // Camera rays: everything they can hit lies in the pixel's frustum.
     let frustum = caster.frustum(xf, yf, scene.ray_offset_km as f64);
@@ -254,82 +248,56 @@ fn render_pixel(
     let lead = 2.02 * scene.bounding_radius_km * pixel_spread + scene.ray_offset_km;
     scene.accel.sort_along(&mut scratch.camera, centre, lead);
 
+    scratch.hits.clear();
+    let (mut lo, mut hi) = (Vec3A::splat(f32::INFINITY), Vec3A::splat(f32::NEG_INFINITY));
+    for s in 0..settings.spp {
+        let (jx, jy) = sampler.get_2d(s, integrator::PIXEL_PAIR);
+        let slice = if motion.is_empty() {
+            0
+        } else {
+            ((sampler.get_1d(s, TIME_PAIR) * motion.len() as f32) as usize).min(motion.len() - 1)
+        };
+        let c = motion.get(slice).map_or(caster, |m| &m.0);
+        let hit = c.ray(xf + jx as f64 - 0.5, yf + jy as f64 - 0.5).and_then(|ray| {
+            *rays += 1;
+            let (_, sp) = scene.intersect_in(&scratch.camera, ray.origin, ray.dir, 0.0, f32::INFINITY)?;
+            let leave = Vec3A::from(sp.p + sp.n_geom * scene.ray_offset_km);
+            lo = lo.min(leave);
+            hi = hi.max(leave);
+            Some((sp, Vec3::from(ray.dir), slice))
+        });
+        scratch.hits.push(hit);
+    }
+    *samples += u64::from(settings.spp);
+    if lo.x > hi.x {
+        return result;
+    }
+
+    // First shadow rays: from the box of hit points towards the solar disk.
     let sun = &view.sun;
     let reach = 2.0 * scene.bounding_radius_km * 1.01;
+    let sweep = ConeSweep::new(lo, hi, sun.dir, sun.half_angle_rad(), reach, scene.ray_offset_km);
     let sun_spread = sun.half_angle_rad().sin() * 1.001 + 1e-4;
-    // Adaptive sampling stops once the mean's standard error is below this share of the
-    // pixel's mean (or of the floor, for dark pixels).
-    let floor = ADAPTIVE_FLOOR * sun.radiance * sun.solid_angle_sr * scene.photometry.reflectance(1.0, 1.0, 1.0);
-    let (mut sum, mut sum_sq, mut taken) = (0.0f64, 0.0f64, 0u32);
-    // Box of the first round's hit points, pushed off the surface (the shadow sweep's start).
-    let mut swept: Option<(Vec3A, Vec3A)> = None;
-    for (start, end) in sampler::rounds(settings.spp) {
-        scratch.hits.clear();
-        let (mut lo, mut hi) = (Vec3A::splat(f32::INFINITY), Vec3A::splat(f32::NEG_INFINITY));
-        for s in start..end {
-            let (jx, jy) = sampler.get_2d(s, integrator::PIXEL_PAIR);
-            let slice = if motion.is_empty() {
-                0
-            } else {
-                ((sampler.get_1d(s, TIME_PAIR) * motion.len() as f32) as usize).min(motion.len() - 1)
-            };
-            let c = motion.get(slice).map_or(caster, |m| &m.0);
-            let hit = c.ray(xf + jx as f64 - 0.5, yf + jy as f64 - 0.5).and_then(|ray| {
-                *rays += 1;
-                let (_, sp) = scene.intersect_in(&scratch.camera, ray.origin, ray.dir, 0.0, f32::INFINITY)?;
-                let leave = Vec3A::from(sp.p + sp.n_geom * scene.ray_offset_km);
-                lo = lo.min(leave);
-                hi = hi.max(leave);
-                Some((sp, Vec3::from(ray.dir), slice))
-            });
-            scratch.hits.push(hit);
-        }
-        // First shadow rays: gathered once, from the first round's hit points towards the
-        // solar disk; a later sample whose hit lies outside that box traces its ray in full.
-        if swept.is_none() && lo.x <= hi.x {
-            swept = Some((lo, hi));
-            let sweep = ConeSweep::new(lo, hi, sun.dir, sun.half_angle_rad(), reach, scene.ray_offset_km);
-            if culling {
-                scene.accel.gather(|b| sweep.keep(b), Some((sun.dir.into(), sun_spread)), CANDIDATE_LIMIT, &mut scratch.shadow);
-            } else {
-                scratch.shadow.complete = false;
-            }
-        }
-        for (k, hit) in scratch.hits.iter().enumerate() {
-            let value = match hit {
-                None => 0.0,
-                Some((first, dir, slice)) => {
-                    let leave = Vec3A::from(first.p + first.n_geom * scene.ray_offset_km);
-                    let inside = swept.is_some_and(|(lo, hi)| leave.cmpge(lo).all() && leave.cmple(hi).all());
-                    integrator::path_radiance(
-                        scene,
-                        motion.get(*slice).map_or(sun, |m| &m.1),
-                        *first,
-                        if inside { &scratch.shadow } else { &INCOMPLETE },
-                        *dir,
-                        &sampler,
-                        start + k as u32,
-                        settings.max_bounces,
-                        rays,
-                    ) as f64
-                }
-            };
-            sum += value;
-            sum_sq += value * value;
-        }
-        taken = end;
-        if settings.noise_target > 0.0 && end < settings.spp {
-            // Standard error of the mean from the samples' own spread (conservative for
-            // stratified samples, whose mean converges faster than independent ones').
-            let n = f64::from(end);
-            let var = ((sum_sq - sum * sum / n) / (n - 1.0).max(1.0)).max(0.0);
-            let tol = f64::from(settings.noise_target) * (sum / n).max(f64::from(floor));
-            if var / n <= tol * tol {
-                break;
-            }
-        }
+    if culling {
+        scene.accel.gather(|b| sweep.keep(b), Some((sun.dir.into(), sun_spread)), CANDIDATE_LIMIT, &mut scratch.shadow);
+    } else {
+        scratch.shadow.complete = false;
     }
-    *samples += u64::from(taken);
-    result.radiance = (sum / f64::from(taken.max(1))) as f32;
+
+    let mut sum = 0.0f64;
+    for (s, hit) in scratch.hits.iter().enumerate() {
+        let Some((first, dir, slice)) = hit else { continue };
+        sum += integrator::path_radiance(
+            scene,
+            motion.get(*slice).map_or(sun, |m| &m.1),
+            *first,
+            &scratch.shadow,
+            *dir,
+            &integrator::PathSamples { camera: &sampler, index: s as u32, bounce: &bounce_sampler, split },
+            settings.max_bounces,
+            rays,
+        ) as f64;
+    }
+    result.radiance = (sum / settings.spp as f64) as f32;
     result
 }

@@ -4,8 +4,7 @@
 //! takes the first two Sobol dimensions, a (0,2)-sequence, so any power-of-two run of samples
 //! is stratified in every elementary interval of the pair; each pixel and each pair gets its
 //! own nested-uniform (Owen) scramble and its own shuffle of the sample index so pairs do not
-//! correlate. The shuffle stays inside each round of samples ([`rounds`]), so a pixel that
-//! adaptive sampling stops after any round still has stratified points. Nothing depends on thread scheduling: that is what makes frames bit-identical
+//! correlate. Nothing depends on thread scheduling: that is what makes frames bit-identical
 //! for any thread count and any sharding.
 //!
 //! Why not the `sobol_burley` crate (the same design: Burley 2020's hash-based Owen scramble
@@ -94,31 +93,6 @@ fn to_unit(v: u32) -> f32 {
     ((v >> 8) as f32 * (1.0 / (1u32 << 24) as f32)).min(ONE_MINUS_EPS)
 }
 
-/// Samples of a pixel's first round ([`rounds`]): enough for a first variance estimate.
-pub const FIRST_ROUND: u32 = 16;
-
-/// The rounds a pixel's `spp` samples are taken in: `[0, 16)`, `[16, 32)`, `[32, 64)`, ... (the
-/// last one cut at `spp`). Each round is an aligned power-of-two block of the sequence and the
-/// index shuffle stays inside it, so after every round the points of each pair are a prefix of
-/// the (0,2)-sequence: stratified wherever adaptive sampling stops.
-pub fn rounds(spp: u32) -> impl Iterator<Item = (u32, u32)> {
-    let first = FIRST_ROUND.min(spp);
-    std::iter::successors((first > 0).then_some((0, first)), move |&(_, end)| {
-        (end < spp).then(|| (end, (2 * end).min(spp)))
-    })
-}
-
-/// The round holding sample `index`: its first index and length.
-#[inline]
-fn round_of(index: u32, spp: u32) -> (u32, u32) {
-    let first = FIRST_ROUND.min(spp);
-    if index < first {
-        return (0, first);
-    }
-    let start = first << (31 - (index / first).leading_zeros());
-    (start, start.min(spp - start))
-}
-
 /// The samples of one pixel of one frame.
 #[derive(Debug, Clone, Copy)]
 pub struct PixelSampler {
@@ -137,8 +111,7 @@ impl PixelSampler {
     #[inline]
     pub fn get_2d(&self, index: u32, pair: u32) -> (f32, f32) {
         let h = mix64(self.pixel_hash ^ (pair as u64).wrapping_mul(GOLDEN_GAMMA));
-        let (start, len) = round_of(index, self.spp);
-        let i = start + permute(index - start, len, h as u32);
+        let i = permute(index, self.spp, h as u32);
         let x = owen_scramble(i.reverse_bits(), (h >> 32) as u32);
         let y = owen_scramble(sobol_dim1(i), (h >> 16) as u32 ^ 0x68bc_21eb);
         (to_unit(x), to_unit(y))
@@ -194,33 +167,6 @@ mod tests {
                 assert!(cells.iter().all(|&c| c == 1), "pair {pair}, grid {nx}x{ny}");
             }
         }
-    }
-
-    #[test]
-    fn every_round_ends_on_a_stratified_prefix() {
-        assert_eq!(rounds(100).collect::<Vec<_>>(), [(0, 16), (16, 32), (32, 64), (64, 100)]);
-        assert_eq!(rounds(8).collect::<Vec<_>>(), [(0, 8)]);
-        assert_eq!(rounds(0).count(), 0);
-        // After each round the samples taken so far are exactly the sequence's first `end`
-        // points, so they fill every elementary interval of that many cells once.
-        let s = PixelSampler::new(3, 0, 1, 7, 9, 256);
-        for (_, end) in rounds(256) {
-            let m = end.trailing_zeros();
-            for pair in [0, 5] {
-                let pts: Vec<(f32, f32)> = (0..end).map(|i| s.get_2d(i, pair)).collect();
-                for a in 0..=m {
-                    let (nx, ny) = (1u32 << a, 1u32 << (m - a));
-                    let mut cells = vec![0u32; end as usize];
-                    for &(x, y) in &pts {
-                        cells[(((y * ny as f32) as u32).min(ny - 1) * nx + ((x * nx as f32) as u32).min(nx - 1)) as usize] += 1;
-                    }
-                    assert!(cells.iter().all(|&c| c == 1), "after {end}: pair {pair}, grid {nx}x{ny}");
-                }
-            }
-        }
-        // A round is a block of the sequence: sample 40 (third round) maps into [32, 64).
-        assert_eq!(round_of(40, 256), (32, 32));
-        assert_eq!(round_of(70, 100), (64, 36));
     }
 
     #[test]

@@ -84,10 +84,9 @@ pub struct RenderConfig {
     /// Test a pixel's camera and first shadow rays only against the triangles its frustum and
     /// shadow volume can reach (exact, about twice as fast; off only to check that).
     pub pixel_culling: bool,
-    /// Adaptive sampling (0: off): each pixel stops taking samples once the standard error of
-    /// its mean falls below this share of the mean (dark pixels: of a tenth of a Sun-facing
-    /// surface's radiance); `spp` is then the most a pixel takes.
-    pub noise_target: f32,
+    /// Bounce rays each camera sample sends from its first hit: the scattered light is where
+    /// the noise is, and a camera sample's own rays are cheap.
+    pub first_bounce_rays: u32,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -104,6 +103,8 @@ pub struct ExposureConfig {
     pub preview_frames: usize,
     /// Auto mode: preview images have at most this many pixels on their long side.
     pub preview_size: u32,
+    /// Auto mode: samples per preview pixel. With 16 frames at 8 spp the preview costs about
+    /// one 256 x 256, 16-spp frame of the same body (64 at 32 spp cost ~40 of them).
     pub preview_spp: u32,
 }
 
@@ -186,7 +187,7 @@ impl Default for TrajectoryConfig {
 
 impl Default for RenderConfig {
     fn default() -> Self {
-        RenderConfig { spp: 128, max_bounces: 16, pixel_culling: true, noise_target: 0.0 }
+        RenderConfig { spp: 128, max_bounces: 16, pixel_culling: true, first_bounce_rays: 1 }
     }
 }
 
@@ -196,9 +197,9 @@ impl Default for ExposureConfig {
             mode: "auto".into(),
             full_scale_radiance: 0.0,
             fill: 0.9,
-            preview_frames: 64,
+            preview_frames: 16,
             preview_size: 128,
-            preview_spp: 32,
+            preview_spp: 8,
         }
     }
 }
@@ -339,9 +340,9 @@ impl Resolved {
             format!("expected 0 to 1024, got {}", s.render.max_bounces),
         )?;
         check(
-            (0.0..1.0).contains(&s.render.noise_target),
-            "render.noise_target",
-            format!("expected 0 (off) or a relative standard error below 1, got {}", s.render.noise_target),
+            (1..=256).contains(&s.render.first_bounce_rays),
+            "render.first_bounce_rays",
+            format!("expected 1 to 256, got {}", s.render.first_bounce_rays),
         )?;
         check(
             s.sun.radius_km > 0.0 && s.sun.radius_km.is_finite(),
