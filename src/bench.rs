@@ -218,7 +218,13 @@ fn bench_scene(path: &Path, args: &BenchArgs) -> Result<()> {
     reset_peak_rss();
     let PeerScene { scene, view, load_s, body_s, build_s, body_cpu_s, faces, craters, boulders } =
         peer_scene(path, &args.family, &args.set, args.size, 0.18)?;
-    let settings = RenderSettings { spp: args.spp, max_bounces: args.max_bounces, seed: 1, pixel_culling: true, first_bounce_rays: args.first_bounce_rays };
+    let settings = RenderSettings {
+        spp: args.spp,
+        max_bounces: args.max_bounces,
+        seed: 1,
+        pixel_culling: true,
+        first_bounce_rays: args.first_bounce_rays,
+    };
     let mut seconds = 0.0;
     let mut cpu = 0.0;
     let mut fastest = f64::INFINITY;

@@ -595,7 +595,17 @@ pub fn run(resolved: &Resolved, opts: &RunOptions) -> Result<RunSummary> {
     let seconds = start.elapsed().as_secs_f64();
     log(format!("regolith: {} frame(s) in {seconds:.1} s; outputs in {}", rendered.len(), out.display()));
     let body_seconds = p.body_seconds;
-    Ok(RunSummary { out, rendered, skipped, seconds, rays, exposure: exposure_info, body_seconds, setup_seconds, exposure_seconds })
+    Ok(RunSummary {
+        out,
+        rendered,
+        skipped,
+        seconds,
+        rays,
+        exposure: exposure_info,
+        body_seconds,
+        setup_seconds,
+        exposure_seconds,
+    })
 }
 
 /// How often a writer whose remaining frames are all claimed by others looks again.

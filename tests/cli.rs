@@ -66,6 +66,14 @@ fn the_same_scenario_gives_the_same_bytes_for_any_thread_count_and_sharding() {
     ok(&render(&both, &["--shard", "2/2", "--resume"]));
     assert_eq!(std::fs::read(both.join("manifest.json")).unwrap(), manifest);
 
+    // Split first bounces draw from their own stratified set: still the same bytes for any
+    // thread count, and a different (less noisy) image than one bounce ray per sample.
+    let (k1, k2) = (root.join("k1"), root.join("k2"));
+    ok(&render(&k1, &["--threads", "1", "--set", "render.first_bounce_rays=3"]));
+    ok(&render(&k2, &["--threads", "2", "--set", "render.first_bounce_rays=3"]));
+    assert_eq!(std::fs::read(k1.join("manifest.json")).unwrap(), std::fs::read(k2.join("manifest.json")).unwrap());
+    assert_ne!(frame_files(&k1)["images/000000.png"], frame_files(&one)["images/000000.png"]);
+
     // A different seed is a different image.
     let other = root.join("seed");
     ok(&render(&other, &["--seed", "7"]));

@@ -122,6 +122,18 @@ struct Measured {
 }
 
 fn render_cavity(name: &str, cavity: &Cavity, albedo: f64, spp: u32, bounces: Option<u32>) -> Measured {
+    render_cavity_with(name, cavity, albedo, spp, bounces, &[])
+}
+
+/// As [`render_cavity`], with further `--set` overrides.
+fn render_cavity_with(
+    name: &str,
+    cavity: &Cavity,
+    albedo: f64,
+    spp: u32,
+    bounces: Option<u32>,
+    extra: &[&str],
+) -> Measured {
     let dir = scratch(name);
     let obj = dir.join("cap.obj");
     cavity.write_obj(&obj, 96, 256);
@@ -144,6 +156,7 @@ fn render_cavity(name: &str, cavity: &Cavity, albedo: f64, spp: u32, bounces: Op
     if let Some(n) = bounces {
         sets.push(format!("render.max_bounces={n}"));
     }
+    sets.extend(extra.iter().map(|s| s.to_string()));
     let p = prepared(&sets);
     let f = film(&p, 0);
     let pose = p.trajectory.rows[0].pose();
@@ -208,6 +221,17 @@ fn a_hemispherical_bowl_scatters_the_closed_form_light_into_its_shadow() {
         check(&format!("hemisphere A = {albedo}, shadowed"), m.shadow, 0.015, 1000);
         check(&format!("hemisphere A = {albedo}, lit"), m.lit, 0.003, 3000);
     }
+}
+
+#[test]
+fn split_first_bounces_scatter_the_same_closed_form_light() {
+    // Four bounce rays per camera sample (one stratified set of 4 x spp directions per pixel)
+    // must converge to the same light as one: a wrong 1/k weight is 4x off in the shadow, a
+    // correlated set of directions a bias of its own.
+    let cavity = Cavity::new(90.0, 50.0);
+    let m = render_cavity_with("bowl-90-split", &cavity, 0.5, 16, Some(64), &["render.first_bounce_rays=4"]);
+    check("hemisphere A = 0.5, 4 first-bounce rays per sample, shadowed", m.shadow, 0.015, 1000);
+    check("hemisphere A = 0.5, 4 first-bounce rays per sample, lit", m.lit, 0.003, 3000);
 }
 
 #[test]

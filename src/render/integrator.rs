@@ -13,7 +13,13 @@
 //! first two bounces, measured the same as sparing one (within 5 %). The first bounce is where shadowed terrain lit by its
 //! surroundings gets its light, and a camera sample's own rays are cheap (per-pixel culling),
 //! so a bounce ray per sample costs less than the noise its roulette made.
-
+//!
+//! Adaptive sampling (a per-pixel stop rule on the samples' own variance) was measured and
+//! left out: on Bennu at 512 x 512 it reached no error sooner than the same mean sample count
+//! everywhere (a 4 % target: 0.30 % RMS in 2.03 CPU-s at 23.6 mean spp; fixed 16 and 32 spp
+//! 0.36 % in 1.55 s, 0.22 % in 2.84 s), and tightening the target barely lowered the error
+//! (0.30, 0.29, 0.28 % at 4, 2, 1 %): the scattered light is heavy-tailed (rare bounce rays
+//! that find sunlit terrain), so a pixel whose first samples missed them looks converged.
 use std::f32::consts::PI;
 
 use glam::{Vec3, Vec3A};
@@ -58,8 +64,9 @@ pub struct PathSamples<'a> {
 ///
 /// The first hit sends `samples.split` bounce rays (their mean is the estimate): the direct
 /// light of a camera sample is cheap (per-pixel culling) and its noise small, while the light
-/// scattered in from the surroundings is what the noise is made of, so each camera sample
-/// buys more of the latter.
+/// scattered in from the surroundings is what the noise is made of. Measured on Bennu
+/// (`bench --equal-error --first-bounce-rays`): 2 or 4 reach 0.2-0.3 % RMS ~20 % sooner, 1 %
+/// and 0.5 % no sooner, so the default is 1.
 #[allow(clippy::too_many_arguments)]
 #[inline]
 pub fn path_radiance(

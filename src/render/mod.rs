@@ -44,8 +44,6 @@ pub struct RenderSettings {
     pub first_bounce_rays: u32,
 }
 
-
-
 /// Which independent random stream a render draws from (the frames, the exposure preview).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Stream {
@@ -91,9 +89,6 @@ pub struct Film {
     pub mask: Vec<u8>,
     /// Rays traced (camera, shadow and bounce), for the benchmark.
     pub rays: u64,
-    /// Samples taken over all pixels (less than width x height x spp with adaptive sampling
-    /// or where no ray can meet the body).
-    pub samples: u64,
 }
 
 /// Renders one frame. `progress` is called with the number of samples finished, now and then.
@@ -112,13 +107,11 @@ pub fn render_frame(
     let tiles: Vec<(u32, u32)> =
         (0..h.div_ceil(TILE)).flat_map(|ty| (0..w.div_ceil(TILE)).map(move |tx| (tx * TILE, ty * TILE))).collect();
     let rays = AtomicU64::new(0);
-    let samples = AtomicU64::new(0);
     let results: Vec<Vec<PixelResult>> = tiles
         .par_iter()
         .map(|&(x0, y0)| {
             let mut out = Vec::with_capacity((TILE * TILE) as usize);
             let mut tile_rays = 0u64;
-            let mut tile_samples = 0u64;
             let mut scratch = PixelScratch::default();
             for y in y0..(y0 + TILE).min(h) {
                 for x in x0..(x0 + TILE).min(w) {
@@ -133,13 +126,11 @@ pub fn render_frame(
                         x,
                         y,
                         &mut tile_rays,
-                        &mut tile_samples,
                         &mut scratch,
                     ));
                 }
             }
             rays.fetch_add(tile_rays, Ordering::Relaxed);
-            samples.fetch_add(tile_samples, Ordering::Relaxed);
             progress(out.len() as u64 * settings.spp as u64);
             out
         })
@@ -154,7 +145,6 @@ pub fn render_frame(
         normal_cam: vec![[0.0; 3]; n],
         mask: vec![0; n],
         rays: rays.into_inner(),
-        samples: samples.into_inner(),
     };
     for (&(x0, y0), tile) in tiles.iter().zip(results) {
         let mut it = tile.into_iter();
@@ -204,7 +194,6 @@ fn render_pixel(
     x: u32,
     y: u32,
     rays: &mut u64,
-    samples: &mut u64,
     scratch: &mut PixelScratch,
 ) -> PixelResult {
     let mut result = PixelResult { radiance: 0.0, depth_km: f32::NAN, normal_cam: [0.0; 3], mask: 0 };
@@ -247,7 +236,6 @@ fn render_pixel(
     // bounding sphere's diameter.
     let lead = 2.02 * scene.bounding_radius_km * pixel_spread + scene.ray_offset_km;
     scene.accel.sort_along(&mut scratch.camera, centre, lead);
-
     scratch.hits.clear();
     let (mut lo, mut hi) = (Vec3A::splat(f32::INFINITY), Vec3A::splat(f32::NEG_INFINITY));
     for s in 0..settings.spp {
@@ -268,7 +256,6 @@ fn render_pixel(
         });
         scratch.hits.push(hit);
     }
-    *samples += u64::from(settings.spp);
     if lo.x > hi.x {
         return result;
     }
