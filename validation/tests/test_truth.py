@@ -70,7 +70,7 @@ def test_projected_centre_matches_cv2_project_points(regolith, tmp_path):
         rvec = cv2.Rodrigues(R)[0]
         tvec = -R @ cam_body
         uv, _ = cv2.projectPoints(np.zeros((1, 3)), rvec, tvec, K, np.zeros(5))
-        assert np.hypot(*(uv.ravel() - [f.com_u, f.com_v])) < 0.01, (uv.ravel(), f.com_u, f.com_v)
+        assert np.hypot(*(uv.ravel() - [f.com_u, f.com_v])) < 2e-9, (uv.ravel(), f.com_u, f.com_v)
         assert abs(f.com_u - K[0, 2]) > 2.0  # really off centre
         # The depth map agrees with the pose: the depth of the pixel nearest the projected
         # centre, back along its ray, lands on the body surface (inside the bounding sphere).
@@ -99,8 +99,9 @@ def test_truth_files_open_in_opencv_with_their_documented_layout(regolith, tmp_p
     assert image.dtype == np.uint8 and image.shape == (48, 64)
     assert mask.dtype == np.uint8 and set(np.unique(mask)) <= {0, 1, 2}
     assert depth.shape == (48, 64) and normals.shape == (48, 64, 3)
-    body = mask == 1
-    assert body.any() and (~body).any()
+    # The built-in default carries boulders (class 2): surface is every non-sky class.
+    body = mask >= 1
+    assert body.any() and (~body).any() and (mask == 2).any()
     assert np.all(np.isnan(depth[~body])) and np.all(np.isfinite(depth[body]))
     # OpenCV returns EXR channels as B, G, R = z, y, x; normals are unit on the body, 0 on sky.
     n = normals[..., ::-1]
