@@ -192,7 +192,7 @@ impl Default for TrajectoryConfig {
 
 impl Default for RenderConfig {
     fn default() -> Self {
-        RenderConfig { spp: 128, max_bounces: 16, pixel_culling: true, first_bounce_rays: 1 }
+        RenderConfig { spp: 64, max_bounces: 16, pixel_culling: true, first_bounce_rays: 1 }
     }
 }
 
