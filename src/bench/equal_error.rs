@@ -25,7 +25,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::Instant;
 
-use super::{BenchArgs, PeerScene, peer_scene, wait_with_peak_memory};
+use super::{BenchArgs, PeerScene, cpu_seconds, peer_scene, wait_with_peak_memory};
 use crate::error::{Error, Result};
 use crate::render::{self, RenderSettings, Stream};
 
@@ -70,11 +70,12 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let interior = erode(&mask_of(&peer, args.max_bounces), size as usize);
     let scored = interior.iter().filter(|&&m| m).count();
     println!(
-        "regolith {} bench --equal-error: {} (Lambert {}), {size} x {size} px, {} bounces, {threads} thread(s); error = relative RMS over {scored} body-interior pixels against each renderer's own {}-spp reference (its own noise removed); time to error interpolated in log-log",
+        "regolith {} bench --equal-error: {} (Lambert {}), {size} x {size} px, {} bounces, {} first-bounce ray(s) per sample, {threads} thread(s); error = relative RMS over {scored} body-interior pixels against each renderer's own {}-spp reference (its own noise removed); time to error interpolated in log-log",
         env!("CARGO_PKG_VERSION"),
         args.error_model,
         args.error_albedo,
         args.max_bounces,
+        args.first_bounce_rays,
         args.reference_spp,
     );
     if !args.set.is_empty() {
@@ -118,7 +119,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
 
 /// The body mask (class > 0) at the pixel centres.
 fn mask_of(peer: &PeerScene, max_bounces: u32) -> Vec<bool> {
-    let settings = RenderSettings { spp: 0, max_bounces, seed: IMAGE_SEED, pixel_culling: true };
+    let settings = RenderSettings { spp: 0, max_bounces, seed: IMAGE_SEED, pixel_culling: true, first_bounce_rays: 1 };
     let film = render::render_frame(&peer.scene, &peer.view, &settings, Stream::Image, true, &|_| {});
     film.mask.iter().map(|&m| m > 0).collect()
 }
@@ -162,7 +163,13 @@ fn reference_of(a: &[f32], b: &[f32], interior: &[bool]) -> Reference {
 /// The measured points and the reference image.
 fn measure_regolith(peer: &PeerScene, interior: &[bool], args: &BenchArgs) -> Result<(Vec<Point>, Vec<f32>)> {
     let render = |spp: u32, seed: u64| {
-        let settings = RenderSettings { spp, max_bounces: args.max_bounces, seed, pixel_culling: true };
+        let settings = RenderSettings {
+            spp,
+            max_bounces: args.max_bounces,
+            seed,
+            pixel_culling: true,
+            first_bounce_rays: args.first_bounce_rays,
+        };
         let (t, cpu) = (Instant::now(), cpu_seconds());
         let film = render::render_frame(&peer.scene, &peer.view, &settings, Stream::Image, false, &|_| {});
         (film, t.elapsed().as_secs_f64(), cpu_seconds() - cpu)
@@ -374,20 +381,6 @@ fn read_exr_grey(path: &Path, size: usize) -> std::result::Result<Vec<f32>, Stri
     Ok((0..size * size).map(|i| channels.iter().map(|c| c[i]).sum::<f32>() / channels.len() as f32).collect())
 }
 
-/// CPU time of this process so far (user and system, all threads), s; 0 off Linux.
-fn cpu_seconds() -> f64 {
-    #[cfg(target_os = "linux")]
-    {
-        // SAFETY: rusage is plain data that getrusage fills.
-        let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
-        if unsafe { libc::getrusage(libc::RUSAGE_SELF, &mut usage) } == 0 {
-            let s = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
-            return s(usage.ru_utime) + s(usage.ru_stime);
-        }
-    }
-    0.0
-}
-
 /// The running executable, as its size and modification time: a rebuilt renderer gets a new
 /// reference.
 fn executable_identity() -> String {
@@ -447,18 +440,22 @@ fn show_time((t, extrapolated): (f64, bool)) -> String {
 
 fn print_table(name: &str, points: &[Point]) {
     println!("  {name}:");
-    println!("  | spp | seconds | CPU s | error | M rays/s | error at 10^8 rays |");
-    println!("  |---|---|---|---|---|---|");
+    println!("  | spp | seconds | CPU s | error | M rays | M rays/s | M rays/CPU-s | error at 10^8 rays |");
+    println!("  |---|---|---|---|---|---|---|---|");
+    let show = |v: Option<f64>, f: &dyn Fn(f64) -> String| v.map_or("-".to_string(), f);
     for p in points {
-        let (rate, per_ray) = match p.rays {
-            Some(r) => (
-                format!("{:.1}", r as f64 / p.seconds / 1e6),
-                format!("{:.2} %", 100.0 * p.error * (r as f64 / 1e8).sqrt()),
-            ),
-            None => ("-".into(), "-".into()),
-        };
-        let cpu = p.cpu.map_or("-".into(), |c| format!("{c:.2}"));
-        println!("  | {} | {:.2} | {cpu} | {:.2} % | {rate} | {per_ray} |", p.spp, p.seconds, 100.0 * p.error);
+        let rays = p.rays.map(|r| r as f64);
+        println!(
+            "  | {} | {:.2} | {} | {:.2} % | {} | {} | {} | {} |",
+            p.spp,
+            p.seconds,
+            show(p.cpu, &|c| format!("{c:.2}")),
+            100.0 * p.error,
+            show(rays, &|r| format!("{:.1}", r / 1e6)),
+            show(rays, &|r| format!("{:.2}", r / p.seconds / 1e6)),
+            show(rays.zip(p.cpu).map(|(r, c)| r / c), &|r| format!("{:.2}", r / 1e6)),
+            show(rays, &|r| format!("{:.3} %", 100.0 * p.error * (r / 1e8).sqrt())),
+        );
     }
 }
 
