@@ -195,7 +195,8 @@ def body8(render_seq):
     synthetic frame differs from the trial at its true pose by nothing but 16-bit rounding."""
     return render_seq("cmp-body8", [row_of(CAM, look_at(CAM), sun_at_phase(CAM, 50, 30))],
                       "--width", 128, "--height", 128, "--fov-deg", 30, "--family", "none", "--spp", 8,
-                      "--set", "sensor.bit_depth=16", "--set", "render.max_bounces=2")
+                      "--set", "sensor.bit_depth=16", "--set", "render.max_bounces=2",
+                      "--set", "sensor.noise=false")
 
 
 def test_refine_recovers_a_known_error_in_all_seven_unknowns(render_seq, body8, tmp_path):
@@ -203,11 +204,13 @@ def test_refine_recovers_a_known_error_in_all_seven_unknowns(render_seq, body8, 
     camera moved 0.031 km sideways (orbit 0.57 and 0.34 deg about the body centre) and 1 % in
     range, the attitude turned 0.4 deg: 1.9 px of reprojection error. refine (levels 1/2, 1/1,
     lateral position fitted with a 0.1 km prior, phase with 3 deg) brings every body point back to
-    0.1 px, the phase to 0.01 deg, the position to 1 m and the attitude to 0.02 deg, and keeps the
-    full solution. Measured: 0.009 px, phase 0.0005 deg, 0.49 m, attitude 0.012 deg: the attitude
-    is what a lateral error trades against (correlation 0.84-0.94; 0.49 m / 3.1 km = 0.009 deg),
-    which only the parallax across the body's depth undoes. (Before main's default body changed:
-    0.0015 px, 0.0018 deg, 0.0003 deg, 0.08 m.)"""
+    0.06 px, the phase to 0.05 deg, the position to 5 m and the attitude to 0.09 deg, and keeps the
+    full solution. Measured: 0.026 px, phase 0.024 deg, 2.0 m, attitude 0.042 deg, the final NCC
+    0.99987: since main's integrator change (split first bounces) a trial render at the true pose
+    no longer equals the synthetic frame exactly (before it: NCC 1.00000 and 0.009 px, 0.0005
+    deg, 0.49 m, 0.012 deg; before main's default body changed: 0.0015 px, 0.0003 deg, 0.08 m,
+    0.0018 deg). The attitude is what a lateral error trades against (correlation 0.84-0.94;
+    2.0 m / 3.1 km = 0.037 deg), which only the parallax across the body's depth undoes."""
     from validation.cli import main
     from validation.refine import orbited, phase_between, rotation_angle_deg, spun
     truth_r = look_at(CAM)
@@ -218,7 +221,7 @@ def test_refine_recovers_a_known_error_in_all_seven_unknowns(render_seq, body8, 
     cam_nom = p.cam_body_km * 1.01
     nominal = render_seq("cmp-nominal7", [row_of(cam_nom, r_nom, p.sun_body_km)], "--width", 128, "--height", 128,
                          "--family", "none", "--fov-deg", 30, "--spp", 8, "--set", "sensor.bit_depth=16",
-                         "--set", "render.max_bounces=2")
+                         "--set", "render.max_bounces=2", "--set", "sensor.noise=false")
     k = Render(nominal).K
     nom = Pose(r_nom, cam_nom, r_nom @ p.sun_body_km / np.linalg.norm(p.sun_body_km), 1.0)
     assert _reprojection_px(k, nom, truth) > 1.5
@@ -236,7 +239,7 @@ def test_refine_recovers_a_known_error_in_all_seven_unknowns(render_seq, body8, 
     px = _reprojection_px(k, refined, truth)
     print(f"reprojection {px:.4f} px, attitude {err:.5f} deg, phase {ph:+.5f} deg, position {1000 * dpos:.2f} m; "
           f"NCC {rep.ncc_nominal:.5f} -> {rep.ncc_full:.6f}")
-    assert px < 0.1 and err < 0.02 and abs(ph) < 0.01 and dpos < 0.001
+    assert px < 0.06 and err < 0.09 and abs(ph) < 0.05 and dpos < 0.005
     assert rep.ncc_full > rep.ncc_registered > rep.ncc_nominal
 
 
