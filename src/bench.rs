@@ -128,6 +128,11 @@ fn bench_scene(path: &Path, args: &BenchArgs) -> Result<()> {
     let built = body::refine(base, &resolved.scenario.body, resolved.scenario.seed, Some((3.0 * r / k.fx) as f32));
     let field = built.instance_field();
     let (faces, craters, boulders) = (built.mesh.face_count(), built.craters.len(), built.boulders.len());
+    let built_features = BenchFeatures {
+        landmarks: crate::truth::landmarks::generate(&built.mesh, s.truth.landmarks, s.seed),
+        craters: built.craters.clone(),
+        boulders: built.boulders.clone(),
+    };
     let scene =
         Scene::with_tree(built.mesh, built.tree, field, Photometry::Lambert { albedo: 0.18 }).with_relief(built.relief);
     let body_s = t_body.elapsed().as_secs_f64();
@@ -163,6 +168,7 @@ fn bench_scene(path: &Path, args: &BenchArgs) -> Result<()> {
         }
     }
     let n = args.repeat.max(1) as f64;
+    let truth = bench_truth(&scene, &built_features, &view, &resolved.scenario.truth);
     println!(
         "  {} ({} family): {faces} faces, {craters} craters, {boulders} boulders; load {load_s:.3} s, body build {body_s:.2} s (body tree {build_s:.3} s); {:.2} s/frame{}, {:.2} M rays/s ({:.1} M rays/frame), body covers {:.1} % of the image, peak memory {:.0} MiB",
         path.file_name().map(|f| f.to_string_lossy()).unwrap_or_default(),
@@ -174,7 +180,36 @@ fn bench_scene(path: &Path, args: &BenchArgs) -> Result<()> {
         100.0 * lit as f64 / (args.size as f64 * args.size as f64),
         peak_rss_bytes().unwrap_or(0) as f64 / (1024.0 * 1024.0)
     );
+    println!("    {truth} (render {:.2} s/frame)", seconds / n);
     Ok(())
+}
+
+/// The catalogues the vision-navigation truth needs.
+struct BenchFeatures {
+    craters: Vec<crate::body::craters::Crater>,
+    boulders: Vec<crate::body::boulders::Boulder>,
+    landmarks: Vec<crate::truth::landmarks::Landmark>,
+}
+
+/// Times one frame's features/ and flow/ (to the camera turned 1 deg about the body's z).
+fn bench_truth(scene: &Scene, f: &BenchFeatures, view: &FrameView, cfg: &crate::truth::TruthConfig) -> String {
+    use crate::truth::features::{FrameGeometry, frame_features};
+    let t = Instant::now();
+    let g = FrameGeometry { scene, intrinsics: &view.intrinsics, pose: &view.pose, sun: &view.sun };
+    let rows = frame_features(&g, &f.craters, &f.boulders, &f.landmarks, cfg.feature_px_min);
+    let features_s = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    let cam = glam::DQuat::from_rotation_z(1f64.to_radians()) * view.pose.cam_body_km;
+    let next = FramePose::from_w(cam, view.pose.sun_body_km, None, None);
+    let points = crate::truth::flow::surface_points(scene, &view.intrinsics, &view.pose);
+    let flow = crate::truth::flow::flow_to(scene, &view.intrinsics, &points, &next);
+    let flow_s = t.elapsed().as_secs_f64();
+    let valid = flow.iter().filter(|p| p[2] > 0.0).count();
+    format!(
+        "truth: features {} rows (>= {} px) in {features_s:.3} s, flow ({valid} valid px) in {flow_s:.3} s",
+        rows.len(),
+        cfg.feature_px_min
+    )
 }
 
 /// Times the peer script under Blender; prints its RENDER_S or why it could not run.

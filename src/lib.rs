@@ -9,8 +9,8 @@
 //! one after it (`tests/layers.rs` checks every `crate::` path in src/ against this order):
 //!
 //! error -> hash -> geometry -> trajectory -> accel -> body -> camera -> light -> photometry ->
-//! scene -> render -> optics -> detector -> sensor -> scenario -> imaging -> exposure -> output
-//! -> sequence -> bench -> cli
+//! scene -> render -> truth -> optics -> detector -> sensor -> scenario -> imaging -> exposure ->
+//! output -> sequence -> export -> bench -> cli
 //!
 //! Two places differ from the pipeline: `accel` sits below `body`, because placing boulders
 //! casts rays at the surface's tree (the tree knows nothing of bodies); and `scenario` sits
@@ -41,3 +41,4 @@ pub mod scene;
 pub mod sensor;
 pub mod sequence;
 pub mod trajectory;
+pub mod truth;

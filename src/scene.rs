@@ -77,6 +77,13 @@ impl Scene {
         Some((hit.t, self.surface_point(&hit, origin + dir * hit.t, dir.into())))
     }
 
+    /// [`Self::intersect`], with which surface was hit (body, or boulder by placement index).
+    #[inline]
+    pub fn first_hit(&self, origin: Vec3A, dir: Vec3A, t_min: f32, t_max: f32) -> Option<(Hit, SurfacePoint)> {
+        let hit = self.accel.intersect(origin, dir, t_min, t_max)?;
+        Some((hit, self.surface_point(&hit, origin + dir * hit.t, dir.into())))
+    }
+
     /// [`Self::intersect`] against gathered candidates only.
     #[inline]
     pub fn intersect_in(

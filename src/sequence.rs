@@ -30,6 +30,9 @@ use crate::render::{self, FrameView, MotionSlice, RenderSettings, Stream};
 use crate::scenario::{Resolved, Scenario};
 use crate::scene::Scene;
 use crate::trajectory::{self, Trajectory, generate, motion};
+use crate::truth::features::{self, FrameGeometry};
+use crate::truth::flow;
+use crate::truth::landmarks::{self, Landmark};
 
 /// How a run goes, beyond the scenario (none of this changes a single output byte).
 #[derive(Debug, Clone, Default)]
@@ -65,6 +68,8 @@ pub struct Prepared {
     pub boulders: Vec<Boulder>,
     /// The rock library the boulders instance.
     pub prototypes: Vec<Mesh>,
+    /// Surface landmarks (when `truth.features` is on).
+    pub landmarks: Vec<Landmark>,
     pub trajectory: Trajectory,
     pub intrinsics: Intrinsics,
     pub settings: RenderSettings,
@@ -115,6 +120,7 @@ pub fn prepare(resolved: &Resolved) -> Result<Prepared> {
     let built = body::refine(base, &s.body, s.seed, Some(pixel_km));
     let field = built.instance_field();
     let Body { mesh, info, relief, craters, boulders, prototypes, tree } = built;
+    let landmarks = if s.truth.features { landmarks::generate(&mesh, s.truth.landmarks, s.seed) } else { Vec::new() };
     let scene = Scene::with_tree(mesh, tree, field, photometry).with_relief(relief);
     check_against_body(&trajectory, &scene, &s)?;
     let settings = RenderSettings {
@@ -141,6 +147,7 @@ pub fn prepare(resolved: &Resolved) -> Result<Prepared> {
         craters,
         boulders,
         prototypes,
+        landmarks,
         trajectory,
         intrinsics,
         settings,
@@ -277,6 +284,11 @@ const OWN_ENTRIES: &[&str] = &[
     "manifest.json",
     "craters.csv",
     "boulders.csv",
+    "features",
+    "flow",
+    "flow_back",
+    "landmarks.csv",
+    "export",
     STATE_DIR,
 ];
 
@@ -396,6 +408,7 @@ pub fn render_row(
     if p.scenario.stars.enabled && p.scenario.stars.sky == "catalog" {
         files.push((format!("stars/{name}.csv"), crate::imaging::stars_csv(&stars)));
     }
+    files.extend(truth_files(p, i, &view, &name)?);
     files.extend([
         (format!("limbs/{name}.csv"), render::limb::to_csv(&limbs)),
         (format!("depth/{name}.exr"), encode::exr_y(&film.depth_km, w, h)?),
@@ -418,18 +431,46 @@ pub fn render_row(
     Ok((cells, files, film.rays))
 }
 
-/// Rewrites frames.csv and manifest.json from every frame recorded in the folder.
-/// The feature catalogues of a prepared body (none for a plain body): path and bytes.
-pub fn catalogue_files(p: &Prepared) -> Vec<(String, Vec<u8>)> {
-    if p.craters.is_empty() && p.boulders.is_empty() {
-        return Vec::new();
+/// The vision-navigation truth of row `i` the scenario's `truth` table asks for:
+/// features/NNNNNN.csv, and the flow to the next row (flow/) and to the previous one
+/// (flow_back/), from the scene and the rows' poses alone (no other frame's image).
+fn truth_files(p: &Prepared, i: usize, view: &FrameView, name: &str) -> Result<FrameFiles> {
+    let t = &p.scenario.truth;
+    let mut files = Vec::new();
+    if t.features {
+        let g = FrameGeometry { scene: &p.scene, intrinsics: &p.intrinsics, pose: &view.pose, sun: &view.sun };
+        let rows = features::frame_features(&g, &p.craters, &p.boulders, &p.landmarks, t.feature_px_min);
+        files.push((format!("features/{name}.csv"), features::features_csv(&rows)));
     }
-    vec![
-        ("craters.csv".into(), body::catalogue::craters_csv(&p.craters)),
-        ("boulders.csv".into(), body::catalogue::boulders_csv(&p.boulders)),
-    ]
+    let rows = &p.trajectory.rows;
+    let next = (t.flow && i + 1 < rows.len()).then(|| (i + 1, "flow"));
+    let prev = (t.flow_back && i > 0).then(|| (i - 1, "flow_back"));
+    if next.is_some() || prev.is_some() {
+        let k = &p.intrinsics;
+        let points = flow::surface_points(&p.scene, k, &view.pose);
+        for (j, folder) in [next, prev].into_iter().flatten() {
+            let f = flow::flow_to(&p.scene, k, &points, &rows[j].pose());
+            files.push((format!("{folder}/{name}.exr"), encode::exr_rgb(&f, k.width, k.height)?));
+        }
+    }
+    Ok(files)
 }
 
+/// The catalogues of a prepared body, once per folder: craters.csv and boulders.csv (a
+/// procedural body), landmarks.csv (when features are on). Path and bytes.
+pub fn catalogue_files(p: &Prepared) -> Vec<(String, Vec<u8>)> {
+    let mut files = Vec::new();
+    if !(p.craters.is_empty() && p.boulders.is_empty()) {
+        files.push(("craters.csv".into(), body::catalogue::craters_csv(&p.craters)));
+        files.push(("boulders.csv".into(), body::catalogue::boulders_csv(&p.boulders)));
+    }
+    if p.scenario.truth.features && !p.landmarks.is_empty() {
+        files.push(("landmarks.csv".into(), landmarks::landmarks_csv(&p.landmarks)));
+    }
+    files
+}
+
+/// Rewrites frames.csv and manifest.json from every frame recorded in the folder.
 fn write_tables(p: &Prepared, out: &Path, exposure: &ExposureInfo, catalogue: &[(String, Vec<u8>)]) -> Result<()> {
     let records: Vec<FrameRecord> = frame_writer::all_records(out)?;
     let header = frames_csv::header(&p.trajectory.extra_columns);
@@ -566,6 +607,9 @@ pub fn write_body(resolved: &Resolved, force: bool) -> Result<PathBuf> {
     files.push(("body.ply".into(), ply));
     files.push(("craters.csv".into(), body::catalogue::craters_csv(&p.craters)));
     files.push(("boulders.csv".into(), body::catalogue::boulders_csv(&p.boulders)));
+    if !p.landmarks.is_empty() {
+        files.push(("landmarks.csv".into(), landmarks::landmarks_csv(&p.landmarks)));
+    }
     for (k, proto) in p.prototypes.iter().enumerate() {
         let mut ply = Vec::new();
         crate::geometry::load::write_ply(proto, &mut ply).map_err(|e| Error::other(e.to_string()))?;

@@ -20,6 +20,7 @@ const LAYERS: &[&str] = &[
     "photometry",
     "scene",
     "render",
+    "truth",
     "optics",
     "detector",
     "sensor",
@@ -28,6 +29,7 @@ const LAYERS: &[&str] = &[
     "exposure",
     "output",
     "sequence",
+    "export",
     "bench",
     "cli",
 ];

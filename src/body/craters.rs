@@ -96,6 +96,12 @@ impl SurfaceSampler {
 
     /// A point uniform over the area, and the interpolated unit vertex normal there.
     pub fn sample(&self, mesh: &Mesh, rng: &mut Rng) -> (Vec3, Vec3) {
+        let (p, n, _) = self.sample_on_face(mesh, rng);
+        (p, n)
+    }
+
+    /// [`Self::sample`], and the face the point lies on.
+    pub fn sample_on_face(&self, mesh: &Mesh, rng: &mut Rng) -> (Vec3, Vec3, usize) {
         let total = *self.cdf.last().unwrap_or(&0.0);
         let x = rng.unit() * total;
         let f = self.cdf.partition_point(|&c| c <= x).min(self.cdf.len() - 1);
@@ -108,7 +114,7 @@ impl SurfaceSampler {
         let [a, b, c] = t.map(|i| i as usize);
         let p = mesh.positions[a] * w + mesh.positions[b] * u + mesh.positions[c] * v;
         let n = (mesh.normals[a] * w + mesh.normals[b] * u + mesh.normals[c] * v).normalize_or(mesh.face_normal(f));
-        (p, n)
+        (p, n, f)
     }
 }
 

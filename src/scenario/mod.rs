@@ -19,6 +19,7 @@ use crate::error::{Error, Result};
 use crate::light::sun::SunConfig;
 use crate::optics::OpticsConfig;
 use crate::photometry::PhotometryConfig;
+use crate::truth::TruthConfig;
 
 /// Every setting of a run. Units are in the key names; frames are named in the docs.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -45,6 +46,8 @@ pub struct Scenario {
     pub optics: OpticsConfig,
     /// The detector: ideal (linear, noiseless) or a CCD/CMOS model with presets.
     pub sensor: DetectorConfig,
+    /// Vision-navigation truth: feature tables, landmarks, optical flow.
+    pub truth: TruthConfig,
     pub output: OutputConfig,
 }
 
@@ -154,6 +157,7 @@ impl Default for Scenario {
             exposure: ExposureConfig::default(),
             optics: OpticsConfig::default(),
             sensor: DetectorConfig::default(),
+            truth: TruthConfig::default(),
             output: OutputConfig::default(),
         }
     }
@@ -407,6 +411,7 @@ impl Resolved {
             format!("expected cubic or linear, got `{}`", m.interpolation),
         )?;
         check((1..=256).contains(&m.slices), "motion.slices", format!("expected 1 to 256, got {}", m.slices))?;
+        s.truth.check().map_err(|(key, msg)| self.bad(&key, msg))?;
         check(!s.output.dir.is_empty(), "output.dir", "expected a directory".into())?;
         Ok(())
     }
