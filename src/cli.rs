@@ -1,4 +1,4 @@
-//! The command line: `render`, `body`, `trajectory`, `bench`. Options that set scenario keys
+//! The command line: `render`, `body`, `trajectory`, `bench`, `export`. Options that set scenario keys
 //! become [`Override`]s in the order given; run controls go to [`RunOptions`]. Exit status 0
 //! on success, 2 on bad input (clap's own usage errors included), 1 otherwise.
 
@@ -33,6 +33,36 @@ pub enum Command {
     Trajectory(TrajectoryArgs),
     /// Print performance figures (what ran: scene, resolution, samples, threads).
     Bench(crate::bench::BenchArgs),
+    /// Export a render folder as datasets other tools read: a COLMAP text model, EuRoC-style
+    /// poses.csv, KITTI-style poses.txt.
+    Export(ExportArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct ExportArgs {
+    /// The render folder (regolith render --out DIR).
+    pub dir: PathBuf,
+    /// colmap, euroc, kitti or all (comma separated).
+    #[arg(long, default_value = "colmap")]
+    pub format: String,
+    /// Output folder (default DIR/export).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Inclusive range of frame ids, A..B.
+    #[arg(long)]
+    pub frames: Option<String>,
+    /// Export shard I of N (1-based, frames taken round-robin in frames.csv order).
+    #[arg(long)]
+    pub shard: Option<String>,
+    /// Length unit of the exported files.
+    #[arg(long, value_parser = ["m", "km"], default_value = "m")]
+    pub unit: String,
+    /// COLMAP: leave out landmarks seen in fewer exported images.
+    #[arg(long = "min-track", default_value_t = 2)]
+    pub min_track: usize,
+    /// COLMAP: leave out sightings with a lit fraction below this (0: every visible one).
+    #[arg(long = "lit-min", default_value_t = 0.0)]
+    pub lit_min: f64,
 }
 
 /// Options that override scenario keys (shared by the subcommands that read a scenario).
@@ -294,6 +324,21 @@ pub fn run(cli: Cli) -> Result<()> {
         }
         Command::Trajectory(args) => write_trajectory(&args),
         Command::Bench(args) => crate::bench::run(&args),
+        Command::Export(args) => {
+            let opts = crate::export::ExportOptions {
+                formats: crate::export::Format::parse_list(&args.format)?,
+                out: args.out.clone(),
+                frames: args.frames.as_deref().map(parse_frames).transpose()?,
+                shard: args.shard.as_deref().map(parse_shard).transpose()?,
+                unit: if args.unit == "km" { crate::export::Unit::Kilometre } else { crate::export::Unit::Metre },
+                min_track: args.min_track,
+                lit_min: args.lit_min,
+            };
+            for path in crate::export::run(&args.dir, &opts)? {
+                println!("{}", path.display());
+            }
+            Ok(())
+        }
     }
 }
 

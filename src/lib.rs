@@ -27,6 +27,7 @@ pub mod camera;
 pub mod cli;
 pub mod detector;
 pub mod error;
+pub mod export;
 pub mod exposure;
 pub mod geometry;
 pub mod hash;
