@@ -1,4 +1,5 @@
-"""`python3 -m validation score DIR`: score a regolith render folder against its ground truth.
+"""`python3 -m validation score DIR`: score a regolith render folder against its ground truth;
+`vbn DIR --method M`: score a feature tracker (validation/vbn.py); `vbn-baselines NAME OUT`.
 
 Exit status: 0 done; 2 bad input (not a render folder, bad option); 1 anything else.
 """
@@ -98,6 +99,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--keep-render", metavar="FOLDER",
                    help="keep the rendered correction's scenario, trajectory and images in FOLDER")
     s.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
+    from . import vbn, vbn_baselines
+    vbn.add_parser(sub)
+    vbn_baselines.add_parser(sub)
     return p
 
 
@@ -149,6 +153,15 @@ def main(argv=None) -> int:
     try:
         if args.command == "score":
             return run(args, argv)
+        if args.command == "vbn":
+            from . import vbn
+            try:
+                return vbn.run(args, argv)
+            except Exception as e:  # noqa: BLE001 - bad input exits 2, the rest re-raises
+                return vbn.handle(e)
+        if args.command == "vbn-baselines":
+            from . import vbn_baselines
+            return vbn_baselines.run(args, argv)
     except NotARender as e:
         print(f"python3 -m validation: error: {e}", file=sys.stderr)
         return 2

@@ -1,0 +1,153 @@
+"""`python3 -m validation vbn DIR --method M`: run a feature detector/tracker over a render
+folder and score it against the vision-navigation truth (flow/, features/, landmarks.csv).
+
+Writes DIR/vbn/: report.csv (one row per method and frame; pair columns refer to frame ->
+next_frame), matches.csv (every scored match), tracks_<method>.csv (the method's tracks in the
+documented CSV), summary.md and plots. Exit status: 0 done; 2 bad input (not a render folder,
+no truth, a bad tracks CSV, a failing command); 1 anything else.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+
+from . import vbn_report as rep_mod
+from .io import NotARender, Render
+from .vbn_methods import METHODS, BadTracks, Options, run_method
+from .vbn_score import score, track_lengths
+from .vbn_truth import Truth
+
+DESCRIPTION = """\
+Score feature detection, matching and tracking over a regolith sequence against its truth and
+write DIR/vbn/ (report.csv, matches.csv, tracks_<method>.csv, summary.md, plots).
+
+Methods: orb, sift, akaze, klt (OpenCV baselines), all (the four), a comma list of them,
+cmd:"COMMAND" (your method: a shell command with {dir}, {images}, {list}, {frames},
+{manifest}, {landmarks} and {tracks} replaced by paths; it reads the images and writes {tracks},
+a CSV with columns frame, track_id, u, v[, landmark_id]), or tracks:FILE.csv (tracks already
+written). Scores: per match the error against the flow truth and the inlier rates at 1 and 3 px;
+track lengths; relative pose per frame pair (essential matrix, recoverPose) against the true
+one; landmark identification against landmarks.csv (rate, precision, position error, PnP pose).
+"""
+
+
+def _frames_arg(text: str) -> list[int]:
+    from .cli import parse_frames
+    try:
+        return parse_frames(text)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(f"--frames {text!r}: {e} (use A..B, A,B,C or a mix)")
+
+
+def add_parser(sub) -> None:
+    v = sub.add_parser("vbn", help="score a detector/tracker over a sequence (python3 -m validation vbn --help)",
+                       description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter,
+                       epilog="Exit status: 0 done; 2 bad input; 1 anything else.")
+    v.add_argument("dir", metavar="DIR", help="the render folder (regolith render --out DIR, truth on)")
+    v.add_argument("--method", default="orb", metavar="M",
+                   help="orb, sift, akaze, klt, all, a comma list, cmd:\"COMMAND\" or tracks:FILE.csv (default orb)")
+    v.add_argument("--frames", type=_frames_arg, metavar="A..B|A,B,...", help="frame ids to score (default: all)")
+    v.add_argument("--features", type=int, default=2000, help="detections per frame of the baselines (default 2000)")
+    v.add_argument("--ratio", type=float, default=0.8, help="Lowe ratio of the descriptor matching (default 0.8)")
+    v.add_argument("--radius-px", type=float, default=3.0,
+                   help="landmark association and identification radius, px (default 3)")
+    v.add_argument("--reference-frame", type=int, metavar="F",
+                   help="frame the landmark catalogue is built from (default: the first scored)")
+    v.add_argument("--out", metavar="OUTDIR", help="output folder (default DIR/vbn)")
+    v.add_argument("--no-plots", action="store_true", help="no figures")
+    v.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors and the last line")
+
+
+def split_methods(text: str) -> list[str]:
+    if text.startswith(("cmd:", "tracks:")):
+        return [text]
+    out = []
+    for m in text.split(","):
+        m = m.strip()
+        if m == "all":
+            out += METHODS
+        elif m:
+            out.append(m)
+    return list(dict.fromkeys(out))
+
+
+def method_label(m: str) -> str:
+    return "cmd" if m.startswith("cmd:") else "tracks" if m.startswith("tracks:") else m
+
+
+def run(args, argv) -> int:
+    log = (lambda *a: None) if args.quiet else (lambda *a: print(*a, file=sys.stderr))
+    render = Render(args.dir)
+    truth = Truth(render)
+    if not (truth.has_flow or truth.has_features):
+        raise NotARender(f"{render.path}: no flow/ and no features/ (render with truth.flow and truth.features on)")
+    frames = args.frames or render.frame_ids()
+    missing = [f for f in frames if f not in render.frames.index]
+    if missing:
+        raise NotARender(f"--frames: frame {missing[0]} is not in {render.path / 'frames.csv'}")
+    if len(frames) < 2:
+        raise NotARender("--frames: at least two frames are needed")
+    opts = Options(features=args.features, ratio=args.ratio, radius_px=args.radius_px, reference=args.reference_frame)
+    out = Path(args.out) if args.out else render.path / "vbn"
+    out.mkdir(parents=True, exist_ok=True)
+    reports, match_tables, stats, lengths, notes = [], [], {}, {}, []
+    for m in split_methods(args.method):
+        name = method_label(m)
+        t0 = time.time()
+        log(f"{name}: running over {len(frames)} frames ...")
+        tracks = run_method(m, render, frames, truth, opts, out / "work")
+        tracks.obs.to_csv(out / f"tracks_{name}.csv", index=False, float_format="%.4f")
+        rep, matches = score(render, truth, tracks, frames, opts.radius_px)
+        seconds = time.time() - t0
+        rep.insert(0, "method", name)
+        if len(matches):
+            matches.insert(0, "method", name)
+        lengths[name] = track_lengths(tracks.obs)
+        stats[name] = rep_mod.method_stats(rep, matches, lengths[name], seconds)
+        notes += [f"{name}: {n}" for n in tracks.notes]
+        if tracks.catalogue is not None:
+            notes.append(f"{name}: catalogue of {len(tracks.catalogue)} landmarks from frame {tracks.reference}")
+        reports.append(rep)
+        match_tables.append(matches)
+        s = stats[name]
+        log(f"{name}: {s['matches']:.0f} matches/pair, median error {s['err_median']:.3f} px, "
+            f"rotation error {s['rot_median']:.4f} deg, {seconds:.1f} s")
+    report = rep_mod.ordered(pd.concat(reports, ignore_index=True))
+    report.to_csv(out / "report.csv", index=False, float_format="%.6g")
+    matches = pd.concat([m for m in match_tables if len(m)], ignore_index=True) if any(len(m) for m in match_tables) \
+        else pd.DataFrame()
+    matches.to_csv(out / "matches.csv", index=False, float_format="%.4f")
+    plots = []
+    if not args.no_plots:
+        for p in (rep_mod.error_plots(report, out / "vbn_errors.png"), rep_mod.track_plot(lengths, out / "track_lengths.png")):
+            if p:
+                plots.append(p)
+        for name in stats:
+            mm = matches[matches["method"] == name] if len(matches) else matches
+            if len(mm):
+                f = int(mm["frame"].iloc[0])
+                sub = mm[mm["frame"] == f]
+                title = f"{name}: matches frame {f} -> {int(sub['next_frame'].iloc[0])}, coloured by error vs flow truth"
+                p = rep_mod.match_overlay(render.image(int(sub["next_frame"].iloc[0])), sub, title,
+                                          out / f"matches_{name}.png", render.max_dn)
+                if p:
+                    plots.append(p)
+    (out / "summary.md").write_text(rep_mod.summary_markdown(render, report, stats, notes, opts, plots, argv))
+    for name, s in stats.items():
+        print(f"vbn {name}: matches/pair {s['matches']:.0f}, median err {s['err_median']:.3f} px, "
+              f"inliers<1px {s['inlier_1px']:.3f}, rot err {s['rot_median']:.4f} deg, "
+              f"t dir err {s['tdir_median']:.2f} deg, TRN id rate {s['trn_id_rate']:.3f}")
+    log(f"wrote {out}/report.csv, matches.csv, summary.md, {len(plots)} plots")
+    return 0
+
+
+def handle(exc: Exception) -> int:
+    """Exit status for the errors a vbn run raises on bad input."""
+    if isinstance(exc, (BadTracks, NotARender)):
+        print(f"python3 -m validation vbn: error: {exc}", file=sys.stderr)
+        return 2
+    raise exc
