@@ -4,7 +4,7 @@ score the four OpenCV baselines on it (the README's baseline tables, one command
 Scenarios (512 x 512 px, 39.6 deg, 32 spp, the body spinning about its z axis at its real
 rate, 2000 landmarks):
 - bennu-approach: models/bennu.ply, rocky family, `bennu` photometry; 16 frames approaching
-  along +x from 3 km to 1.2 km (geometric spacing, 10 m/s), phase 40 deg; spin 4.296 h.
+  along +x from 2 km to 0.8 km (geometric spacing, 10 m/s), phase 40 deg; spin 4.296 h.
 - 67p-orbit: models/67p.ply, comet family, `67p` photometry; a 10 km orbit inclined 30 deg,
   72 frames per revolution 300 s apart, the first 16 rendered; phase 50 deg at frame 0;
   spin 12.4 h.
@@ -27,7 +27,7 @@ ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = {
     "bennu-approach": {
         "model": "models/bennu.ply", "family": "rocky", "preset": "bennu", "spin_h": 4.296,
-        "trajectory": ["approach", "--from-km", "3", "--to-km", "1.2", "--frames", "16", "--phase-deg", "40",
+        "trajectory": ["approach", "--from-km", "2", "--to-km", "0.8", "--frames", "16", "--phase-deg", "40",
                        "--spacing", "geometric", "--speed-km-s", "0.01"],
         "frames": None,
     },

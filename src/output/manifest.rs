@@ -37,6 +37,9 @@ fn conventions() -> Value {
         "truth": "ground truth at pixel centres; through the lens distortion unless camera.truth_distorted is false",
         "stars": "stars/NNNNNN.csv (with stars on): Hipparcos number, image position u, v (px, through the lens), V magnitude, irradiance W/m^2 of every star drawn",
         "apparent_radius_px": "f * tan(asin(bounding_radius_km / range_km)), the bounding sphere seen on the boresight",
+        "features": "features/NNNNNN.csv: id, kind (crater|boulder|landmark), u, v (px, through the lens), diameter_px, range_km, incidence_deg, emission_deg, in_view, visible, lit_fraction; ids those of craters.csv, boulders.csv, landmarks.csv",
+        "landmarks": "landmarks.csv: id, x, y, z (km, body frame), nx, ny, nz (unit normal), size_km (maplet width)",
+        "flow": "flow/NNNNNN.exr (flow_back/): from each pixel centre of frame NNNNNN to the next (previous) trajectory row, on the image's pixel grid: R = du, G = dv (px), B = 1 valid / 0 occluded or out of view (du, dv NaN there)",
     })
 }
 

@@ -95,6 +95,7 @@ def test_landmark_visibility_agrees_with_the_depth_map(comet):
         agree += int((said[sel] == vis[sel]).sum())
         total += int(sel.sum())
         assert vis[sel].sum() > 50 and (~vis[sel]).sum() > 50
+    print(f"landmark visibility agrees with the depth map for {agree} of {total} landmarks")
     assert agree / total > 0.985, f"{agree} of {total}"
 
 
@@ -126,6 +127,7 @@ def test_flow_is_the_depth_map_reprojected_into_the_next_pose(comet):
         assert fl.shape == (r.height, r.width, 3)
         # depth is float32 km at ~9 km: its rounding moves the points by ~1e-7 of the range
         err = reprojection_error(r, comet, f, g, fl)
+        print(f"flow {f} -> {g}: {len(err)} px, 99 % within {np.quantile(err, 0.99):.1e} px, max {err.max():.1e} px")
         assert len(err) > 3000 and np.quantile(err, 0.99) < 2e-3 and err.max() < 0.02, (np.quantile(err, 0.99), err.max())
         assert t.flow_targets(f, g) and not t.flow_targets(f, f)
         # flow_back/ of g goes to f by the same rule (B, G, R = valid, dv, du from OpenCV)
