@@ -5,7 +5,8 @@ both. Each match is scored against flow/ of k (when that flow goes to k'): the p
 position (u, v) + flow(u, v) (bilinear between the four pixel centres, no truth where one of
 them is invalid or they disagree by more than 1 px: a depth edge) against the method's
 position in k'. Relative pose from the matches: points undistorted to normalised coordinates,
-cv2.findEssentialMat (RANSAC, 1 px) and cv2.recoverPose, against the true (R, t) from the poses;
+cv2.findEssentialMat (USAC_ACCURATE: LO-RANSAC, 1 px), a Levenberg-Marquardt refinement of the
+Sampson error over its inliers, cv2.recoverPose, against the true (R, t) from the poses;
 a rotation-only model (RANSAC on bearings, Kabsch) is preferred when it explains at least 95 %
 as many matches as the essential matrix: the translation is then not observable (pure rotation
 or too little parallax) and left undefined. Landmark identification per frame (claims with a
@@ -55,6 +56,51 @@ def _rotation_ransac(b1: np.ndarray, b2: np.ndarray, thresh: float, iters: int =
     return (_kabsch(b1[inl], b2[inl]) if inl.sum() >= 2 else r), inl
 
 
+def _skew(t: np.ndarray) -> np.ndarray:
+    return np.array([[0, -t[2], t[1]], [t[2], 0, -t[0]], [-t[1], t[0], 0]])
+
+
+def _sampson(r: np.ndarray, t: np.ndarray, x1: np.ndarray, x2: np.ndarray) -> np.ndarray:
+    """Signed Sampson distances of homogeneous normalised points under E = [t]x R."""
+    e = _skew(t) @ r
+    ex1, etx2 = x1 @ e.T, x2 @ e
+    den = np.sqrt(ex1[:, 0] ** 2 + ex1[:, 1] ** 2 + etx2[:, 0] ** 2 + etx2[:, 1] ** 2)
+    return np.sum(x2 * ex1, axis=1) / np.maximum(den, 1e-300)
+
+
+def refine_pose(r0: np.ndarray, t0: np.ndarray, n1: np.ndarray, n2: np.ndarray, iters: int = 50):
+    """Levenberg-Marquardt on the Sampson error over (rotation vector, unit translation): the
+    least-squares pose of the inliers, which RANSAC's minimal sample is not."""
+    x1 = np.column_stack([n1, np.ones(len(n1))])
+    x2 = np.column_stack([n2, np.ones(len(n2))])
+    t0 = t0 / np.linalg.norm(t0)
+    a, b = np.linalg.svd(t0.reshape(1, 3))[2][1:]
+
+    def unpack(p):
+        t = t0 + p[3] * a + p[4] * b
+        return cv2.Rodrigues(p[:3])[0] @ r0, t / np.linalg.norm(t)
+    p, lam = np.zeros(5), 1e-3
+    res = _sampson(*unpack(p), x1, x2)
+    cost = res @ res
+    for _ in range(iters):
+        jac = np.empty((len(res), 5))
+        for j in range(5):
+            q = p.copy()
+            q[j] += 1e-7
+            jac[:, j] = (_sampson(*unpack(q), x1, x2) - res) / 1e-7
+        a_, g = jac.T @ jac, jac.T @ res
+        while lam < 1e8:
+            dp = -np.linalg.solve(a_ + lam * np.diag(np.diag(a_) + 1e-18), g)
+            r2 = _sampson(*unpack(p + dp), x1, x2)
+            if r2 @ r2 < cost:
+                p, res, cost, lam = p + dp, r2, r2 @ r2, lam * 0.3
+                break
+            lam *= 10
+        if lam >= 1e8 or np.linalg.norm(dp) < 1e-14:
+            break
+    return unpack(p)
+
+
 def relative_pose(p1, p2, k: np.ndarray, dist: np.ndarray, threshold_px: float = 1.0) -> dict:
     """(R, t direction, model, inliers) from matched image points p1 (frame a), p2 (frame b), px:
     x_b = R x_a + t. model: essential, rotation (t undefined) or failed."""
@@ -65,12 +111,16 @@ def relative_pose(p1, p2, k: np.ndarray, dist: np.ndarray, threshold_px: float =
     n1, n2 = _bearings(p1, k, dist), _bearings(p2, k, dist)
     f = 0.5 * (k[0, 0] + k[1, 1])
     thresh = threshold_px / f
-    e, mask = cv2.findEssentialMat(n1, n2, np.eye(3), cv2.RANSAC, 0.999, thresh)
+    e, mask = cv2.findEssentialMat(n1, n2, np.eye(3), cv2.USAC_ACCURATE, 0.9999, thresh)
     inl_e = 0
     if e is not None and e.shape[0] >= 3:
-        e = e[:3]
-        _, r_e, t_e, mask2 = cv2.recoverPose(e, n1, n2, np.eye(3), mask=mask.copy())
-        inl_e = int(mask.sum())
+        inl = mask.ravel() > 0
+        inl_e = int(inl.sum())
+        _, r_e, t_e, _ = cv2.recoverPose(e[:3], n1, n2, np.eye(3), mask=mask.copy())
+        if inl_e >= MIN_MATCHES:
+            r_e, t_e = refine_pose(r_e, t_e.ravel(), n1[inl], n2[inl])
+            # the refined E decomposed again: cheirality picks its (R, t) among the four
+            _, r_e, t_e, _ = cv2.recoverPose(_skew(t_e) @ r_e, n1[inl], n2[inl], np.eye(3))
     h1 = np.column_stack([n1, np.ones(len(n1))])
     h2 = np.column_stack([n2, np.ones(len(n2))])
     h1 /= np.linalg.norm(h1, axis=1, keepdims=True)

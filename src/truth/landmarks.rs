@@ -6,8 +6,8 @@
 use glam::DVec3;
 
 use crate::body::craters::SurfaceSampler;
-use crate::body::random::Rng;
 use crate::geometry::mesh::Mesh;
+use crate::hash::Rng;
 use crate::hash::mix64;
 
 /// One landmark, body frame.
