@@ -117,7 +117,7 @@ fn check_flow(p: &Prepared, from: &FramePose, to: &FramePose) -> (usize, usize, 
         &wrong[..wrong.len().min(5)]
     );
     assert!(worst < 1e-3, "flow off the analytic reprojection by {worst:e} px");
-    assert!(worst_grazing < 0.02, "flow off the analytic reprojection by {worst_grazing:e} px at grazing view");
+    assert!(worst_grazing < 0.008, "flow off the analytic reprojection by {worst_grazing:e} px at grazing view");
     eprintln!(
         "flow: {valid} valid px within {worst:.2e} px of the analytic sphere ({worst_grazing:.2e} px where cos e < {GRAZING}); {limb} hidden at the limb, {border_out} out of view"
     );

@@ -135,8 +135,8 @@ def summary_markdown(render, rep: pd.DataFrame, stats: dict[str, dict], notes: l
               "truth) interpolated bilinearly at the match's position; no truth where one of the four pixel "
               "centres around it is invalid (sky, occluded, out of view) or they differ by more than 1 px.",
               "- Relative pose: cv2.undistortPoints, cv2.findEssentialMat (USAC_ACCURATE, 1 px, 0.9999), a "
-              "Levenberg-Marquardt refinement of the Sampson error over its inliers, and cv2.recoverPose; a rotation-only model (RANSAC on bearing pairs, Kabsch) replaces it when it "
-              "explains at least 95 % as many matches (translation unobservable: its direction is left "
+              "Levenberg-Marquardt refinement of the Sampson error over its inliers, and cv2.recoverPose; a rotation-only model (RANSAC on bearing pairs, Kabsch, gate 1.5 px) replaces it when it "
+              "explains at least 80 % as many matches (translation unobservable: its direction is left "
               "undefined). Truth: R = R_b R_a^T, t = R_b (C_a - C_b); the translation direction is undefined "
               "when the camera did not move.",
               f"- Landmarks (TRN): catalogue from the reference frame: each landmark visible and lit there "

@@ -7,9 +7,10 @@ them is invalid or they disagree by more than 1 px: a depth edge) against the me
 position in k'. Relative pose from the matches: points undistorted to normalised coordinates,
 cv2.findEssentialMat (USAC_ACCURATE: LO-RANSAC, 1 px), a Levenberg-Marquardt refinement of the
 Sampson error over its inliers, cv2.recoverPose, against the true (R, t) from the poses;
-a rotation-only model (RANSAC on bearings, Kabsch) is preferred when it explains at least 95 %
-as many matches as the essential matrix: the translation is then not observable (pure rotation
-or too little parallax) and left undefined. Landmark identification per frame (claims with a
+a rotation-only model (RANSAC on bearings, Kabsch, gate 1.5 px: its error is 2-D where the
+epipolar one is 1-D) is preferred when it explains at least 80 % as many matches as the
+essential matrix: the translation is then not observable (pure rotation or too little
+parallax) and left undefined. Landmark identification per frame (claims with a
 landmark_id): correct when the landmark is visible there and the claimed position lies within
 `radius_px` of its true projection; identification rate = correct / identifiable (catalogue
 landmarks visible and lit there), precision = correct / claims, and cv2.solvePnPRansac on the
@@ -24,6 +25,10 @@ import pandas as pd
 from .vbn_truth import Truth, flow_at, relative_pose_truth, rotation_angle_deg
 
 MIN_MATCHES = 8
+# Rotation-only model: its inlier gate relative to the essential matrix's, and the share of
+# the essential matrix's inliers it must reach to be taken.
+ROTATION_GATE = 1.5
+ROTATION_SHARE = 0.8
 
 
 def _bearings(pts: np.ndarray, k: np.ndarray, dist: np.ndarray) -> np.ndarray:
@@ -125,8 +130,10 @@ def relative_pose(p1, p2, k: np.ndarray, dist: np.ndarray, threshold_px: float =
     h2 = np.column_stack([n2, np.ones(len(n2))])
     h1 /= np.linalg.norm(h1, axis=1, keepdims=True)
     h2 /= np.linalg.norm(h2, axis=1, keepdims=True)
-    r_rot, inl_rot = _rotation_ransac(h1, h2, thresh)
-    if r_rot is not None and inl_rot.sum() >= max(MIN_MATCHES, 0.95 * inl_e):
+    # A point's error under a rotation is 2-D, under an essential matrix 1-D (the distance to
+    # its epipolar line): the rotation gets the wider gate, and wins at 80 % of the inliers.
+    r_rot, inl_rot = _rotation_ransac(h1, h2, ROTATION_GATE * thresh)
+    if r_rot is not None and inl_rot.sum() >= max(MIN_MATCHES, ROTATION_SHARE * inl_e):
         return {"R": r_rot, "t": None, "model": "rotation", "inliers": int(inl_rot.sum())}
     if inl_e >= MIN_MATCHES:
         return {"R": r_e, "t": t_e.ravel() / np.linalg.norm(t_e), "model": "essential", "inliers": inl_e}

@@ -16,23 +16,11 @@ use std::path::{Path, PathBuf};
 
 use glam::{DQuat, DVec3};
 
+use crate::camera::Intrinsics;
 use crate::error::{Error, Result};
 use crate::geometry::frames::quat_from_wxyz;
 use crate::output::frame_writer::write_atomic;
 use crate::trajectory::parse_iso_utc;
-
-/// The camera as manifest.json gives it (pixel centre of the top-left pixel at (0, 0)).
-#[derive(Debug, Clone, PartialEq)]
-pub struct Camera {
-    pub width: u32,
-    pub height: u32,
-    pub fx: f64,
-    pub fy: f64,
-    pub cx: f64,
-    pub cy: f64,
-    /// OpenCV k1, k2, p1, p2, k3 (all zero: a pinhole).
-    pub distortion: [f64; 5],
-}
 
 /// One frame of frames.csv.
 #[derive(Debug, Clone, PartialEq)]
@@ -60,7 +48,8 @@ pub struct Sighting {
 /// What an export needs of a render folder.
 pub struct Folder {
     pub dir: PathBuf,
-    pub camera: Camera,
+    /// The camera as manifest.json gives it (pixel centre of the top-left pixel at (0, 0)).
+    pub camera: Intrinsics,
     pub frames: Vec<Frame>,
 }
 
@@ -201,7 +190,7 @@ impl Folder {
                 *d = v.as_f64().ok_or_else(|| bad("distortion"))?;
             }
         }
-        let camera = Camera {
+        let camera = Intrinsics {
             width: cam["width"].as_u64().ok_or_else(|| bad("width"))? as u32,
             height: cam["height"].as_u64().ok_or_else(|| bad("height"))? as u32,
             fx: k(0, 0)?,

@@ -73,7 +73,8 @@ def test_features_project_like_opencv_through_the_lens(comet):
 def test_landmark_visibility_agrees_with_the_depth_map(comet):
     """A visible landmark is where the depth map's surface is; a hidden one (in view) is behind
     it. Compared at the landmark's position, bilinearly, away from depth edges (the four pixels
-    around it within 1 % of each other) and from grazing view (emission < 80 deg)."""
+    around it within 1 % of each other) and from grazing view (emission < 80 deg): measured
+    5658 of 5676 (99.7 %)."""
     agree = total = 0
     for f in Render(comet).frame_ids():
         depth = cv2.imread(str(comet / "depth" / f"{f:06d}.exr"), cv2.IMREAD_UNCHANGED).astype(float)
@@ -96,7 +97,7 @@ def test_landmark_visibility_agrees_with_the_depth_map(comet):
         total += int(sel.sum())
         assert vis[sel].sum() > 50 and (~vis[sel]).sum() > 50
     print(f"landmark visibility agrees with the depth map for {agree} of {total} landmarks")
-    assert agree / total > 0.985, f"{agree} of {total}"
+    assert agree / total > 0.994, f"{agree} of {total}"
 
 
 def reprojection_error(r, folder, src: int, dst: int, fl: np.ndarray) -> np.ndarray:
@@ -128,13 +129,13 @@ def test_flow_is_the_depth_map_reprojected_into_the_next_pose(comet):
         # depth is float32 km at ~9 km: its rounding moves the points by ~1e-7 of the range
         err = reprojection_error(r, comet, f, g, fl)
         print(f"flow {f} -> {g}: {len(err)} px, 99 % within {np.quantile(err, 0.99):.1e} px, max {err.max():.1e} px")
-        assert len(err) > 3000 and np.quantile(err, 0.99) < 2e-3 and err.max() < 0.02, (np.quantile(err, 0.99), err.max())
+        assert len(err) > 3000 and np.quantile(err, 0.99) < 1e-5 and err.max() < 2e-5, (np.quantile(err, 0.99), err.max())
         assert t.flow_targets(f, g) and not t.flow_targets(f, f)
         # flow_back/ of g goes to f by the same rule (B, G, R = valid, dv, du from OpenCV)
         im = cv2.imread(str(comet / "flow_back" / f"{g:06d}.exr"), cv2.IMREAD_UNCHANGED).astype(float)
         back = np.stack([im[..., 2], im[..., 1], im[..., 0]], axis=-1)
         err = reprojection_error(r, comet, g, f, back)
-        assert len(err) > 3000 and np.quantile(err, 0.99) < 2e-3, np.quantile(err, 0.99)
+        assert len(err) > 3000 and np.quantile(err, 0.99) < 1e-5, np.quantile(err, 0.99)
     # The first row has no previous row, so no flow_back; the last rendered row (2) has a next row.
     assert not (comet / "flow_back" / f"{frames[0]:06d}.exr").exists()
     assert (comet / "flow" / f"{frames[-1]:06d}.exr").exists()
