@@ -162,6 +162,9 @@ pub(crate) struct PeerScene {
     pub faces: usize,
     pub craters: usize,
     pub boulders: usize,
+    /// The catalogues and the scenario's `truth` table, for timing features/ and flow/.
+    pub features: BenchFeatures,
+    pub truth: crate::truth::TruthConfig,
 }
 
 pub(crate) fn peer_scene(path: &Path, family: &str, set: &[String], size: u32, albedo: f32) -> Result<PeerScene> {
@@ -179,7 +182,7 @@ pub(crate) fn peer_scene(path: &Path, family: &str, set: &[String], size: u32, a
     let built = body::refine(base, &resolved.scenario.body, resolved.scenario.seed, Some((3.0 * r / k.fx) as f32));
     let field = built.instance_field();
     let (faces, craters, boulders) = (built.mesh.face_count(), built.craters.len(), built.boulders.len());
-    let built_features = BenchFeatures {
+    let features = BenchFeatures {
         landmarks: crate::truth::landmarks::generate(&built.mesh, s.truth.landmarks, s.seed),
         craters: built.craters.clone(),
         boulders: built.boulders.clone(),
@@ -196,12 +199,13 @@ pub(crate) fn peer_scene(path: &Path, family: &str, set: &[String], size: u32, a
         frame: 0,
         motion: Vec::new(),
     };
-    Ok(PeerScene { scene, view, load_s, body_s, build_s, faces, craters, boulders })
+    let truth = s.truth.clone();
+    Ok(PeerScene { scene, view, load_s, body_s, build_s, faces, craters, boulders, features, truth })
 }
 
 fn bench_scene(path: &Path, args: &BenchArgs) -> Result<()> {
     reset_peak_rss();
-    let PeerScene { scene, view, load_s, body_s, build_s, faces, craters, boulders } =
+    let PeerScene { scene, view, load_s, body_s, build_s, faces, craters, boulders, features, truth } =
         peer_scene(path, &args.family, &args.set, args.size, 0.18)?;
     let settings = RenderSettings { spp: args.spp, max_bounces: args.max_bounces, seed: 1, pixel_culling: true };
     let mut seconds = 0.0;
@@ -226,7 +230,7 @@ fn bench_scene(path: &Path, args: &BenchArgs) -> Result<()> {
         }
     }
     let n = args.repeat.max(1) as f64;
-    let truth = bench_truth(&scene, &built_features, &view, &resolved.scenario.truth);
+    let truth = bench_truth(&scene, &features, &view, &truth);
     println!(
         "  {} ({} family): {faces} faces, {craters} craters, {boulders} boulders; load {load_s:.3} s, body build {body_s:.2} s (body tree {build_s:.3} s); {:.2} s/frame{}, {:.2} M rays/s ({:.1} M rays/frame), body covers {:.1} % of the image, peak memory {:.0} MiB",
         path.file_name().map(|f| f.to_string_lossy()).unwrap_or_default(),
@@ -243,7 +247,7 @@ fn bench_scene(path: &Path, args: &BenchArgs) -> Result<()> {
 }
 
 /// The catalogues the vision-navigation truth needs.
-struct BenchFeatures {
+pub(crate) struct BenchFeatures {
     craters: Vec<crate::body::craters::Crater>,
     boulders: Vec<crate::body::boulders::Boulder>,
     landmarks: Vec<crate::truth::landmarks::Landmark>,
