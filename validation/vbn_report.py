@@ -18,7 +18,7 @@ from .report import _fmt, _table  # noqa: E402
 
 COLUMNS = ["method", "frame", "next_frame", "phase_deg", "range_km", "detections", "matches", "matches_truth",
            "err_median_px", "err_mean_px", "err_p90_px", "inlier_1px", "inlier_3px", "rot_true_deg",
-           "baseline_km", "rel_model", "rel_inliers", "rot_err_deg", "tdir_err_deg", "trn_claims",
+           "baseline_km", "rel_model", "rel_inliers", "rel_rotation_share", "rot_err_deg", "tdir_err_deg", "trn_claims",
            "trn_identifiable", "trn_correct", "trn_id_rate", "trn_precision", "trn_pos_err_px",
            "pnp_pos_err_m", "pnp_att_err_deg"]
 COUNTS = ["next_frame", "detections", "matches", "matches_truth", "rel_inliers", "trn_claims", "trn_identifiable",

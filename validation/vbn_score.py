@@ -110,7 +110,7 @@ def relative_pose(p1, p2, k: np.ndarray, dist: np.ndarray, threshold_px: float =
     """(R, t direction, model, inliers) from matched image points p1 (frame a), p2 (frame b), px:
     x_b = R x_a + t. model: essential, rotation (t undefined) or failed."""
     p1, p2 = np.asarray(p1, float), np.asarray(p2, float)
-    out = {"R": None, "t": None, "model": "failed", "inliers": 0}
+    out = {"R": None, "t": None, "model": "failed", "inliers": 0, "rotation_share": np.nan}
     if len(p1) < MIN_MATCHES:
         return out
     n1, n2 = _bearings(p1, k, dist), _bearings(p2, k, dist)
@@ -133,10 +133,13 @@ def relative_pose(p1, p2, k: np.ndarray, dist: np.ndarray, threshold_px: float =
     # A point's error under a rotation is 2-D, under an essential matrix 1-D (the distance to
     # its epipolar line): the rotation gets the wider gate, and wins at 80 % of the inliers.
     r_rot, inl_rot = _rotation_ransac(h1, h2, ROTATION_GATE * thresh)
+    # the rotation-only model's inliers over the essential matrix's: the model choice's margin
+    share = float(inl_rot.sum()) / inl_e if r_rot is not None and inl_e else np.nan
     if r_rot is not None and inl_rot.sum() >= max(MIN_MATCHES, ROTATION_SHARE * inl_e):
-        return {"R": r_rot, "t": None, "model": "rotation", "inliers": int(inl_rot.sum())}
+        return {"R": r_rot, "t": None, "model": "rotation", "inliers": int(inl_rot.sum()), "rotation_share": share}
     if inl_e >= MIN_MATCHES:
-        return {"R": r_e, "t": t_e.ravel() / np.linalg.norm(t_e), "model": "essential", "inliers": inl_e}
+        return {"R": r_e, "t": t_e.ravel() / np.linalg.norm(t_e), "model": "essential", "inliers": inl_e,
+                "rotation_share": share}
     return out
 
 
@@ -223,8 +226,8 @@ def score(render, truth: Truth, tracks, frames: list[int], radius_px: float = 3.
                                              "err_px": err}))
             est = relative_pose(m[["u_1", "v_1"]].to_numpy(), m[["u_2", "v_2"]].to_numpy(), k, dist)
             rot_err, t_err = pose_errors(est, r_true, t_true)
-            row.update({"rel_model": est["model"], "rel_inliers": est["inliers"], "rot_err_deg": rot_err,
-                        "tdir_err_deg": t_err})
+            row.update({"rel_model": est["model"], "rel_inliers": est["inliers"],
+                        "rel_rotation_share": est["rotation_share"], "rot_err_deg": rot_err, "tdir_err_deg": t_err})
         lm = truth.landmark_rows(f)
         has_claims = (a["landmark_id"] >= 0).any() if len(a) else False
         if lm is not None and f != tracks.reference and (has_claims or tracks.catalogue is not None):

@@ -42,6 +42,10 @@ def test_pure_rotation_about_the_boresight_is_recovered(spin):
     assert (pairs["baseline_km"] < 1e-9).all()
     for m, g in pairs.groupby("method"):
         assert (g["rel_model"] == "rotation").all(), (m, list(g["rel_model"]))
+        # the rotation-only model explains nearly every match the essential matrix does (the
+        # README's 93 %), well above the 80 % the choice needs
+        print(f"{m}: rotation-only inliers / essential inliers {list(g['rel_rotation_share'].round(3))}")
+        assert (g["rel_rotation_share"] > 0.85).all(), (m, list(g["rel_rotation_share"]))
         # Recovered to a few tenths of a degree: the trackers' own error (LK's translation-only
         # window under a turning image pulls towards zero, by 0.13 deg at 11 px, 0.24 deg at
         # 21 px); the scoring itself is exact (the perfect tracker below: < 1e-4 deg).
