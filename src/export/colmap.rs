@@ -76,7 +76,10 @@ impl Model {
             let s: Vec<_> = folder
                 .sightings(f.frame)?
                 .into_iter()
-                .filter(|s| catalogue.contains_key(&s.id) && !(s.lit_fraction < opts.lit_min))
+                // an empty lit fraction (NaN) is not below any --lit-min
+                .filter(|s| {
+                    catalogue.contains_key(&s.id) && (s.lit_fraction.is_nan() || s.lit_fraction >= opts.lit_min)
+                })
                 .collect();
             for x in &s {
                 *count.entry(x.id).or_default() += 1;

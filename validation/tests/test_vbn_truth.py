@@ -129,7 +129,7 @@ def test_flow_is_the_depth_map_reprojected_into_the_next_pose(comet):
         # depth is float32 km at ~9 km: its rounding moves the points by ~1e-7 of the range
         err = reprojection_error(r, comet, f, g, fl)
         print(f"flow {f} -> {g}: {len(err)} px, 99 % within {np.quantile(err, 0.99):.1e} px, max {err.max():.1e} px")
-        assert len(err) > 3000 and np.quantile(err, 0.99) < 1e-5 and err.max() < 2e-5, (np.quantile(err, 0.99), err.max())
+        assert len(err) > 3000 and np.quantile(err, 0.99) < 1e-5 and err.max() < 1.3e-5, (np.quantile(err, 0.99), err.max())
         assert t.flow_targets(f, g) and not t.flow_targets(f, f)
         # flow_back/ of g goes to f by the same rule (B, G, R = valid, dv, du from OpenCV)
         im = cv2.imread(str(comet / "flow_back" / f"{g:06d}.exr"), cv2.IMREAD_UNCHANGED).astype(float)
