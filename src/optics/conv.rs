@@ -73,6 +73,11 @@ impl Conv2d {
         self.k[self.oy * self.kw + self.ox] as f64
     }
 
+    /// Farthest pixel of the kernel from its centre, along either axis.
+    pub(super) fn reach(&self) -> usize {
+        self.ox.max(self.kw - 1 - self.ox).max(self.oy).max(self.kh - 1 - self.oy)
+    }
+
     /// Adds e times the kernel centred on pixel (x, y).
     pub(super) fn splat(&self, x: i64, y: i64, e: f64, out: &mut [f32], w: usize, h: usize) {
         for (m, &k) in self.k.iter().enumerate() {
@@ -246,6 +251,17 @@ mod tests {
         let mut splat = vec![0.0f32; w * h];
         direct.splat(20, 20, 1.0, &mut splat, w, h);
         assert!(out.iter().zip(&splat).all(|(a, b)| (a - b).abs() < 1e-6));
+    }
+
+    /// The README's "FFT from 23 x 23 px kernels on a 1024 x 1024 image".
+    #[test]
+    fn a_1024_image_switches_to_the_fft_at_23_px_kernels() {
+        let uses_fft = |k: usize| {
+            let kernel = Kernel { w: k, h: k, ox: k / 2, oy: k / 2, v: vec![1.0 / (k * k) as f64; k * k] };
+            Conv2d::new(kernel, 1024, 1024, None).uses_fft()
+        };
+        let first = (1..40).step_by(2).find(|&k| uses_fft(k)).unwrap();
+        assert_eq!(first, 23, "first odd kernel convolved by FFT");
     }
 
     #[test]
