@@ -67,6 +67,13 @@ pub struct Candidates {
     pub complete: bool,
 }
 
+impl Candidates {
+    /// Complete and empty: no ray of the region meets anything.
+    pub fn is_empty(&self) -> bool {
+        self.complete && self.body.is_empty() && self.boulders.is_empty()
+    }
+}
+
 /// The acceleration structures of one scene, body frame, km.
 pub struct Accel {
     pub body: MeshBvh,

@@ -40,6 +40,8 @@ pub struct RenderSettings {
     /// Gather per pixel the triangles its camera and first shadow rays can meet and test only
     /// those (exact; off only to check that it is).
     pub pixel_culling: bool,
+    /// Bounce rays each camera sample sends from its first hit (at least 1).
+    pub first_bounce_rays: u32,
 }
 
 /// Which independent random stream a render draws from (the frames, the exposure preview).
@@ -213,6 +215,8 @@ fn render_pixel(
         return result;
     }
     let sampler = PixelSampler::new(settings.seed, stream as u64, view.frame, x, y, settings.spp);
+    let split = settings.first_bounce_rays.max(1);
+    let bounce_sampler = PixelSampler::new(settings.seed, stream as u64, view.frame, x, y, settings.spp * split);
 
     // Camera rays: everything they can hit lies in the pixel's frustum.
     let frustum = caster.frustum(xf, yf, scene.ray_offset_km as f64);
@@ -222,6 +226,9 @@ fn render_pixel(
     let culling = settings.pixel_culling && motion.is_empty();
     if culling {
         scene.accel.gather(|b| frustum.keep(b), Some((centre, pixel_spread)), CANDIDATE_LIMIT, &mut scratch.camera);
+        if scratch.camera.is_empty() {
+            return result; // no camera ray of this pixel can meet anything: exactly black
+        }
     } else {
         scratch.camera.complete = false;
     }
@@ -273,8 +280,7 @@ fn render_pixel(
             *first,
             &scratch.shadow,
             *dir,
-            &sampler,
-            s as u32,
+            &integrator::PathSamples { camera: &sampler, index: s as u32, bounce: &bounce_sampler, split },
             settings.max_bounces,
             rays,
         ) as f64;

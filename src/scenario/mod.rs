@@ -91,6 +91,9 @@ pub struct RenderConfig {
     /// Test a pixel's camera and first shadow rays only against the triangles its frustum and
     /// shadow volume can reach (exact, about twice as fast; off only to check that).
     pub pixel_culling: bool,
+    /// Bounce rays each camera sample sends from its first hit: the scattered light is where
+    /// the noise is, and a camera sample's own rays are cheap.
+    pub first_bounce_rays: u32,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -107,6 +110,8 @@ pub struct ExposureConfig {
     pub preview_frames: usize,
     /// Auto mode: preview images have at most this many pixels on their long side.
     pub preview_size: u32,
+    /// Auto mode: samples per preview pixel. With 16 frames at 8 spp the preview costs about
+    /// one 256 x 256, 16-spp frame of the same body (64 at 32 spp cost ~40 of them).
     pub preview_spp: u32,
 }
 
@@ -191,7 +196,7 @@ impl Default for TrajectoryConfig {
 
 impl Default for RenderConfig {
     fn default() -> Self {
-        RenderConfig { spp: 128, max_bounces: 16, pixel_culling: true }
+        RenderConfig { spp: 128, max_bounces: 16, pixel_culling: true, first_bounce_rays: 1 }
     }
 }
 
@@ -201,9 +206,9 @@ impl Default for ExposureConfig {
             mode: "auto".into(),
             full_scale_radiance: 0.0,
             fill: 0.9,
-            preview_frames: 64,
+            preview_frames: 16,
             preview_size: 128,
-            preview_spp: 32,
+            preview_spp: 8,
         }
     }
 }
@@ -349,6 +354,11 @@ impl Resolved {
             s.render.max_bounces <= 1024,
             "render.max_bounces",
             format!("expected 0 to 1024, got {}", s.render.max_bounces),
+        )?;
+        check(
+            (1..=256).contains(&s.render.first_bounce_rays),
+            "render.first_bounce_rays",
+            format!("expected 1 to 256, got {}", s.render.first_bounce_rays),
         )?;
         check(
             s.sun.radius_km > 0.0 && s.sun.radius_km.is_finite(),
