@@ -43,7 +43,7 @@ def test_pure_rotation_about_the_boresight_is_recovered(spin):
     for m, g in pairs.groupby("method"):
         assert (g["rel_model"] == "rotation").all(), (m, list(g["rel_model"]))
         # the rotation-only model explains nearly every match the essential matrix does (the
-        # README's 93 %), well above the 80 % the choice needs
+        # README's 94 % for ORB, 100 % for KLT), well above the 80 % the choice needs
         print(f"{m}: rotation-only inliers / essential inliers {list(g['rel_rotation_share'].round(3))}")
         assert (g["rel_rotation_share"] > 0.85).all(), (m, list(g["rel_rotation_share"]))
         # Recovered to a few tenths of a degree: the trackers' own error (LK's translation-only
