@@ -9,8 +9,8 @@
 //! one after it (`tests/layers.rs` checks every `crate::` path in src/ against this order):
 //!
 //! error -> hash -> geometry -> trajectory -> accel -> body -> camera -> light -> photometry ->
-//! scene -> render -> optics -> detector -> sensor -> scenario -> imaging -> exposure -> output
-//! -> mission -> sequence -> merge -> cluster -> bench -> cli
+//! scene -> render -> truth -> optics -> detector -> sensor -> scenario -> imaging -> exposure ->
+//! output -> mission -> sequence -> export -> merge -> cluster -> bench -> cli
 //!
 //! Two places differ from the pipeline: `accel` sits below `body`, because placing boulders
 //! casts rays at the surface's tree (the tree knows nothing of bodies); and `scenario` sits
@@ -29,6 +29,7 @@ pub mod cli;
 pub mod cluster;
 pub mod detector;
 pub mod error;
+pub mod export;
 pub mod exposure;
 pub mod geometry;
 pub mod hash;
@@ -45,3 +46,4 @@ pub mod scene;
 pub mod sensor;
 pub mod sequence;
 pub mod trajectory;
+pub mod truth;

@@ -1,5 +1,6 @@
 """`python3 -m validation score DIR`: score a regolith render folder against its ground truth;
-`compare REAL... DIR`: real frames against a render; `refine REAL... DIR`: render-and-match pose.
+`compare REAL... DIR`: real frames against a render; `refine REAL... DIR`: render-and-match pose;
+`vbn DIR --method M`: score a feature tracker (validation/vbn.py); `vbn-baselines NAME OUT`.
 
 Exit status: 0 done; 2 bad input (not a render folder, bad option); 1 anything else.
 """
@@ -137,6 +138,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--threads", type=int, help="threads of each trial render")
     r.add_argument("--out", metavar="OUTDIR", help="output folder (default DIR/refine)")
     r.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors and the last line")
+    from . import vbn, vbn_baselines
+    vbn.add_parser(sub)
+    vbn_baselines.add_parser(sub)
     return p
 
 
@@ -307,6 +311,15 @@ def main(argv=None) -> int:
             return run_compare(args, argv)
         if args.command == "refine":
             return run_refine(args, argv)
+        if args.command == "vbn":
+            from . import vbn
+            try:
+                return vbn.run(args, argv)
+            except Exception as e:  # noqa: BLE001 - bad input exits 2, the rest re-raises
+                return vbn.handle(e)
+        if args.command == "vbn-baselines":
+            from . import vbn_baselines
+            return vbn_baselines.run(args, argv)
     except (NotARender, BadRealFrame) as e:
         print(f"python3 -m validation: error: {e}", file=sys.stderr)
         return 2
