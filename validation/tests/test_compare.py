@@ -203,14 +203,13 @@ def test_refine_recovers_a_known_error_in_all_seven_unknowns(render_seq, body8, 
     """The nominal pose off in every unknown: the body turned by 1 deg about its spin axis, the
     camera moved 0.031 km sideways (orbit 0.57 and 0.34 deg about the body centre) and 1 % in
     range, the attitude turned 0.4 deg: 1.9 px of reprojection error. refine (levels 1/2, 1/1,
-    lateral position fitted with a 0.1 km prior, phase with 3 deg) brings every body point back to
-    0.06 px, the phase to 0.05 deg, the position to 5 m and the attitude to 0.09 deg, and keeps the
-    full solution. Measured: 0.026 px, phase 0.024 deg, 2.0 m, attitude 0.042 deg, the final NCC
-    0.99987: since main's integrator change (split first bounces) a trial render at the true pose
-    no longer equals the synthetic frame exactly (before it: NCC 1.00000 and 0.009 px, 0.0005
-    deg, 0.49 m, 0.012 deg; before main's default body changed: 0.0015 px, 0.0003 deg, 0.08 m,
-    0.0018 deg). The attitude is what a lateral error trades against (correlation 0.84-0.94;
-    2.0 m / 3.1 km = 0.037 deg), which only the parallax across the body's depth undoes."""
+    lateral position and phase fitted under weak priors, 1 km and 30 deg) brings every body
+    point back to 0.005 px, the attitude to 0.007 deg, the phase to 0.001 deg and the position
+    to 0.4 m (issue 10: 0.1 px and 0.01 deg), and keeps the full solution. Measured: 0.0025 px,
+    0.0035 deg, 0.0003 deg, 0.18 m, final NCC 1.000000 (a trial render at the true pose is the
+    synthetic frame bit for bit). Priors as tight as the error itself (0.1 km and 3 deg) pull
+    the estimate towards the nominal pose: 0.026 px, 0.042 deg, 0.024 deg, 2.0 m, NCC 0.99987;
+    the attitude is what a lateral error trades against (2.0 m at 3.1 km is 0.037 deg)."""
     from validation.cli import main
     from validation.refine import orbited, phase_between, rotation_angle_deg, spun
     truth_r = look_at(CAM)
@@ -227,7 +226,7 @@ def test_refine_recovers_a_known_error_in_all_seven_unknowns(render_seq, body8, 
     assert _reprojection_px(k, nom, truth) > 1.5
     out = tmp_path / "refine"
     rc = main(["refine", str(Path(body8) / "images" / "000000.png"), str(nominal), "--levels", "2,1",
-               "--iterations", "10", "--position-sigma-km", "0.1", "--phase-sigma-deg", "3", "--spp", "8",
+               "--iterations", "10", "--position-sigma-km", "1.0", "--phase-sigma-deg", "30", "--spp", "8",
                "--no-covariance", "--out", str(out), "-q"])
     assert rc == 0
     rep = pd.read_csv(out / "report.csv").iloc[0]
@@ -239,7 +238,7 @@ def test_refine_recovers_a_known_error_in_all_seven_unknowns(render_seq, body8, 
     px = _reprojection_px(k, refined, truth)
     print(f"reprojection {px:.4f} px, attitude {err:.5f} deg, phase {ph:+.5f} deg, position {1000 * dpos:.2f} m; "
           f"NCC {rep.ncc_nominal:.5f} -> {rep.ncc_full:.6f}")
-    assert px < 0.06 and err < 0.09 and abs(ph) < 0.05 and dpos < 0.005
+    assert px < 0.005 and err < 0.007 and abs(ph) < 0.001 and dpos < 0.0004
     assert rep.ncc_full > rep.ncc_registered > rep.ncc_nominal
 
 
