@@ -8,6 +8,7 @@ mod common;
 use common::*;
 use glam::{DMat3, DVec3};
 use regolith::geometry::frames::AU_KM;
+use regolith::render::Film;
 
 const R: f64 = 1.0;
 const D: f64 = 4.0;
@@ -314,19 +315,25 @@ fn culling_changes_nothing(name: &str, extra: &[String], boulder_pixels: usize) 
             0.65 * AU_KM
         ),
     );
-    let render = |culling: bool| {
-        let mut sets = vec![
-            format!("model.file=\"{}\"", model.display()),
-            format!("trajectory.file=\"{}\"", csv.display()),
-            "camera.width=160".into(),
-            "camera.height=120".into(),
-            "render.spp=16".into(),
-            format!("render.pixel_culling={culling}"),
-        ];
-        sets.extend_from_slice(extra);
-        film(&prepared(&sets), 0)
-    };
-    let (on, off) = (render(true), render(false));
+    // 16 spp: pixels gather in 2 x 2 blocks; 64 spp: one pixel at a time (render::block_side).
+    for spp in [16, 64] {
+        let render = |culling: bool| {
+            let mut sets = vec![
+                format!("model.file=\"{}\"", model.display()),
+                format!("trajectory.file=\"{}\"", csv.display()),
+                "camera.width=160".into(),
+                "camera.height=120".into(),
+                format!("render.spp={spp}"),
+                format!("render.pixel_culling={culling}"),
+            ];
+            sets.extend_from_slice(extra);
+            film(&prepared(&sets), 0)
+        };
+        compare_films(&format!("{name} at {spp} spp"), &render(true), &render(false), boulder_pixels);
+    }
+}
+
+fn compare_films(name: &str, on: &Film, off: &Film, boulder_pixels: usize) {
     assert_eq!(on.mask, off.mask);
     let lit = off.radiance.iter().filter(|&&l| l > 0.0).count();
     let shadowed = off.mask.iter().zip(&off.radiance).filter(|&(&m, &l)| m == 1 && l == 0.0).count();

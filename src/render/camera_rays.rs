@@ -66,9 +66,10 @@ impl RayCaster {
 
     /// Whether any ray through pixel (x, y) can reach the bounding sphere: the angle between
     /// the pixel's centre ray and the sphere's centre is at most the sphere's angular radius
-    /// plus the pixel's angular half diagonal (over-estimated). A cheap exit for sky pixels.
+    /// plus `spread`, the rays' angle about the centre ray ([`Self::pixel_spread`] for one pixel). A
+    /// cheap exit for sky pixels.
     #[inline]
-    pub fn pixel_may_see_body(&self, x: f64, y: f64) -> bool {
+    pub fn pixel_may_see_body(&self, x: f64, y: f64, spread: f64) -> bool {
         let range = self.cam_body_km.length();
         if range <= self.r_bound {
             return true;
@@ -76,7 +77,7 @@ impl RayCaster {
         let d = (self.body_from_cam * self.k.ray_cam(x, y)).normalize();
         let to_centre = -self.cam_body_km / range;
         let angle = d.cross(to_centre).length().atan2(d.dot(to_centre));
-        angle <= (self.r_bound / range).asin() + self.pixel_spread()
+        angle <= (self.r_bound / range).asin() + spread
     }
 
     /// An upper bound on the angle between a pixel's centre ray and any ray through the pixel, rad.
@@ -90,12 +91,19 @@ impl RayCaster {
     /// slightly curved rays; the corners are then taken a tenth of a pixel out, far beyond that
     /// curvature, so the frustum still holds every ray of the pixel.
     pub fn frustum(&self, x: f64, y: f64, margin_km: f64) -> PixelFrustum {
+        self.block_frustum(x, y, 1, margin_km)
+    }
+
+    /// The frustum of the `side` x `side` pixels whose first (top-left) centre is (x, y).
+    pub fn block_frustum(&self, x: f64, y: f64, side: u32, margin_km: f64) -> PixelFrustum {
         let corner = |u: f64, v: f64| self.body_from_cam * self.k.ray_cam(u, v);
         let h = if self.k.distorts() { 0.6 } else { 0.5 };
+        let (x1, y1) = (x + (side - 1) as f64, y + (side - 1) as f64);
+        let (cx, cy) = (0.5 * (x + x1), 0.5 * (y + y1));
         PixelFrustum::new(
             self.cam_body_km,
-            [corner(x - h, y - h), corner(x + h, y - h), corner(x + h, y + h), corner(x - h, y + h)],
-            corner(x, y),
+            [corner(x - h, y - h), corner(x1 + h, y - h), corner(x1 + h, y1 + h), corner(x - h, y1 + h)],
+            corner(cx, cy),
             margin_km,
         )
     }

@@ -55,7 +55,7 @@ pub fn outlines(scene: &Scene, view: &FrameView) -> Vec<Vec<LimbPoint>> {
                 let (i, j) = (i as i64, j as i64);
                 if inside_image(i, j) {
                     let p = corner_uv(i, j);
-                    *cell = caster.pixel_may_see_body(p.x, p.y) && hit(p.x, p.y);
+                    *cell = caster.pixel_may_see_body(p.x, p.y, caster.pixel_spread()) && hit(p.x, p.y);
                 }
             }
         });

@@ -113,24 +113,32 @@ pub fn render_frame(
     let results: Vec<Vec<PixelResult>> = tiles
         .par_iter()
         .map(|&(x0, y0)| {
-            let mut out = Vec::with_capacity((TILE * TILE) as usize);
+            let (tw, th) = ((x0 + TILE).min(w) - x0, (y0 + TILE).min(h) - y0);
+            let mut out: Vec<PixelResult> = (0..tw * th).map(|_| PixelResult::SKY).collect();
             let mut tile_rays = 0u64;
             let mut scratch = PixelScratch::default();
-            for y in y0..(y0 + TILE).min(h) {
-                for x in x0..(x0 + TILE).min(w) {
-                    out.push(render_pixel(
-                        scene,
-                        view,
-                        &caster,
-                        &motion,
-                        settings,
-                        stream,
-                        with_truth,
-                        x,
-                        y,
-                        &mut tile_rays,
-                        &mut scratch,
-                    ));
+            let side = block_side(settings);
+            for by in (y0..y0 + th).step_by(side as usize) {
+                for bx in (x0..x0 + tw).step_by(side as usize) {
+                    let block = CameraBlock::gather(scene, &caster, &motion, settings, bx, by, side, &mut scratch);
+                    for y in by..(by + side).min(y0 + th) {
+                        for x in bx..(bx + side).min(x0 + tw) {
+                            out[((y - y0) * tw + (x - x0)) as usize] = render_pixel(
+                                scene,
+                                view,
+                                &caster,
+                                &motion,
+                                settings,
+                                stream,
+                                with_truth,
+                                block,
+                                x,
+                                y,
+                                &mut tile_rays,
+                                &mut scratch,
+                            );
+                        }
+                    }
                 }
             }
             rays.fetch_add(tile_rays, Ordering::Relaxed);
@@ -154,7 +162,7 @@ pub fn render_frame(
         let mut it = tile.into_iter();
         for y in y0..(y0 + TILE).min(h) {
             for x in x0..(x0 + TILE).min(w) {
-                let p = it.next().expect("one result per pixel of the tile");
+                let p = it.next().expect("one result per pixel of the tile, row-major");
                 let i = (y * w + x) as usize;
                 film.radiance[i] = p.radiance;
                 film.depth_km[i] = p.depth_km;
@@ -173,6 +181,59 @@ struct PixelResult {
     normal_cam: [f32; 3],
     mask: u8,
     shadow: u8,
+}
+
+impl PixelResult {
+    const SKY: PixelResult = PixelResult { radiance: 0.0, depth_km: f32::NAN, normal_cam: [0.0; 3], mask: 0, shadow: 0 };
+}
+
+/// Side of the square blocks of pixels that share one gathering of camera-ray candidates, px.
+/// A 2 x 2 block gathers about twice one pixel's triangles for one walk of the tree, which
+/// pays while the walk costs as much as the pixel's samples. Measured (`bench --equal-error`,
+/// Bennu 512 x 512, CPU s per frame, sides 1 / 2 / 4): 4 spp 0.44 / 0.37 / 0.39, 16 spp 1.06 /
+/// 1.03 / 1.12, 64 spp 3.33 / 3.34 / 3.78, 128 spp 6.03 / 6.26.
+fn block_side(settings: &RenderSettings) -> u32 {
+    if settings.spp < 64 { 2 } else { 1 }
+}
+
+/// What the camera rays of a block of pixels share: whether any can see the body, and whether
+/// their candidates (in the scratch's `camera` list) were gathered.
+#[derive(Clone, Copy)]
+struct CameraBlock {
+    may_see_body: bool,
+    gathered: bool,
+}
+
+impl CameraBlock {
+    #[allow(clippy::too_many_arguments)]
+    fn gather(
+        scene: &Scene,
+        caster: &RayCaster,
+        motion: &[(RayCaster, SunDisk)],
+        settings: &RenderSettings,
+        x: u32,
+        y: u32,
+        side: u32,
+        scratch: &mut PixelScratch,
+    ) -> Self {
+        let (cx, cy) = (x as f64 + 0.5 * (side - 1) as f64, y as f64 + 0.5 * (side - 1) as f64);
+        let spread = caster.pixel_spread() * side as f64;
+        let sees = |c: &RayCaster| c.pixel_may_see_body(cx, cy, spread);
+        let may_see_body = settings.spp > 0 && (sees(caster) || motion.iter().any(|(c, _)| sees(c)));
+        // Gathering assumes one pose for all samples: a moving camera traces every ray in full.
+        let gathered = may_see_body && settings.pixel_culling && motion.is_empty() && !exp(1);
+        if gathered {
+            let frustum = caster.block_frustum(x as f64, y as f64, side, scene.ray_offset_km as f64);
+            let centre = (caster.body_from_cam * caster.k.ray_cam(cx, cy)).normalize().as_vec3a();
+            let spread = spread as f32 + 1e-4;
+            scene.accel.gather(|b| frustum.keep(b), Some((centre, spread)), CANDIDATE_LIMIT * side as usize, &mut scratch.camera);
+            // A sample ray differs from the centre by at most the block's spread, over at most
+            // the bounding sphere's diameter.
+            let lead = 2.02 * scene.bounding_radius_km * spread + scene.ray_offset_km;
+            scene.accel.sort_along(&mut scratch.camera, centre, lead);
+        }
+        CameraBlock { may_see_body, gathered }
+    }
 }
 
 /// Candidate lists longer than this are not worth it: the rays use the full tree.
@@ -197,6 +258,7 @@ fn render_pixel(
     settings: &RenderSettings,
     stream: Stream,
     with_truth: bool,
+    block: CameraBlock,
     x: u32,
     y: u32,
     rays: &mut u64,
@@ -217,32 +279,20 @@ fn render_pixel(
         return result; // a truth-only pass
     }
     let (xf, yf) = (x as f64, y as f64);
-    let sees = |c: &RayCaster| c.pixel_may_see_body(xf, yf);
-    if !(sees(caster) || motion.iter().any(|(c, _)| sees(c))) {
+    if !block.may_see_body {
         return result;
     }
-    let sampler = PixelSampler::new(settings.seed, stream as u64, view.frame, x, y, settings.spp);
-    let split = settings.first_bounce_rays.max(1);
-    let bounce_sampler = PixelSampler::new(settings.seed, stream as u64, view.frame, x, y, settings.spp * split);
-
-    // Camera rays: everything they can hit lies in the pixel's frustum.
-    let frustum = caster.frustum(xf, yf, scene.ray_offset_km as f64);
-    let centre = (caster.body_from_cam * caster.k.ray_cam(xf, yf)).normalize().as_vec3a();
-    let pixel_spread = caster.pixel_spread() as f32 + 1e-4;
-    // Gathering assumes one pose for all samples: a moving camera traces every ray in full.
-    let culling = settings.pixel_culling && motion.is_empty();
-    if culling {
-        scene.accel.gather(|b| frustum.keep(b), Some((centre, pixel_spread)), CANDIDATE_LIMIT, &mut scratch.camera);
+    if block.gathered {
         if scratch.camera.is_empty() {
             return result; // no camera ray of this pixel can meet anything: exactly black
         }
     } else {
         scratch.camera.complete = false;
     }
-    // A sample ray differs from the centre by at most the pixel's spread, over at most the
-    // bounding sphere's diameter.
-    let lead = 2.02 * scene.bounding_radius_km * pixel_spread + scene.ray_offset_km;
-    scene.accel.sort_along(&mut scratch.camera, centre, lead);
+    let culling = block.gathered;
+    let sampler = PixelSampler::new(settings.seed, stream as u64, view.frame, x, y, settings.spp);
+    let split = settings.first_bounce_rays.max(1);
+    let bounce_sampler = PixelSampler::new(settings.seed, stream as u64, view.frame, x, y, settings.spp * split);
     scratch.hits.clear();
     let (mut lo, mut hi) = (Vec3A::splat(f32::INFINITY), Vec3A::splat(f32::NEG_INFINITY));
     for s in 0..settings.spp {
@@ -272,7 +322,7 @@ fn render_pixel(
     let reach = 2.0 * scene.bounding_radius_km * 1.01;
     let sweep = ConeSweep::new(lo, hi, sun.dir, sun.half_angle_rad(), reach, scene.ray_offset_km);
     let sun_spread = sun.half_angle_rad().sin() * 1.001 + 1e-4;
-    if culling {
+    if culling && !exp(2) {
         scene.accel.gather(|b| sweep.keep(b), Some((sun.dir.into(), sun_spread)), CANDIDATE_LIMIT, &mut scratch.shadow);
     } else {
         scratch.shadow.complete = false;
@@ -294,4 +344,9 @@ fn render_pixel(
     }
     result.radiance = (sum / settings.spp as f64) as f32;
     result
+}
+
+pub fn exp(bit: u32) -> bool {
+    static F: std::sync::OnceLock<u32> = std::sync::OnceLock::new();
+    F.get_or_init(|| std::env::var("REGOLITH_EXP").ok().and_then(|v| v.parse().ok()).unwrap_or(0)) & bit != 0
 }
