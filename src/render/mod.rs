@@ -184,7 +184,8 @@ struct PixelResult {
 }
 
 impl PixelResult {
-    const SKY: PixelResult = PixelResult { radiance: 0.0, depth_km: f32::NAN, normal_cam: [0.0; 3], mask: 0, shadow: 0 };
+    const SKY: PixelResult =
+        PixelResult { radiance: 0.0, depth_km: f32::NAN, normal_cam: [0.0; 3], mask: 0, shadow: 0 };
 }
 
 /// Side of the square blocks of pixels that share one gathering of camera-ray candidates, px.
@@ -221,12 +222,17 @@ impl CameraBlock {
         let sees = |c: &RayCaster| c.pixel_may_see_body(cx, cy, spread);
         let may_see_body = settings.spp > 0 && (sees(caster) || motion.iter().any(|(c, _)| sees(c)));
         // Gathering assumes one pose for all samples: a moving camera traces every ray in full.
-        let gathered = may_see_body && settings.pixel_culling && motion.is_empty() && !exp(1);
+        let gathered = may_see_body && settings.pixel_culling && motion.is_empty();
         if gathered {
             let frustum = caster.block_frustum(x as f64, y as f64, side, scene.ray_offset_km as f64);
             let centre = (caster.body_from_cam * caster.k.ray_cam(cx, cy)).normalize().as_vec3a();
             let spread = spread as f32 + 1e-4;
-            scene.accel.gather(|b| frustum.keep(b), Some((centre, spread)), CANDIDATE_LIMIT * side as usize, &mut scratch.camera);
+            scene.accel.gather(
+                |b| frustum.keep(b),
+                Some((centre, spread)),
+                CANDIDATE_LIMIT * side as usize,
+                &mut scratch.camera,
+            );
             // A sample ray differs from the centre by at most the block's spread, over at most
             // the bounding sphere's diameter.
             let lead = 2.02 * scene.bounding_radius_km * spread + scene.ray_offset_km;
@@ -322,7 +328,7 @@ fn render_pixel(
     let reach = 2.0 * scene.bounding_radius_km * 1.01;
     let sweep = ConeSweep::new(lo, hi, sun.dir, sun.half_angle_rad(), reach, scene.ray_offset_km);
     let sun_spread = sun.half_angle_rad().sin() * 1.001 + 1e-4;
-    if culling && !exp(2) {
+    if culling {
         scene.accel.gather(|b| sweep.keep(b), Some((sun.dir.into(), sun_spread)), CANDIDATE_LIMIT, &mut scratch.shadow);
     } else {
         scratch.shadow.complete = false;
@@ -344,9 +350,4 @@ fn render_pixel(
     }
     result.radiance = (sum / settings.spp as f64) as f32;
     result
-}
-
-pub fn exp(bit: u32) -> bool {
-    static F: std::sync::OnceLock<u32> = std::sync::OnceLock::new();
-    F.get_or_init(|| std::env::var("REGOLITH_EXP").ok().and_then(|v| v.parse().ok()).unwrap_or(0)) & bit != 0
 }
