@@ -189,8 +189,8 @@ impl PixelResult {
 }
 
 /// Side of the square blocks of pixels that share one gathering of camera-ray candidates, px.
-/// A 2 x 2 block gathers about twice one pixel's triangles for one walk of the tree, which
-/// pays while the walk costs as much as the pixel's samples. Measured (`bench --equal-error`,
+/// A 2 x 2 block walks the tree once for four pixels and gives each a longer list (the union
+/// of their frusta), which pays while the walk costs as much as the pixel's samples. Measured (`bench --equal-error`,
 /// Bennu 512 x 512, CPU s per frame, sides 1 / 2 / 4): 4 spp 0.44 / 0.37 / 0.39, 16 spp 1.06 /
 /// 1.03 / 1.12, 64 spp 3.33 / 3.34 / 3.78, 128 spp 6.03 / 6.26.
 fn block_side(settings: &RenderSettings) -> u32 {
