@@ -184,6 +184,8 @@ pub(crate) struct PeerScene {
     /// The catalogues and the scenario's `truth` table, for timing features/ and flow/.
     pub features: BenchFeatures,
     pub truth: crate::truth::TruthConfig,
+    /// `render.horizon_bands` of the scenario (the scene then has its horizons).
+    pub horizon_bands: bool,
 }
 
 pub(crate) fn peer_scene(path: &Path, family: &str, set: &[String], size: u32, albedo: f32) -> Result<PeerScene> {
@@ -208,6 +210,9 @@ pub(crate) fn peer_scene(path: &Path, family: &str, set: &[String], size: u32, a
     };
     let scene =
         Scene::with_tree(built.mesh, built.tree, field, Photometry::Lambert { albedo }).with_relief(built.relief);
+    // `--set render.horizon_bands=true`: the horizons are part of the body's set-up.
+    let horizon_bands = s.render.horizon_bands;
+    let scene = if horizon_bands { scene.with_horizons() } else { scene };
     let body_s = t_body.elapsed().as_secs_f64();
     let body_cpu_s = cpu_seconds() - cpu_body;
     let build_s = scene.accel.body.build_time.as_secs_f64();
@@ -220,19 +225,45 @@ pub(crate) fn peer_scene(path: &Path, family: &str, set: &[String], size: u32, a
         motion: Vec::new(),
     };
     let truth = s.truth.clone();
-    Ok(PeerScene { scene, view, load_s, body_s, build_s, body_cpu_s, faces, craters, boulders, features, truth })
+    Ok(PeerScene {
+        scene,
+        view,
+        load_s,
+        body_s,
+        build_s,
+        body_cpu_s,
+        faces,
+        craters,
+        boulders,
+        features,
+        truth,
+        horizon_bands,
+    })
 }
 
 fn bench_scene(path: &Path, args: &BenchArgs) -> Result<()> {
     reset_peak_rss();
-    let PeerScene { scene, view, load_s, body_s, build_s, body_cpu_s, faces, craters, boulders, features, truth } =
-        peer_scene(path, &args.family, &args.set, args.size, 0.18)?;
+    let PeerScene {
+        scene,
+        view,
+        load_s,
+        body_s,
+        build_s,
+        body_cpu_s,
+        faces,
+        craters,
+        boulders,
+        features,
+        truth,
+        horizon_bands,
+    } = peer_scene(path, &args.family, &args.set, args.size, 0.18)?;
     let settings = RenderSettings {
         spp: args.spp,
         max_bounces: args.max_bounces,
         seed: 1,
         pixel_culling: true,
         first_bounce_rays: args.first_bounce_rays,
+        horizon_bands,
     };
     let mut seconds = 0.0;
     let mut cpu = 0.0;

@@ -5,6 +5,7 @@
 use glam::{DVec3, Vec3, Vec3A};
 
 use crate::accel::blas::MeshBvh;
+use crate::accel::horizon::{Horizons, NO_BOUND};
 use crate::accel::instances::InstanceField;
 use crate::accel::{Accel, Candidates, Hit, SurfaceId};
 use crate::body::relief::Relief;
@@ -29,6 +30,10 @@ pub struct SurfacePoint {
     /// Unit shading normal (interpolated vertex normal), on the same side as `n_geom`.
     pub n_shade: Vec3,
     pub class: SurfaceClass,
+    /// Sine of the elevation above the facet plane (about `n_geom`) beyond which no ray leaving
+    /// this point meets a surface ([`crate::accel::horizon`]); 1: no bound (boulders, or a
+    /// body face met from inside).
+    pub horizon: f32,
 }
 
 /// How the centre of the solar disk lights a surface point: the one definition behind the
@@ -59,6 +64,9 @@ pub struct Scene {
     pub ray_offset_km: f32,
     /// Relief finer than the body mesh, applied to its shading normal at every hit.
     pub relief: Option<Relief>,
+    /// Horizon of each body face (bounce rays are drawn below it); none until
+    /// [`Self::with_horizons`].
+    pub horizons: Horizons,
 }
 
 impl Scene {
@@ -78,15 +86,16 @@ impl Scene {
         let bounding_radius_km = boulders.as_ref().map_or(body_radius, |b| b.bounding_radius_km.max(body_radius));
         let accel = Accel::build(&body, tree, boulders);
         let bounce_scale = BounceScale::new(&photometry);
-        Scene {
-            body,
-            accel,
-            photometry,
-            bounce_scale,
-            bounding_radius_km,
-            ray_offset_km: 4e-6 * bounding_radius_km,
-            relief: None,
-        }
+        let ray_offset_km = 4e-6 * bounding_radius_km;
+        let horizons = Horizons::none(body.triangles.len());
+        Scene { body, accel, photometry, bounce_scale, bounding_radius_km, ray_offset_km, relief: None, horizons }
+    }
+
+    /// Bounds the horizon of every body face ([`crate::accel::horizon`]), so that bounce rays
+    /// can be drawn below it (`render.horizon_bands`); about 10 CPU-us per face.
+    pub fn with_horizons(mut self) -> Self {
+        self.horizons = Horizons::build(&self.body, &self.accel.body, self.accel.boulders.as_ref(), self.ray_offset_km);
+        self
     }
 
     /// Adds relief finer than the mesh (bump) to the body's shading normals.
@@ -169,13 +178,18 @@ impl Scene {
         } else if let Some(relief) = &self.relief {
             n_shade = relief.bump(p.into(), n_shade);
         }
-        if n_geom.dot(dir) > 0.0 {
+        let from_outside = n_geom.dot(dir) <= 0.0;
+        if !from_outside {
             n_geom = -n_geom;
         }
         if n_shade.dot(n_geom) < 0.0 {
             n_shade = -n_shade;
         }
-        SurfacePoint { p: p.into(), n_geom, n_shade, class }
+        let horizon = match hit.surface {
+            SurfaceId::Body if from_outside => self.horizons.sin(hit.face),
+            _ => NO_BOUND,
+        };
+        SurfacePoint { p: p.into(), n_geom, n_shade, class, horizon }
     }
 
     /// Whether `p` (body frame, km) lies inside the closed body mesh (boulders aside): the

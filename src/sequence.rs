@@ -132,6 +132,7 @@ pub fn prepare(resolved: &Resolved) -> Result<Prepared> {
     let Body { mesh, info, relief, craters, boulders, prototypes, tree } = built;
     let landmarks = if s.truth.features { landmarks::generate(&mesh, s.truth.landmarks, s.seed) } else { Vec::new() };
     let scene = Scene::with_tree(mesh, tree, field, photometry).with_relief(relief);
+    let scene = if s.render.horizon_bands { scene.with_horizons() } else { scene };
     check_against_body(&trajectory, &scene, &s)?;
     let settings = RenderSettings {
         spp: s.render.spp,
@@ -139,6 +140,7 @@ pub fn prepare(resolved: &Resolved) -> Result<Prepared> {
         seed: s.seed,
         pixel_culling: s.render.pixel_culling,
         first_bounce_rays: s.render.first_bounce_rays,
+        horizon_bands: s.render.horizon_bands,
     };
     let imaging = Imaging::new(&s, &intrinsics)?;
     let times = if s.motion.enabled {

@@ -263,6 +263,16 @@ impl MeshBvh {
         }
     }
 
+    /// The tree over the slots.
+    pub(super) fn tree(&self) -> &Bvh4 {
+        &self.tree
+    }
+
+    /// The triangle in `slot` (mesh frame, km).
+    pub(super) fn slot_triangle(&self, slot: u32) -> &[Vec3A; 3] {
+        &self.tris[slot as usize]
+    }
+
     /// Number of triangles.
     pub fn len(&self) -> usize {
         self.tris.len()

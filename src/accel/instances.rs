@@ -99,6 +99,11 @@ impl InstanceField {
         }
     }
 
+    /// The box of placement `i` (min, max), body frame, km.
+    pub fn placement_box(&self, i: u32) -> (Vec3A, Vec3A) {
+        self.boxes[i as usize]
+    }
+
     pub fn len(&self) -> usize {
         self.placements.len()
     }

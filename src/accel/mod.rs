@@ -3,9 +3,11 @@
 //! Level one is the body mesh under its own tree ([`blas::MeshBvh`]). The boulders are a
 //! second level beside it ([`instances::InstanceField`]): prototypes stored once, placements
 //! under a tree of their own. Callers see [`Accel::intersect`] and [`Accel::occluded`], and
-//! the per-pixel variants over gathered candidates ([`Accel::gather`]).
+//! the per-pixel variants over gathered candidates ([`Accel::gather`]). [`horizon`] bounds,
+//! per body face, how high above its plane anything can be seen.
 
 pub mod blas;
+pub mod horizon;
 pub mod instances;
 pub mod region;
 pub mod triangle;

@@ -269,6 +269,40 @@ impl Bvh4 {
         true
     }
 
+    /// Every slot in a leaf whose box `keep` accepts, handed to `leaf` as the walk finds it,
+    /// nearest first: `keep` returns the mask and each child's distance, and the walk goes
+    /// down the nearest kept child next (so `keep` may tighten with what `leaf` has seen).
+    pub fn visit_nearest(&self, mut keep: impl FnMut(&ChildBoxes) -> (u32, Vec4), mut leaf: impl FnMut(u32)) {
+        let mut stack = Stack::<u32>::new();
+        stack.push(0);
+        while let Some(idx) = stack.pop() {
+            let node = &self.nodes[idx as usize];
+            let boxes = ChildBoxes { min: node.min.map(Vec4::from_array), max: node.max.map(Vec4::from_array) };
+            let (mask, dist) = keep(&boxes);
+            let dist = dist.to_array();
+            // A sorting network of four.
+            let mut order = [0usize, 1, 2, 3];
+            for (i, j) in [(0, 1), (2, 3), (0, 2), (1, 3), (1, 2)] {
+                if dist[order[j]] < dist[order[i]] {
+                    order.swap(i, j);
+                }
+            }
+            for &k in &order {
+                let code = node.child[k];
+                if mask & (1 << k) != 0 && code != EMPTY && code & LEAF_BIT != 0 {
+                    let (first, n) = leaf_range(code);
+                    (first..first + n).for_each(&mut leaf);
+                }
+            }
+            for &k in order.iter().rev() {
+                let code = node.child[k];
+                if mask & (1 << k) != 0 && code != EMPTY && code & LEAF_BIT == 0 {
+                    stack.push(code);
+                }
+            }
+        }
+    }
+
     /// Any hit: `test(slot)` says whether the primitive blocks the ray; stops at the first.
     #[inline(always)]
     pub fn any(&self, ray: &BoxRay, t_min: f32, t_max: f32, mut test: impl FnMut(u32) -> bool) -> bool {

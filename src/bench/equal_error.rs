@@ -81,6 +81,11 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     if !args.set.is_empty() {
         println!("  overrides: {}", args.set.join(" "));
     }
+    println!(
+        "  body set-up (once per body, not in the times below): {:.2} s{}",
+        peer.body_s,
+        if peer.horizon_bands { ", with the horizons of render.horizon_bands" } else { "" }
+    );
     let cache = &args.reference_cache;
     std::fs::create_dir_all(cache).map_err(|e| Error::other(format!("cannot create {}: {e}", cache.display())))?;
 
@@ -119,7 +124,14 @@ pub fn run(args: &BenchArgs) -> Result<()> {
 
 /// The body mask (class > 0) at the pixel centres.
 fn mask_of(peer: &PeerScene, max_bounces: u32) -> Vec<bool> {
-    let settings = RenderSettings { spp: 0, max_bounces, seed: IMAGE_SEED, pixel_culling: true, first_bounce_rays: 1 };
+    let settings = RenderSettings {
+        spp: 0,
+        max_bounces,
+        seed: IMAGE_SEED,
+        pixel_culling: true,
+        first_bounce_rays: 1,
+        horizon_bands: true,
+    };
     let film = render::render_frame(&peer.scene, &peer.view, &settings, Stream::Image, true, &|_| {});
     film.mask.iter().map(|&m| m > 0).collect()
 }
@@ -169,6 +181,7 @@ fn measure_regolith(peer: &PeerScene, interior: &[bool], args: &BenchArgs) -> Re
             seed,
             pixel_culling: true,
             first_bounce_rays: args.first_bounce_rays,
+            horizon_bands: peer.horizon_bands,
         };
         let (t, cpu) = (Instant::now(), cpu_seconds());
         let film = render::render_frame(&peer.scene, &peer.view, &settings, Stream::Image, false, &|_| {});

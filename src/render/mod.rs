@@ -42,6 +42,9 @@ pub struct RenderSettings {
     pub pixel_culling: bool,
     /// Bounce rays each camera sample sends from its first hit (at least 1).
     pub first_bounce_rays: u32,
+    /// Draw bounce directions only below each face's horizon, where a ray can meet something
+    /// (exact; off only to check that it is).
+    pub horizon_bands: bool,
 }
 
 /// Which independent random stream a render draws from (the frames, the exposure preview).
@@ -345,6 +348,7 @@ fn render_pixel(
             *dir,
             &integrator::PathSamples { camera: &sampler, index: s as u32, bounce: &bounce_sampler, split },
             settings.max_bounces,
+            settings.horizon_bands,
             rays,
         ) as f64;
     }

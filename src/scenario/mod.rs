@@ -94,6 +94,10 @@ pub struct RenderConfig {
     /// Bounce rays each camera sample sends from its first hit: the scattered light is where
     /// the noise is, and a camera sample's own rays are cheap.
     pub first_bounce_rays: u32,
+    /// Bound each body face's horizon once per body and draw first-bounce directions only
+    /// below it, where they can meet a surface (exact; costs ~10 CPU-us per face up front and
+    /// about half as much again per sample, for several times less scattered-light noise).
+    pub horizon_bands: bool,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -196,7 +200,7 @@ impl Default for TrajectoryConfig {
 
 impl Default for RenderConfig {
     fn default() -> Self {
-        RenderConfig { spp: 64, max_bounces: 16, pixel_culling: true, first_bounce_rays: 1 }
+        RenderConfig { spp: 64, max_bounces: 16, pixel_culling: true, first_bounce_rays: 1, horizon_bands: false }
     }
 }
 

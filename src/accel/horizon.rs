@@ -1,0 +1,371 @@
+//! Per-triangle horizons of the body: the sine of an elevation above each triangle's own plane
+//! that no ray leaving the triangle can exceed and still meet a surface. Bounce rays are then
+//! drawn only below it (`render::integrator`): directions above it would leave the scene
+//! without meeting anything, so leaving them out changes no expected value and takes the
+//! light's lottery (most bounce rays escape; the few that meet sunlit terrain carry the light)
+//! out of the estimate.
+//!
+//! The bound is conservative, never optimistic. Rays leave a hit at p + offset n (the facet
+//! normal n outward); the origins are taken as the triangle lifted by half the offset (f32
+//! rounding of p is ~1e-7 of the radius, the offset 4e-6), and a point q is seen from an
+//! origin o at sin(elevation) = n . (q - o) / |q - o|. Far geometry is bounded box by box down
+//! the tree (height above the origins' plane over the boxes' distance); a nearby triangle,
+//! clipped to the part above the origins' plane, by a line in the plane that separates its
+//! projection from the triangle's: its height over its distance from that line is a ratio of
+//! affine functions, largest at a vertex, and bounds tan(elevation). A boulder placement is
+//! bounded by its box (touching the triangle's: no bound).
+
+use glam::{DVec2, DVec3, Vec3A, Vec4};
+use rayon::prelude::*;
+
+use super::blas::MeshBvh;
+use super::instances::InstanceField;
+use super::wide::ChildBoxes;
+use crate::geometry::mesh::Mesh;
+
+/// Sine of the elevation when nothing is known: every direction may meet something.
+pub const NO_BOUND: f32 = 1.0;
+/// Boulder placements gathered for a triangle before it is given no bound.
+const GATHER_LIMIT: usize = 4096;
+
+/// The horizon of each body face, by face index (sine of the elevation above the outward facet
+/// plane; [`NO_BOUND`] where there is none).
+#[derive(Debug, Clone)]
+pub struct Horizons {
+    sin: Vec<f32>,
+}
+
+impl Horizons {
+    /// Bounds every face of `mesh` (whose tree is `tree`) against the mesh and the boulders;
+    /// `offset_km`: how far rays leave a surface along its facet normal.
+    pub fn build(mesh: &Mesh, tree: &MeshBvh, boulders: Option<&InstanceField>, offset_km: f32) -> Self {
+        let sin = (0..mesh.triangles.len())
+            .into_par_iter()
+            .map(|f| {
+                let t = mesh.triangles[f];
+                let v = t.map(|i| mesh.positions[i as usize].as_dvec3());
+                face_horizon(v, tree, boulders, offset_km as f64)
+            })
+            .collect();
+        Horizons { sin }
+    }
+
+    /// No bound anywhere (the horizons switched off).
+    pub fn none(faces: usize) -> Self {
+        Horizons { sin: vec![NO_BOUND; faces] }
+    }
+
+    #[inline]
+    pub fn sin(&self, face: u32) -> f32 {
+        self.sin.get(face as usize).copied().unwrap_or(NO_BOUND)
+    }
+
+    /// Share of faces with a bound below 1, and the mean cosine-weighted probability of the
+    /// band below each horizon (1 - sin^2 of the escape cap's angle), for reports.
+    pub fn summary(&self) -> (f64, f64) {
+        let n = self.sin.len().max(1) as f64;
+        let bounded = self.sin.iter().filter(|&&s| s < NO_BOUND).count() as f64 / n;
+        // Directions within acos(s) of the normal escape: cosine-weighted they are 1 - s^2.
+        let band = self.sin.iter().map(|&s| f64::from(s).powi(2)).sum::<f64>() / n;
+        (bounded, band)
+    }
+
+    pub fn memory_bytes(&self) -> usize {
+        self.sin.len() * 4
+    }
+}
+
+/// The triangle rays leave from, prepared for the bounds (body frame, km, f64).
+struct Source {
+    /// Unit outward facet normal.
+    n: DVec3,
+    /// n . o for every origin o (the triangle lifted by half the ray offset).
+    plane: f64,
+    /// In-plane axes and the triangle's corners in them.
+    e1: DVec3,
+    e2: DVec3,
+    corners: [DVec2; 3],
+    /// Outward unit normal of each edge in the plane, and the edge's offset along it.
+    edge_axes: [(DVec2, f64); 3],
+    /// In-plane rounding allowance, km.
+    slack: f64,
+    /// The origins' box, widened by the slack (f32, for the tree's boxes).
+    lo: Vec3A,
+    hi: Vec3A,
+}
+
+fn face_horizon(v: [DVec3; 3], tree: &MeshBvh, boulders: Option<&InstanceField>, offset: f64) -> f32 {
+    let cross = (v[1] - v[0]).cross(v[2] - v[0]);
+    if cross.length_squared() == 0.0 || !cross.is_finite() {
+        return NO_BOUND;
+    }
+    let n = cross.normalize();
+    let lift = 0.5 * offset;
+    let e1 = (v[1] - v[0]).normalize();
+    let e2 = n.cross(e1);
+    let slack = 0.05 * offset;
+    let lifted = v.map(|p| p + n * lift);
+    let lo = lifted[0].min(lifted[1]).min(lifted[2]) - DVec3::splat(slack);
+    let hi = lifted[0].max(lifted[1]).max(lifted[2]) + DVec3::splat(slack);
+    let corners = v.map(|p| DVec2::new(e1.dot(p), e2.dot(p)));
+    let src = Source {
+        n,
+        plane: n.dot(v[0]) + lift,
+        e1,
+        e2,
+        corners,
+        edge_axes: edge_axes(corners),
+        slack,
+        lo: lo.as_vec3a(),
+        hi: hi.as_vec3a(),
+    };
+    // One walk of the tree, nearest boxes first: the neighbours, which set the bound, come in
+    // first, and the floor they raise drops every far box that cannot beat it.
+    let floor = std::cell::Cell::new(0.0f64);
+    tree.tree().visit_nearest(
+        |b| src.keep(b, floor.get() as f32),
+        |s| {
+            let b = src.triangle_bound(tree.slot_triangle(s).map(|p| p.as_dvec3()), floor.get());
+            floor.set(floor.get().max(b));
+        },
+    );
+    let mut best = floor.get();
+    if best >= 1.0 {
+        return NO_BOUND;
+    }
+    let mut slots = Vec::new();
+    if let Some(field) = boulders {
+        slots.clear();
+        let floor = best as f32;
+        if !field.gather(|b| src.keep(b, floor).0, &mut slots, GATHER_LIMIT) {
+            return NO_BOUND;
+        }
+        for &i in &slots {
+            let (lo, hi) = field.placement_box(i);
+            best = best.max(src.box_bound(lo.as_dvec3(), hi.as_dvec3()));
+        }
+    }
+    // Round up into f32 so the stored bound is never below the computed one.
+    let s = (best + 1e-6) as f32;
+    if s >= 0.999 { NO_BOUND } else { s }
+}
+
+/// Outward unit normals of a triangle's edges (in its plane) and their offsets.
+fn edge_axes(c: [DVec2; 3]) -> [(DVec2, f64); 3] {
+    std::array::from_fn(|i| {
+        let (a, b, other) = (c[i], c[(i + 1) % 3], c[(i + 2) % 3]);
+        let mut m = (b - a).perp().normalize_or_zero();
+        if m.dot(other - a) > 0.0 {
+            m = -m;
+        }
+        (m, m.dot(a))
+    })
+}
+
+impl Source {
+    /// Mask of the boxes that may hold a point above the origins' plane seen at a sine of
+    /// elevation above `floor`, and each box's distance from the origins (km).
+    #[inline]
+    fn keep(&self, b: &ChildBoxes, floor: f32) -> (u32, Vec4) {
+        let mut top = Vec4::ZERO;
+        let mut d2 = Vec4::ZERO;
+        for a in 0..3 {
+            let na = Vec4::splat(self.n[a] as f32);
+            top += (b.min[a] * na).max(b.max[a] * na);
+            let gap = (Vec4::splat(self.lo[a]) - b.max[a]).max(b.min[a] - Vec4::splat(self.hi[a])).max(Vec4::ZERO);
+            d2 += gap * gap;
+        }
+        // f32 rounding of the support and distance: widen by a part in 10^5 of the plane value.
+        let tol = (self.plane.abs() as f32) * 1e-5 + self.slack as f32;
+        let height = top - Vec4::splat(self.plane as f32) + Vec4::splat(tol);
+        let dist = (d2.sqrt() - Vec4::splat(tol)).max(Vec4::ZERO);
+        let wanted = dist.cmple(Vec4::ZERO) | height.cmpgt(dist * Vec4::splat(floor));
+        ((height.cmpgt(Vec4::ZERO) & wanted).bitmask(), dist)
+    }
+
+    /// Bound on sin(elevation) of any point of the box [lo, hi] (1 when it touches the origins).
+    fn box_bound(&self, lo: DVec3, hi: DVec3) -> f64 {
+        let top: f64 = (0..3).map(|a| (lo[a] * self.n[a]).max(hi[a] * self.n[a])).sum();
+        let height = top - self.plane;
+        if height <= 0.0 {
+            return 0.0;
+        }
+        let (olo, ohi) = (self.lo.as_dvec3(), self.hi.as_dvec3());
+        let gap = (olo - hi).max(lo - ohi).max(DVec3::ZERO);
+        let d = gap.length();
+        if d <= 0.0 { 1.0 } else { (height / d).min(1.0) }
+    }
+
+    /// Bound on sin(elevation) of any point of triangle `t` (0 when none lies above the
+    /// origins' plane, 1 when its raised part may stand over the triangle), or 0 as soon as it
+    /// is clear that the bound cannot exceed `floor`.
+    fn triangle_bound(&self, t: [DVec3; 3], floor: f64) -> f64 {
+        let g = t.map(|p| self.n.dot(p) - self.plane);
+        let top = g[0].max(g[1]).max(g[2]);
+        if top <= 0.0 {
+            return 0.0;
+        }
+        // The triangle's box against the origins' box first: cheap, and enough for most.
+        let (lo, hi) = (t[0].min(t[1]).min(t[2]), t[0].max(t[1]).max(t[2]));
+        let d = (self.lo.as_dvec3() - hi).max(lo - self.hi.as_dvec3()).max(DVec3::ZERO).length();
+        if top <= floor * d {
+            return 0.0;
+        }
+        let floor_tan = floor / (1.0 - floor * floor).max(1e-12).sqrt();
+        // The part with g >= 0 (Sutherland-Hodgman against one plane): at most four corners.
+        let mut poly: [(DVec2, f64); 4] = [(DVec2::ZERO, 0.0); 4];
+        let mut k = 0;
+        for i in 0..3 {
+            let (p, q) = (t[i], t[(i + 1) % 3]);
+            let (gp, gq) = (g[i], g[(i + 1) % 3]);
+            if gp >= 0.0 {
+                poly[k] = (self.flat(p), gp);
+                k += 1;
+            }
+            if (gp >= 0.0) != (gq >= 0.0) {
+                let s = gp / (gp - gq);
+                poly[k] = (self.flat(p + (q - p) * s), 0.0);
+                k += 1;
+            }
+        }
+        let poly = &poly[..k];
+        // Candidate separating axes: the normals of the triangle's edges and of the part's.
+        let mut best = f64::INFINITY;
+        // The triangle's own edges (outward) first: they separate most neighbours.
+        let own = self.edge_axes.iter().copied();
+        let part = (0..k).flat_map(|i| {
+            let e = poly[(i + 1) % k].0 - poly[i].0;
+            let m = e.perp().normalize_or_zero();
+            [m, -m].map(|m| (m, self.corners.iter().map(|c| m.dot(*c)).fold(f64::NEG_INFINITY, f64::max)))
+        });
+        for (m, reach) in own.chain(part) {
+            if m == DVec2::ZERO {
+                continue;
+            }
+            // Distance beyond the line, less the in-plane rounding of hit points.
+            let mut ratio = 0.0f64;
+            for &(p, h) in poly {
+                let l = m.dot(p) - reach - self.slack;
+                if l <= 0.0 {
+                    ratio = f64::INFINITY;
+                    break;
+                }
+                ratio = ratio.max(h / l);
+            }
+            if ratio <= floor_tan {
+                return 0.0; // this line already holds the triangle below the floor
+            }
+            best = best.min(ratio);
+        }
+        // tan(elevation) <= best; the boxes' distance gives sin(elevation) <= top / d as well.
+        let by_box = if d > 0.0 { (top / d).min(1.0) } else { 1.0 };
+        if !best.is_finite() {
+            return by_box;
+        }
+        (best / (1.0 + best * best).sqrt()).min(by_box)
+    }
+
+    #[inline]
+    fn flat(&self, p: DVec3) -> DVec2 {
+        DVec2::new(self.e1.dot(p), self.e2.dot(p))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::shapes::icosphere;
+
+    #[test]
+    fn a_fold_is_bounded_by_its_slope_and_an_overhang_has_no_bound() {
+        let offset = 1e-6;
+        let src_tri = [DVec3::ZERO, DVec3::new(1.0, 0.0, 0.0), DVec3::new(0.0, 1.0, 0.0)];
+        let probe = |t: [DVec3; 3]| {
+            let lift = 0.5 * offset;
+            let n = DVec3::Z;
+            let lifted = src_tri.map(|p| p + n * lift);
+            let s = Source {
+                n,
+                plane: lift,
+                e1: DVec3::X,
+                e2: DVec3::Y,
+                corners: src_tri.map(|p| p.truncate()),
+                edge_axes: edge_axes(src_tri.map(|p| p.truncate())),
+                slack: 0.05 * offset,
+                lo: lifted[0].min(lifted[1]).min(lifted[2]).as_vec3a(),
+                hi: lifted[0].max(lifted[1]).max(lifted[2]).as_vec3a(),
+            };
+            s.triangle_bound(t, 0.0)
+        };
+        // A neighbour across the hypotenuse rising at 20 deg: bounded by sin(20 deg) (a hair
+        // less: the origins stand half the offset above the plane).
+        let rise = 20f64.to_radians();
+        let far = DVec3::new(1.0, 1.0, 0.0) + DVec3::new(0.0, 0.0, rise.tan() * 2f64.sqrt() / 2.0);
+        let b = probe([DVec3::new(1.0, 0.0, 0.0), far, DVec3::new(0.0, 1.0, 0.0)]);
+        assert!((b - rise.sin()).abs() < 1e-3, "{b}");
+        // Falling away: nothing above.
+        let low = DVec3::new(1.0, 1.0, -0.3);
+        assert_eq!(probe([DVec3::new(1.0, 0.0, 0.0), low, DVec3::new(0.0, 1.0, 0.0)]), 0.0);
+        // A roof over the triangle: no bound (face_horizon stores >= 0.999 as none).
+        let roof = [DVec3::new(-1.0, -1.0, 0.5), DVec3::new(3.0, -1.0, 0.5), DVec3::new(-1.0, 3.0, 0.5)];
+        assert!(probe(roof) > 0.999, "{}", probe(roof));
+    }
+
+    /// Brute force: from random points of random faces, lifted by the offset, rays at random
+    /// directions above each face's horizon meet nothing, and the horizons are not all 1.
+    fn escapes_above_every_horizon(mesh: &Mesh) -> (f64, f64) {
+        let tree = MeshBvh::build(mesh);
+        let offset = 4e-6 * mesh.bounding_radius();
+        let h = Horizons::build(mesh, &tree, None, offset);
+        let (bounded, band) = h.summary();
+        eprintln!("bounded {bounded:.3}, mean band {band:.3}");
+        let mut rng = crate::hash::Rng::new(99);
+        let mut tested = 0;
+        for _ in 0..200_000 {
+            let f = (rng.unit_f32() * mesh.triangles.len() as f32) as usize % mesh.triangles.len();
+            let s = h.sin(f as u32);
+            if s >= NO_BOUND {
+                continue;
+            }
+            let t = mesh.triangles[f].map(|i| Vec3A::from(mesh.positions[i as usize]));
+            let n = (t[1] - t[0]).cross(t[2] - t[0]).normalize();
+            let (mut a, mut b) = (rng.unit_f32(), rng.unit_f32());
+            if a + b > 1.0 {
+                (a, b) = (1.0 - a, 1.0 - b);
+            }
+            let p = t[0] + (t[1] - t[0]) * a + (t[2] - t[0]) * b + n * offset;
+            // A direction in the cap above the horizon, leaning as far out as it may.
+            let (t1, t2) = n.any_orthonormal_pair();
+            let z = s + (1.0 - s) * rng.unit_f32().powi(4) + 1e-6;
+            let r = (1.0 - z * z).max(0.0).sqrt();
+            let phi = std::f32::consts::TAU * rng.unit_f32();
+            let d = (t1 * r * phi.cos() + t2 * r * phi.sin() + n * z).normalize();
+            assert!(tree.intersect(p, d, 0.0, f32::INFINITY).is_none(), "face {f}: horizon {s}, ray {d:?} hits");
+            tested += 1;
+        }
+        assert!(tested > 10_000, "{tested}");
+        (bounded, band)
+    }
+
+    #[test]
+    fn no_ray_above_a_horizon_meets_the_bumpy_sphere() {
+        // An icosphere with radial bumps on the scale of a few faces: folds of every slope.
+        let mut m = icosphere(1.0, 4);
+        for p in &mut m.positions {
+            let k = 1.0 + 0.03 * (7.0 * p.x).sin() * (5.0 * p.y).cos() + 0.02 * (11.0 * p.z).sin();
+            *p *= k;
+        }
+        let (bounded, band) = escapes_above_every_horizon(&m);
+        // Measured: every face bounded, mean band 0.004.
+        assert!(bounded > 0.99 && band < 0.01, "{bounded} {band}");
+    }
+
+    #[test]
+    fn no_ray_above_a_horizon_meets_bennu() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models/bennu.ply");
+        let (mesh, _) = crate::geometry::load::load_mesh(&path).expect("models/bennu.ply");
+        let (bounded, band) = escapes_above_every_horizon(&mesh);
+        // The README's figures: 97.8 % of faces bounded, mean band 0.107 (held at about 2x).
+        assert!(bounded > 0.95 && band < 0.2, "{bounded} {band}");
+    }
+}
