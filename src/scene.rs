@@ -87,12 +87,12 @@ impl Scene {
         let accel = Accel::build(&body, tree, boulders);
         let bounce_scale = BounceScale::new(&photometry);
         let ray_offset_km = 4e-6 * bounding_radius_km;
-        let horizons = Horizons::none(body.triangles.len());
+        let horizons = Horizons::none();
         Scene { body, accel, photometry, bounce_scale, bounding_radius_km, ray_offset_km, relief: None, horizons }
     }
 
     /// Bounds the horizon of every body face ([`crate::accel::horizon`]), so that bounce rays
-    /// can be drawn below it (`render.horizon_bands`); about 10 CPU-us per face.
+    /// can be drawn below it (`render.horizon_bands`); about 20 CPU-us per face.
     pub fn with_horizons(mut self) -> Self {
         self.horizons = Horizons::build(&self.body, &self.accel.body, self.accel.boulders.as_ref(), self.ray_offset_km);
         self

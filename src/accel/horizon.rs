@@ -50,9 +50,9 @@ impl Horizons {
         Horizons { sin }
     }
 
-    /// No bound anywhere (the horizons switched off).
-    pub fn none(faces: usize) -> Self {
-        Horizons { sin: vec![NO_BOUND; faces] }
+    /// No bound anywhere (the horizons switched off); holds nothing.
+    pub fn none() -> Self {
+        Horizons { sin: Vec::new() }
     }
 
     #[inline]

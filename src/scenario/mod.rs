@@ -95,7 +95,7 @@ pub struct RenderConfig {
     /// the noise is, and a camera sample's own rays are cheap.
     pub first_bounce_rays: u32,
     /// Bound each body face's horizon once per body and draw first-bounce directions only
-    /// below it, where they can meet a surface (exact; costs ~10 CPU-us per face up front and
+    /// below it, where they can meet a surface (exact; costs ~20 CPU-us per face up front and
     /// about half as much again per sample, for several times less scattered-light noise).
     pub horizon_bands: bool,
 }
