@@ -95,30 +95,7 @@ struct Source {
 }
 
 fn face_horizon(v: [DVec3; 3], tree: &MeshBvh, boulders: Option<&InstanceField>, offset: f64) -> f32 {
-    let cross = (v[1] - v[0]).cross(v[2] - v[0]);
-    if cross.length_squared() == 0.0 || !cross.is_finite() {
-        return NO_BOUND;
-    }
-    let n = cross.normalize();
-    let lift = 0.5 * offset;
-    let e1 = (v[1] - v[0]).normalize();
-    let e2 = n.cross(e1);
-    let slack = 0.05 * offset;
-    let lifted = v.map(|p| p + n * lift);
-    let lo = lifted[0].min(lifted[1]).min(lifted[2]) - DVec3::splat(slack);
-    let hi = lifted[0].max(lifted[1]).max(lifted[2]) + DVec3::splat(slack);
-    let corners = v.map(|p| DVec2::new(e1.dot(p), e2.dot(p)));
-    let src = Source {
-        n,
-        plane: n.dot(v[0]) + lift,
-        e1,
-        e2,
-        corners,
-        edge_axes: edge_axes(corners),
-        slack,
-        lo: lo.as_vec3a(),
-        hi: hi.as_vec3a(),
-    };
+    let Some(src) = Source::new(v, offset) else { return NO_BOUND };
     // One walk of the tree, nearest boxes first: the neighbours, which set the bound, come in
     // first, and the floor they raise drops every far box that cannot beat it.
     let floor = std::cell::Cell::new(0.0f64);
@@ -163,6 +140,35 @@ fn edge_axes(c: [DVec2; 3]) -> [(DVec2, f64); 3] {
 }
 
 impl Source {
+    /// The face `v` (outward by the right-hand rule) whose rays leave `offset` (km) along its
+    /// normal; None when it is degenerate.
+    fn new(v: [DVec3; 3], offset: f64) -> Option<Self> {
+        let cross = (v[1] - v[0]).cross(v[2] - v[0]);
+        if cross.length_squared() == 0.0 || !cross.is_finite() {
+            return None;
+        }
+        let n = cross.normalize();
+        let lift = 0.5 * offset;
+        let e1 = (v[1] - v[0]).normalize();
+        let e2 = n.cross(e1);
+        let slack = 0.05 * offset;
+        let lifted = v.map(|p| p + n * lift);
+        let lo = lifted[0].min(lifted[1]).min(lifted[2]) - DVec3::splat(slack);
+        let hi = lifted[0].max(lifted[1]).max(lifted[2]) + DVec3::splat(slack);
+        let corners = v.map(|p| DVec2::new(e1.dot(p), e2.dot(p)));
+        Some(Source {
+            n,
+            plane: n.dot(v[0]) + lift,
+            e1,
+            e2,
+            corners,
+            edge_axes: edge_axes(corners),
+            slack,
+            lo: lo.as_vec3a(),
+            hi: hi.as_vec3a(),
+        })
+    }
+
     /// Mask of the boxes that may hold a point above the origins' plane seen at a sine of
     /// elevation above `floor`, and each box's distance from the origins (km).
     #[inline]
@@ -280,23 +286,8 @@ mod tests {
     fn a_fold_is_bounded_by_its_slope_and_an_overhang_has_no_bound() {
         let offset = 1e-6;
         let src_tri = [DVec3::ZERO, DVec3::new(1.0, 0.0, 0.0), DVec3::new(0.0, 1.0, 0.0)];
-        let probe = |t: [DVec3; 3]| {
-            let lift = 0.5 * offset;
-            let n = DVec3::Z;
-            let lifted = src_tri.map(|p| p + n * lift);
-            let s = Source {
-                n,
-                plane: lift,
-                e1: DVec3::X,
-                e2: DVec3::Y,
-                corners: src_tri.map(|p| p.truncate()),
-                edge_axes: edge_axes(src_tri.map(|p| p.truncate())),
-                slack: 0.05 * offset,
-                lo: lifted[0].min(lifted[1]).min(lifted[2]).as_vec3a(),
-                hi: lifted[0].max(lifted[1]).max(lifted[2]).as_vec3a(),
-            };
-            s.triangle_bound(t, 0.0)
-        };
+        let source = Source::new(src_tri, offset).expect("a proper triangle");
+        let probe = |t: [DVec3; 3]| source.triangle_bound(t, 0.0);
         // A neighbour across the hypotenuse rising at 20 deg: bounded by sin(20 deg) (a hair
         // less: the origins stand half the offset above the plane).
         let rise = 20f64.to_radians();
@@ -313,12 +304,12 @@ mod tests {
 
     /// Brute force: from random points of random faces, lifted by the offset, rays at random
     /// directions above each face's horizon meet nothing, and the horizons are not all 1.
-    fn escapes_above_every_horizon(mesh: &Mesh) -> (f64, f64) {
+    fn escapes_above_every_horizon(mesh: &Mesh, boulders: Option<&InstanceField>) -> (f64, f64) {
         let tree = MeshBvh::build(mesh);
         let offset = 4e-6 * mesh.bounding_radius();
-        let h = Horizons::build(mesh, &tree, None, offset);
+        let h = Horizons::build(mesh, &tree, boulders, offset);
         let (bounded, band) = h.summary();
-        eprintln!("bounded {bounded:.3}, mean band {band:.3}");
+        eprintln!("bounded {bounded:.4}, mean band {band:.4}");
         let mut rng = crate::hash::Rng::new(99);
         let mut tested = 0;
         for _ in 0..200_000 {
@@ -341,6 +332,10 @@ mod tests {
             let phi = std::f32::consts::TAU * rng.unit_f32();
             let d = (t1 * r * phi.cos() + t2 * r * phi.sin() + n * z).normalize();
             assert!(tree.intersect(p, d, 0.0, f32::INFINITY).is_none(), "face {f}: horizon {s}, ray {d:?} hits");
+            if let Some(field) = boulders {
+                let hit = field.intersect(p, d, 0.0, f32::INFINITY);
+                assert!(hit.is_none(), "face {f}: horizon {s}, ray {d:?} hits a boulder");
+            }
             tested += 1;
         }
         assert!(tested > 10_000, "{tested}");
@@ -355,17 +350,47 @@ mod tests {
             let k = 1.0 + 0.03 * (7.0 * p.x).sin() * (5.0 * p.y).cos() + 0.02 * (11.0 * p.z).sin();
             *p *= k;
         }
-        let (bounded, band) = escapes_above_every_horizon(&m);
+        let (bounded, band) = escapes_above_every_horizon(&m, None);
         // Measured: every face bounded, mean band 0.004.
         assert!(bounded > 0.99 && band < 0.01, "{bounded} {band}");
+    }
+
+    #[test]
+    fn no_ray_above_a_horizon_meets_a_boulder() {
+        // The bumpy sphere with 400 boulders half sunk into it, 1 to 5 % of its radius.
+        let mut m = icosphere(1.0, 4);
+        for p in &mut m.positions {
+            *p *= 1.0 + 0.03 * (7.0 * p.x).sin() * (5.0 * p.y).cos();
+        }
+        let mut rng = crate::hash::Rng::new(7);
+        let placements = (0..400)
+            .map(|_| {
+                let z = 2.0 * rng.unit_f32() - 1.0;
+                let phi = std::f32::consts::TAU * rng.unit_f32();
+                let r = (1.0 - z * z).sqrt();
+                super::super::instances::Placement {
+                    prototype: 0,
+                    rotation: glam::Quat::from_rotation_z(phi),
+                    scale: 0.01 + 0.04 * rng.unit_f32(),
+                    translation: glam::Vec3::new(r * phi.cos(), r * phi.sin(), z),
+                }
+            })
+            .collect();
+        let field = InstanceField::new(vec![icosphere(1.0, 1)], placements);
+        let (bounded, band) = escapes_above_every_horizon(&m, Some(&field));
+        // A boulder is bounded by its box, and a face whose origins' box it touches gets no
+        // bound: measured 17.9 % of faces keep one (mean band 0.891), against all of them
+        // without boulders.
+        eprintln!("with boulders: bounded {bounded:.3}, band {band:.3}");
+        assert!(bounded > 0.09 && bounded < 0.99, "{bounded}");
     }
 
     #[test]
     fn no_ray_above_a_horizon_meets_bennu() {
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models/bennu.ply");
         let (mesh, _) = crate::geometry::load::load_mesh(&path).expect("models/bennu.ply");
-        let (bounded, band) = escapes_above_every_horizon(&mesh);
-        // The README's figures: 97.8 % of faces bounded, mean band 0.107 (held at about 2x).
-        assert!(bounded > 0.95 && band < 0.2, "{bounded} {band}");
+        let (bounded, band) = escapes_above_every_horizon(&mesh, None);
+        // The README's figures: every face bounded (to 1e-4), mean band 0.090 (held at 2x).
+        assert!(bounded > 0.95 && band < 0.18, "{bounded} {band}");
     }
 }

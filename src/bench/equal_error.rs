@@ -81,11 +81,17 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     if !args.set.is_empty() {
         println!("  overrides: {}", args.set.join(" "));
     }
-    println!(
-        "  body set-up (once per body, not in the times below): {:.2} s{}",
-        peer.body_s,
-        if peer.horizon_bands { ", with the horizons of render.horizon_bands" } else { "" }
-    );
+    let horizons = if peer.horizon_bands {
+        let (bounded, band) = peer.scene.horizons.summary();
+        format!(
+            ", with the horizons of render.horizon_bands ({:.1} % of faces bounded, mean band {:.3})",
+            100.0 * bounded,
+            band
+        )
+    } else {
+        String::new()
+    };
+    println!("  body set-up (once per body, not in the times below): {:.2} s{horizons}", peer.body_s);
     let cache = &args.reference_cache;
     std::fs::create_dir_all(cache).map_err(|e| Error::other(format!("cannot create {}: {e}", cache.display())))?;
 

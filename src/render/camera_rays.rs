@@ -87,14 +87,10 @@ impl RayCaster {
         lens * 0.75 * (1.0 / self.k.fx + 1.0 / self.k.fy)
     }
 
-    /// The frustum of pixel (x, y), body frame. Through a distorting lens a pixel's edges are
-    /// slightly curved rays; the corners are then taken a tenth of a pixel out, far beyond that
-    /// curvature, so the frustum still holds every ray of the pixel.
-    pub fn frustum(&self, x: f64, y: f64, margin_km: f64) -> PixelFrustum {
-        self.block_frustum(x, y, 1, margin_km)
-    }
-
-    /// The frustum of the `side` x `side` pixels whose first (top-left) centre is (x, y).
+    /// The frustum of the `side` x `side` pixels whose first (top-left) centre is (x, y), body
+    /// frame. Through a distorting lens a pixel's edges are slightly curved rays; the corners are
+    /// then taken a tenth of a pixel out, far beyond that curvature, so the frustum still holds
+    /// every ray of the block.
     pub fn block_frustum(&self, x: f64, y: f64, side: u32, margin_km: f64) -> PixelFrustum {
         let corner = |u: f64, v: f64| self.body_from_cam * self.k.ray_cam(u, v);
         let h = if self.k.distorts() { 0.6 } else { 0.5 };

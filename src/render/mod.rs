@@ -273,7 +273,7 @@ fn render_pixel(
     rays: &mut u64,
     scratch: &mut PixelScratch,
 ) -> PixelResult {
-    let mut result = PixelResult { radiance: 0.0, depth_km: f32::NAN, normal_cam: [0.0; 3], mask: 0, shadow: 0 };
+    let mut result = PixelResult::SKY;
     if with_truth && let Some(ray) = caster.ray(x as f64, y as f64) {
         *rays += 1;
         if let Some((t, sp)) = scene.intersect(ray.origin, ray.dir, 0.0, f32::INFINITY) {
