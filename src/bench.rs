@@ -210,9 +210,10 @@ pub(crate) fn peer_scene(path: &Path, family: &str, set: &[String], size: u32, a
     };
     let scene =
         Scene::with_tree(built.mesh, built.tree, field, Photometry::Lambert { albedo }).with_relief(built.relief);
-    // `--set render.horizon_bands=true`: the horizons are part of the body's set-up.
+    // The horizons are part of the body's set-up; the bench stands for a long sequence of
+    // one body, so `auto` counts its samples as unbounded.
     let horizon_bands = s.render.horizon_bands;
-    let scene = if horizon_bands { scene.with_horizons() } else { scene };
+    let scene = if scene.horizons_pay(&s.render.horizons, horizon_bands, u64::MAX) { scene.with_horizons() } else { scene };
     let body_s = t_body.elapsed().as_secs_f64();
     let body_cpu_s = cpu_seconds() - cpu_body;
     let build_s = scene.accel.body.build_time.as_secs_f64();

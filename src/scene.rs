@@ -69,6 +69,9 @@ pub struct Scene {
     pub horizons: Horizons,
 }
 
+/// Camera samples per body face from which `render.horizons = "auto"` builds the horizons.
+pub const HORIZON_PAYBACK_SAMPLES: u64 = 100;
+
 impl Scene {
     /// The body mesh, optional boulders on it, and the photometric law of both.
     pub fn new(body: Mesh, boulders: Option<InstanceField>, photometry: Photometry) -> Self {
@@ -91,8 +94,26 @@ impl Scene {
         Scene { body, accel, photometry, bounce_scale, bounding_radius_km, ray_offset_km, relief: None, horizons }
     }
 
+    /// Whether per-face horizons pay for themselves over `camera_samples` camera samples
+    /// (frames x pixels x spp) under `render.horizons = mode` (`auto`, `on`, `off`), or are
+    /// needed (`bands`: `render.horizon_bands`). `auto`: a body without boulders (a face
+    /// beside a boulder gets no bound, so there they skip little) and at least
+    /// [`HORIZON_PAYBACK_SAMPLES`] samples per face.
+    pub fn horizons_pay(&self, mode: &str, bands: bool, camera_samples: u64) -> bool {
+        match mode {
+            "on" => true,
+            "off" => bands,
+            _ => {
+                bands
+                    || (self.accel.boulders.is_none()
+                        && camera_samples >= HORIZON_PAYBACK_SAMPLES * self.body.face_count() as u64)
+            }
+        }
+    }
+
     /// Bounds the horizon of every body face ([`crate::accel::horizon`]), so that bounce rays
-    /// can be drawn below it (`render.horizon_bands`); about 20 CPU-us per face.
+    /// above it skip the tree and can be drawn below it (`render.horizon_bands`); about 20
+    /// CPU-us per face.
     pub fn with_horizons(mut self) -> Self {
         self.horizons = Horizons::build(&self.body, &self.accel.body, self.accel.boulders.as_ref(), self.ray_offset_km);
         self

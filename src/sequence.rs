@@ -132,7 +132,12 @@ pub fn prepare(resolved: &Resolved) -> Result<Prepared> {
     let Body { mesh, info, relief, craters, boulders, prototypes, tree } = built;
     let landmarks = if s.truth.features { landmarks::generate(&mesh, s.truth.landmarks, s.seed) } else { Vec::new() };
     let scene = Scene::with_tree(mesh, tree, field, photometry).with_relief(relief);
-    let scene = if s.render.horizon_bands { scene.with_horizons() } else { scene };
+    let samples = trajectory.rows.len() as u64 * intrinsics.width as u64 * intrinsics.height as u64 * s.render.spp as u64;
+    let scene = if scene.horizons_pay(&s.render.horizons, s.render.horizon_bands, samples) {
+        scene.with_horizons()
+    } else {
+        scene
+    };
     check_against_body(&trajectory, &scene, &s)?;
     let settings = RenderSettings {
         spp: s.render.spp,

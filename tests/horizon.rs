@@ -1,6 +1,7 @@
-//! Horizon bands (`render.horizon_bands`): first-bounce directions drawn only below each
-//! face's conservative horizon must leave the scattered light's expectation as it was and
-//! take most of its noise away.
+//! Per-face horizons (`render.horizons`): a bounce ray above its face's conservative horizon
+//! skips the tree, which must change no pixel; and horizon bands (`render.horizon_bands`):
+//! first-bounce directions drawn only below it must leave the scattered light's expectation as
+//! it was and take most of its noise away.
 
 mod common;
 
@@ -8,8 +9,13 @@ use common::*;
 use regolith::geometry::frames::AU_KM;
 
 /// The image of Bennu at albedo 0.5 (so that the scattered light is a few percent),
-/// 128 x 128 px, for `bounces` and horizon bands on or off, with `seed`.
-fn bennu(bounces: u32, bands: bool, seed: u64) -> Vec<f32> {
+/// 128 x 128 px, for `bounces`, horizons `auto` / `on` / `off`, horizon bands on or off, with `seed`.
+fn bennu(bounces: u32, horizons: &str, bands: bool, seed: u64) -> Vec<f32> {
+    traced(bounces, horizons, bands, seed).0
+}
+
+/// [`bennu`]'s image and the rays it traced.
+fn traced(bounces: u32, horizons: &str, bands: bool, seed: u64) -> (Vec<f32>, u64) {
     let dir = scratch("horizon-bennu");
     let model = shipped_model("bennu.ply");
     let csv = write_csv(
@@ -30,10 +36,12 @@ fn bennu(bounces: u32, bands: bool, seed: u64) -> Vec<f32> {
         "camera.height=128".into(),
         "render.spp=32".into(),
         format!("render.max_bounces={bounces}"),
+        format!("render.horizons=\"{horizons}\""),
         format!("render.horizon_bands={bands}"),
         format!("seed={seed}"),
     ]);
-    film(&p, 0).radiance
+    let f = film(&p, 0);
+    (f.radiance, f.rays)
 }
 
 fn sum(img: &[f32]) -> f64 {
@@ -48,8 +56,9 @@ fn rms_difference(a: &[f32], b: &[f32]) -> f64 {
 
 #[test]
 fn horizon_bands_keep_the_scattered_light_and_cut_its_noise() {
-    let direct = sum(&bennu(0, false, 1));
-    let (off, on): (Vec<_>, Vec<_>) = (1..=3).map(|seed| (bennu(16, false, seed), bennu(16, true, seed))).unzip();
+    let direct = sum(&bennu(0, "off", false, 1));
+    let (off, on): (Vec<_>, Vec<_>) =
+        (1..=3).map(|seed| (bennu(16, "off", false, seed), bennu(16, "auto", true, seed))).unzip();
     let scattered = |imgs: &[Vec<f32>]| imgs.iter().map(|i| sum(i) - direct).collect::<Vec<f64>>();
     let (s_off, s_on) = (scattered(&off), scattered(&on));
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
@@ -78,4 +87,16 @@ fn horizon_bands_keep_the_scattered_light_and_cut_its_noise() {
     eprintln!("per-pixel seed-to-seed RMS: off {noise_off:.4e}, on {noise_on:.4e}");
     // Measured 0.64 (the direct light's own noise is in both).
     assert!(noise_on < 0.8 * noise_off, "bands {noise_on}, none {noise_off}");
+}
+
+#[test]
+fn skipping_the_rays_above_the_horizons_changes_no_pixel() {
+    // One frame of 128 x 128 x 32 samples is too few for `auto` to build them: `on` must.
+    let ((off, rays_off), (on, rays_on)) = (traced(16, "off", false, 4), traced(16, "on", false, 4));
+    assert!(sum(&off) > 0.0);
+    let differ = off.iter().zip(&on).filter(|(a, b)| a.to_bits() != b.to_bits()).count();
+    assert_eq!(differ, 0, "{differ} pixels differ with the horizons' skips");
+    // And they do skip: most bounce rays (a third of all rays) leave above the horizon.
+    eprintln!("rays traced: horizons off {rays_off}, on {rays_on}");
+    assert!((rays_on as f64) < 0.8 * rays_off as f64, "{rays_on} of {rays_off}");
 }

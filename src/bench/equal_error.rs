@@ -81,10 +81,11 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     if !args.set.is_empty() {
         println!("  overrides: {}", args.set.join(" "));
     }
-    let horizons = if peer.horizon_bands {
+    let horizons = if peer.scene.horizons.memory_bytes() > 0 {
         let (bounded, band) = peer.scene.horizons.summary();
         format!(
-            ", with the horizons of render.horizon_bands ({:.1} % of faces bounded, mean band {:.3})",
+            ", with per-face horizons{} ({:.1} % of faces bounded, mean band {:.3})",
+            if peer.horizon_bands { " and their bands" } else { "" },
             100.0 * bounded,
             band
         )

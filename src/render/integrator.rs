@@ -46,6 +46,11 @@ fn cosine_direction(n: Vec3, u1: f32, u2: f32) -> Vec3 {
     (t1 * (r * c) + t2 * (r * s) + n * (1.0 - u1).max(0.0).sqrt()).normalize()
 }
 
+/// How far above a horizon (in its sine) a ray must point to be known to escape: the rounding
+/// of the facet normal and the direction in f32, a few parts in 10^7, with room to spare; the
+/// brute-force tests of `accel::horizon` cast their rays from 10^-6 above it.
+const ESCAPE_MARGIN: f32 = 2e-6;
+
 /// The cosine sampler's first number `u` (sin^2 of the angle from the shading normal) moved
 /// into the band where a bounce ray from `sp` can meet a surface, and that band's probability.
 /// Every direction within acos(sp.horizon) of the facet normal escapes; so does every direction
@@ -187,6 +192,10 @@ fn scattered_path(
             break;
         }
         throughput /= survive;
+        // Above the face's horizon nothing can be met: the ray escapes without a traversal.
+        if sp.n_geom.dot(wi) > sp.horizon + ESCAPE_MARGIN {
+            break;
+        }
         *rays += 1;
         let leave = Vec3A::from(sp.p + sp.n_geom * scene.ray_offset_km);
         match scene.intersect(leave, wi.into(), 0.0, f32::INFINITY) {

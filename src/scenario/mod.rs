@@ -98,6 +98,11 @@ pub struct RenderConfig {
     /// below it, where they can meet a surface (exact; costs ~20 CPU-us per face up front and
     /// about half as much again per sample, for several times less scattered-light noise).
     pub horizon_bands: bool,
+    /// Per-face horizons (`auto`, `on`, `off`): with them, a bounce ray above its face's
+    /// horizon is known to escape and skips the tree (exact). `auto` builds them when they
+    /// pay: a body without boulders (which are bounded only by their boxes) and a sequence
+    /// with many more camera samples than faces ([`crate::scene::horizons_pay`]).
+    pub horizons: String,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -200,7 +205,7 @@ impl Default for TrajectoryConfig {
 
 impl Default for RenderConfig {
     fn default() -> Self {
-        RenderConfig { spp: 64, max_bounces: 16, pixel_culling: true, first_bounce_rays: 1, horizon_bands: false }
+        RenderConfig { spp: 64, max_bounces: 16, pixel_culling: true, first_bounce_rays: 1, horizon_bands: false, horizons: "auto".into() }
     }
 }
 
@@ -363,6 +368,11 @@ impl Resolved {
             (1..=256).contains(&s.render.first_bounce_rays),
             "render.first_bounce_rays",
             format!("expected 1 to 256, got {}", s.render.first_bounce_rays),
+        )?;
+        check(
+            ["auto", "on", "off"].contains(&s.render.horizons.as_str()),
+            "render.horizons",
+            format!("expected auto, on or off, got `{}`", s.render.horizons),
         )?;
         check(
             s.sun.radius_km > 0.0 && s.sun.radius_km.is_finite(),
