@@ -273,6 +273,26 @@ impl MeshBvh {
         &self.tris[slot as usize]
     }
 
+    /// Whether the triangle in `slot` blocks an any-hit ray (as in [`Self::occluded`]).
+    #[inline]
+    pub(super) fn blocks_ray(&self, slot: u32, origin: Vec3A, dir: Vec3A, t_min: f32, t_max: f32) -> bool {
+        match dominant_axis(dir) {
+            0 => self.blocks(&ShearedRay::<0>::new(origin, dir), slot, dir, t_min, t_max),
+            1 => self.blocks(&ShearedRay::<1>::new(origin, dir), slot, dir, t_min, t_max),
+            _ => self.blocks(&ShearedRay::<2>::new(origin, dir), slot, dir, t_min, t_max),
+        }
+    }
+
+    /// Unit outward facet normal of the triangle in `slot`.
+    pub(super) fn facet_normal(&self, slot: u32) -> Vec3A {
+        self.facet_normals[slot as usize]
+    }
+
+    /// Whether the mesh is closed (faces met from behind are never a first hit from outside).
+    pub(super) fn is_closed(&self) -> bool {
+        self.closed
+    }
+
     /// Number of triangles.
     pub fn len(&self) -> usize {
         self.tris.len()

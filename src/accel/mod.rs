@@ -6,6 +6,7 @@
 //! the per-pixel variants over gathered candidates ([`Accel::gather`]). [`horizon`] bounds,
 //! per body face, how high above its plane anything can be seen.
 
+pub mod bins;
 pub mod blas;
 pub mod horizon;
 pub mod instances;

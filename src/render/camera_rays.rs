@@ -4,6 +4,7 @@
 use glam::{DMat3, DVec3, Vec3A};
 
 use super::FrameView;
+use crate::accel::bins::PinholeView;
 use crate::accel::region::PixelFrustum;
 use crate::camera::Intrinsics;
 use crate::geometry::frames::FramePose;
@@ -78,6 +79,21 @@ impl RayCaster {
         let to_centre = -self.cam_body_km / range;
         let angle = d.cross(to_centre).length().atan2(d.dot(to_centre));
         angle <= (self.r_bound / range).asin() + spread
+    }
+
+    /// The camera as a pinhole for binning ([`crate::accel::bins`]); None through a distorting
+    /// lens, whose rays do not project straight edges to straight edges.
+    pub fn pinhole(&self) -> Option<PinholeView> {
+        (!self.k.distorts()).then_some(PinholeView {
+            cam_body_km: self.cam_body_km,
+            cam_from_body: self.cam_from_body,
+            fx: self.k.fx,
+            fy: self.k.fy,
+            cx: self.k.cx,
+            cy: self.k.cy,
+            width: self.k.width,
+            height: self.k.height,
+        })
     }
 
     /// An upper bound on the angle between a pixel's centre ray and any ray through the pixel, rad.

@@ -26,6 +26,7 @@ use glam::{Vec3, Vec3A};
 
 use super::sampler::PixelSampler;
 use crate::accel::Candidates;
+use crate::accel::bins::SunGrid;
 use crate::light::sun::SunDisk;
 use crate::scene::{Scene, SurfacePoint};
 
@@ -71,6 +72,30 @@ fn below_horizon(sp: &SurfacePoint, u: f32) -> (f32, f32) {
     (s2 + u * (1.0 - s2), 1.0 - s2)
 }
 
+/// What a shadow ray is tested against: all its exact, they differ in cost.
+#[derive(Clone, Copy)]
+pub enum Shadow<'a> {
+    /// Candidates gathered for the pixel's first shadow rays.
+    Listed(&'a Candidates),
+    /// The frame's grid across the Sun's direction (the trees for an origin off it).
+    Grid(&'a SunGrid),
+    /// The full trees.
+    Trees,
+}
+
+impl Shadow<'_> {
+    #[inline]
+    fn occluded(self, scene: &Scene, origin: Vec3A, dir: Vec3A) -> bool {
+        match self {
+            Shadow::Listed(c) => scene.occluded_in(c, origin, dir, 0.0, f32::INFINITY),
+            Shadow::Grid(g) => g
+                .occluded(&scene.accel, origin, dir, 0.0, f32::INFINITY)
+                .unwrap_or_else(|| scene.occluded(origin, dir, 0.0, f32::INFINITY)),
+            Shadow::Trees => scene.occluded(origin, dir, 0.0, f32::INFINITY),
+        }
+    }
+}
+
 /// Where a camera sample's paths draw their numbers: the camera sample's own sampler and
 /// index (pixel position, first Sun point), and the bounce sampler, which has `split` points
 /// per camera sample (`split` x spp in all), so the pixel's first-bounce directions are one
@@ -84,8 +109,8 @@ pub struct PathSamples<'a> {
 
 /// Radiance (W m^-2 sr^-1) arriving along `-dir` from the first surface hit `first`, which
 /// the camera ray with unit direction `dir` met. `rays` counts the shadow and bounce rays
-/// traced. The first shadow ray is tested against `first_shadow`, the candidates gathered for
-/// all first shadow rays of the pixel.
+/// traced. The first shadow ray is tested against `first_shadow`, later ones against `shadow`
+/// (the frame's grid when it has one).
 ///
 /// The first hit sends `samples.split` bounce rays (their mean is the estimate): the direct
 /// light of a camera sample is cheap (per-pixel culling) and its noise small, while the light
@@ -98,7 +123,8 @@ pub fn path_radiance(
     scene: &Scene,
     sun: &SunDisk,
     first: SurfacePoint,
-    first_shadow: &Candidates,
+    first_shadow: Shadow,
+    shadow: Shadow,
     dir: Vec3,
     samples: &PathSamples,
     max_bounces: u32,
@@ -107,21 +133,22 @@ pub fn path_radiance(
 ) -> f32 {
     let wo = -dir;
     let (u1, u2) = samples.camera.get_2d(samples.index, FIRST_SUN_PAIR);
-    let mut radiance = direct(scene, sun, &first, wo, u1, u2, Some(first_shadow), rays);
+    let mut radiance = direct(scene, sun, &first, wo, u1, u2, first_shadow, rays);
     if max_bounces == 0 {
         return radiance;
     }
     let mut scattered = 0.0f32;
     for j in 0..samples.split {
         let index = samples.index * samples.split + j;
-        scattered += scattered_path(scene, sun, first, wo, samples.bounce, index, max_bounces, horizon_bands, rays);
+        scattered +=
+            scattered_path(scene, sun, first, wo, shadow, samples.bounce, index, max_bounces, horizon_bands, rays);
     }
     radiance += scattered / samples.split as f32;
     radiance
 }
 
-/// Sunlight reflected at `sp` towards `wo` through one shadow ray to the disk point (u1, u2);
-/// `shadow`: candidates gathered for it (None: the full trees).
+/// Sunlight reflected at `sp` towards `wo` through one shadow ray to the disk point (u1, u2),
+/// tested against `shadow`.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn direct(
@@ -131,7 +158,7 @@ fn direct(
     wo: Vec3,
     u1: f32,
     u2: f32,
-    shadow: Option<&Candidates>,
+    shadow: Shadow,
     rays: &mut u64,
 ) -> f32 {
     let wi = sun.sample(u1, u2);
@@ -141,11 +168,7 @@ fn direct(
     }
     *rays += 1;
     let leave = Vec3A::from(sp.p + sp.n_geom * scene.ray_offset_km);
-    let blocked = match shadow {
-        Some(c) => scene.occluded_in(c, leave, wi.into(), 0.0, f32::INFINITY),
-        None => scene.occluded(leave, wi.into(), 0.0, f32::INFINITY),
-    };
-    if blocked {
+    if shadow.occluded(scene, leave, wi.into()) {
         return 0.0;
     }
     let mu = sp.n_shade.dot(wo).max(0.0);
@@ -153,8 +176,8 @@ fn direct(
 }
 
 /// Light scattered at `first` towards `wo` from the surroundings: one path of up to
-/// `max_bounces` bounces with next-event estimation at each hit, its numbers from `sampler`
-/// at `index`.
+/// `max_bounces` bounces with next-event estimation at each hit (shadow rays against
+/// `shadow`), its numbers from `sampler` at `index`.
 #[allow(clippy::too_many_arguments)]
 #[inline]
 fn scattered_path(
@@ -162,6 +185,7 @@ fn scattered_path(
     sun: &SunDisk,
     first: SurfacePoint,
     wo: Vec3,
+    shadow: Shadow,
     sampler: &PixelSampler,
     index: u32,
     max_bounces: u32,
@@ -206,7 +230,7 @@ fn scattered_path(
             None => break,
         }
         let (u1, u2) = sampler.get_2d(index, pair + 2);
-        radiance += throughput * direct(scene, sun, &sp, wo, u1, u2, None, rays);
+        radiance += throughput * direct(scene, sun, &sp, wo, u1, u2, shadow, rays);
     }
     radiance
 }

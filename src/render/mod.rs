@@ -19,12 +19,14 @@ use glam::{Vec3, Vec3A};
 use rayon::prelude::*;
 
 use crate::accel::Candidates;
+use crate::accel::bins::{PixelBins, SunGrid};
 use crate::accel::region::ConeSweep;
 use crate::camera::Intrinsics;
 use crate::geometry::frames::FramePose;
 use crate::light::sun::SunDisk;
 use crate::scene::{Scene, Sunlight, SurfacePoint};
 use camera_rays::RayCaster;
+use integrator::Shadow;
 use sampler::PixelSampler;
 
 /// Side of the square tiles handed to threads, px.
@@ -112,6 +114,18 @@ pub fn render_frame(
         view.motion.iter().map(|m| (RayCaster::for_pose(scene, &view.intrinsics, &m.pose), m.sun)).collect();
     let tiles: Vec<(u32, u32)> =
         (0..h.div_ceil(TILE)).flat_map(|ty| (0..w.div_ceil(TILE)).map(move |tx| (tx * TILE, ty * TILE))).collect();
+    // One pass over the triangles bins them by pixel; a walk of the tree per block is the
+    // fallback (a moving camera traces every ray in full).
+    let bins = (settings.pixel_culling && motion.is_empty() && settings.spp > 0)
+        .then(|| caster.pinhole())
+        .flatten()
+        .and_then(|v| PixelBins::build(&scene.accel, &v, scene.ray_offset_km as f64));
+    // Shadow rays towards the frame's one Sun look up a grid across its direction.
+    let grid = (settings.pixel_culling && motion.is_empty() && settings.spp > 0).then(|| {
+        let sun = &view.sun;
+        let axis = sun.dir.as_dvec3();
+        SunGrid::build(&scene.accel, axis, sun.half_angle_rad() as f64, scene.bounding_radius_km as f64, scene.ray_offset_km as f64)
+    });
     let rays = AtomicU64::new(0);
     let results: Vec<Vec<PixelResult>> = tiles
         .par_iter()
@@ -120,10 +134,13 @@ pub fn render_frame(
             let mut out: Vec<PixelResult> = (0..tw * th).map(|_| PixelResult::SKY).collect();
             let mut tile_rays = 0u64;
             let mut scratch = PixelScratch::default();
-            let side = block_side(settings);
+            let side = if bins.is_some() { 1 } else { block_side(settings) };
             for by in (y0..y0 + th).step_by(side as usize) {
                 for bx in (x0..x0 + tw).step_by(side as usize) {
-                    let block = CameraBlock::gather(scene, &caster, &motion, settings, bx, by, side, &mut scratch);
+                    let block = match &bins {
+                        Some(bins) => CameraBlock::look_up(scene, &caster, bins, bx, by, &mut scratch),
+                        None => CameraBlock::gather(scene, &caster, &motion, settings, bx, by, side, &mut scratch),
+                    };
                     for y in by..(by + side).min(y0 + th) {
                         for x in bx..(bx + side).min(x0 + tw) {
                             out[((y - y0) * tw + (x - x0)) as usize] = render_pixel(
@@ -135,6 +152,7 @@ pub fn render_frame(
                                 stream,
                                 with_truth,
                                 block,
+                                grid.as_ref(),
                                 x,
                                 y,
                                 &mut tile_rays,
@@ -243,6 +261,16 @@ impl CameraBlock {
         }
         CameraBlock { may_see_body, gathered }
     }
+
+    /// The candidates of pixel (x, y) from the frame's bins, sorted along its centre ray.
+    fn look_up(scene: &Scene, caster: &RayCaster, bins: &PixelBins, x: u32, y: u32, scratch: &mut PixelScratch) -> Self {
+        if bins.fill(x, y, CANDIDATE_LIMIT, &mut scratch.camera) && !scratch.camera.is_empty() {
+            let centre = (caster.body_from_cam * caster.k.ray_cam(x as f64, y as f64)).normalize().as_vec3a();
+            let lead = 2.02 * scene.bounding_radius_km * (caster.pixel_spread() as f32 + 1e-4) + scene.ray_offset_km;
+            scene.accel.sort_along(&mut scratch.camera, centre, lead);
+        }
+        CameraBlock { may_see_body: true, gathered: true }
+    }
 }
 
 /// Candidate lists longer than this are not worth it: the rays use the full tree.
@@ -268,6 +296,7 @@ fn render_pixel(
     stream: Stream,
     with_truth: bool,
     block: CameraBlock,
+    grid: Option<&SunGrid>,
     x: u32,
     y: u32,
     rays: &mut u64,
@@ -326,16 +355,24 @@ fn render_pixel(
         return result;
     }
 
-    // First shadow rays: from the box of hit points towards the solar disk.
+    // First shadow rays: the frame's grid, or the candidates swept from the box of hit points
+    // towards the solar disk.
     let sun = &view.sun;
-    let reach = 2.0 * scene.bounding_radius_km * 1.01;
-    let sweep = ConeSweep::new(lo, hi, sun.dir, sun.half_angle_rad(), reach, scene.ray_offset_km);
-    let sun_spread = sun.half_angle_rad().sin() * 1.001 + 1e-4;
-    if culling {
-        scene.accel.gather(|b| sweep.keep(b), Some((sun.dir.into(), sun_spread)), CANDIDATE_LIMIT, &mut scratch.shadow);
-    } else {
-        scratch.shadow.complete = false;
-    }
+    let (first_shadow, shadow) = match grid {
+        Some(g) => (Shadow::Grid(g), Shadow::Grid(g)),
+        None => {
+            if culling {
+                let reach = 2.0 * scene.bounding_radius_km * 1.01;
+                let sweep = ConeSweep::new(lo, hi, sun.dir, sun.half_angle_rad(), reach, scene.ray_offset_km);
+                let sun_spread = sun.half_angle_rad().sin() * 1.001 + 1e-4;
+                let facing = Some((sun.dir.into(), sun_spread));
+                scene.accel.gather(|b| sweep.keep(b), facing, CANDIDATE_LIMIT, &mut scratch.shadow);
+            } else {
+                scratch.shadow.complete = false;
+            }
+            (Shadow::Listed(&scratch.shadow), Shadow::Trees)
+        }
+    };
 
     let mut sum = 0.0f64;
     for (s, hit) in scratch.hits.iter().enumerate() {
@@ -344,7 +381,8 @@ fn render_pixel(
             scene,
             motion.get(*slice).map_or(sun, |m| &m.1),
             *first,
-            &scratch.shadow,
+            first_shadow,
+            shadow,
             *dir,
             &integrator::PathSamples { camera: &sampler, index: s as u32, bounce: &bounce_sampler, split },
             settings.max_bounces,
