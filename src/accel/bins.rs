@@ -47,6 +47,9 @@ pub struct PinholeView {
     pub height: u32,
 }
 
+/// Bands of rows that [`Rows::build`] fills in parallel.
+const BANDS: u32 = 8;
+
 /// Inclusive pixel ranges [x0, x1] x [y0, y1].
 type PixelBox = [u32; 4];
 
@@ -58,32 +61,58 @@ struct Rows {
 }
 
 impl Rows {
+    /// Lists every box's id in each cell it covers, in the order of `boxes`. Bands of rows are
+    /// filled in parallel; the lists are those one pass would make, whatever the threads.
     fn build(cells: usize, width: u32, boxes: &[(u32, PixelBox)]) -> Rows {
-        let mut start = vec![0u32; cells + 1];
-        let each = |f: &mut dyn FnMut(usize)| {
-            for &(_, [x0, x1, y0, y1]) in boxes {
-                for y in y0..=y1 {
+        let height = (cells / width.max(1) as usize) as u32;
+        let band_rows = height.div_ceil(BANDS).max(1);
+        let bands: Vec<(u32, u32)> =
+            (0..height.div_ceil(band_rows)).map(|b| (b * band_rows, ((b + 1) * band_rows).min(height))).collect();
+        // Visits the cells of band (r0, r1) that each box covers, in box order.
+        let visit = |(r0, r1): (u32, u32), f: &mut dyn FnMut(usize, u32)| {
+            for &(id, [x0, x1, y0, y1]) in boxes {
+                for y in y0.max(r0)..=y1.min(r1 - 1) {
+                    let row = ((y - r0) * width) as usize;
                     for x in x0..=x1 {
-                        f((y * width + x) as usize);
+                        f(row + x as usize, id);
                     }
                 }
             }
         };
-        each(&mut |c| start[c + 1] += 1);
-        for c in 0..cells {
-            start[c + 1] += start[c];
-        }
-        let mut ids = vec![0u32; start[cells] as usize];
-        let mut next = start.clone();
-        for &(id, [x0, x1, y0, y1]) in boxes {
-            for y in y0..=y1 {
-                for x in x0..=x1 {
-                    let c = (y * width + x) as usize;
-                    ids[next[c] as usize] = id;
-                    next[c] += 1;
+        let counts: Vec<Vec<u32>> = bands
+            .par_iter()
+            .map(|&band| {
+                let mut start = vec![0u32; ((band.1 - band.0) * width) as usize + 1];
+                visit(band, &mut |c, _| start[c + 1] += 1);
+                for c in 1..start.len() {
+                    start[c] += start[c - 1];
                 }
-            }
+                start
+            })
+            .collect();
+        let total: usize = counts.iter().map(|c| *c.last().unwrap_or(&0) as usize).sum();
+        let mut ids = vec![0u32; total];
+        let mut slices = Vec::with_capacity(bands.len());
+        let mut rest = ids.as_mut_slice();
+        for c in &counts {
+            let (mine, more) = rest.split_at_mut(*c.last().unwrap_or(&0) as usize);
+            slices.push(mine);
+            rest = more;
         }
+        bands.par_iter().zip(&counts).zip(slices).for_each(|((&band, start), out)| {
+            let mut next = start.clone();
+            visit(band, &mut |c, id| {
+                out[next[c] as usize] = id;
+                next[c] += 1;
+            });
+        });
+        let mut start = Vec::with_capacity(cells + 1);
+        let mut offset = 0u32;
+        for c in &counts {
+            start.extend(c[..c.len() - 1].iter().map(|&k| k + offset));
+            offset += c.last().copied().unwrap_or(0);
+        }
+        start.push(offset);
         Rows { start, ids }
     }
 

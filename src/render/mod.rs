@@ -112,60 +112,68 @@ pub fn render_frame(
     let caster = RayCaster::new(scene, view);
     let motion: Vec<(RayCaster, SunDisk)> =
         view.motion.iter().map(|m| (RayCaster::for_pose(scene, &view.intrinsics, &m.pose), m.sun)).collect();
-    let tiles: Vec<(u32, u32)> =
-        (0..h.div_ceil(TILE)).flat_map(|ty| (0..w.div_ceil(TILE)).map(move |tx| (tx * TILE, ty * TILE))).collect();
+    let culling = settings.pixel_culling && motion.is_empty() && settings.spp > 0;
     // One pass over the triangles bins them by pixel; a walk of the tree per block is the
-    // fallback (a moving camera traces every ray in full).
-    let bins = (settings.pixel_culling && motion.is_empty() && settings.spp > 0)
-        .then(|| caster.pinhole())
-        .flatten()
-        .and_then(|v| PixelBins::build(&scene.accel, &v, scene.ray_offset_km as f64));
-    // Shadow rays towards the frame's one Sun look up a grid across its direction. Not with
-    // boulders: their boxes face every way, so the cells' lists grow long (measured: rocky
-    // Bennu 512 x 512, 32 spp, 2.61 s per frame with the grid, 2.13 s with per-pixel sweeps).
-    let grid_pays = scene.accel.boulders.is_none();
-    let grid = (settings.pixel_culling && motion.is_empty() && settings.spp > 0 && grid_pays).then(|| {
-        let sun = &view.sun;
-        let axis = sun.dir.as_dvec3();
-        SunGrid::build(&scene.accel, axis, sun.half_angle_rad() as f64, scene.bounding_radius_km as f64, scene.ray_offset_km as f64)
-    });
+    // fallback (a moving camera traces every ray in full). Shadow rays towards the frame's
+    // one Sun look up a grid across its direction. Not with boulders: their boxes face every
+    // way, so the cells' lists grow long (measured: rocky Bennu 512 x 512, 32 spp, 2.61 s per
+    // frame with the grid, 2.13 s with per-pixel sweeps).
+    let (bins, grid) = rayon::join(
+        || {
+            culling
+                .then(|| caster.pinhole())
+                .flatten()
+                .and_then(|v| PixelBins::build(&scene.accel, &v, scene.ray_offset_km as f64))
+        },
+        || {
+            (culling && scene.accel.boulders.is_none()).then(|| {
+                let sun = &view.sun;
+                let (r, offset) = (scene.bounding_radius_km as f64, scene.ray_offset_km as f64);
+                SunGrid::build(&scene.accel, sun.dir.as_dvec3(), sun.half_angle_rad() as f64, r, offset)
+            })
+        },
+    );
     let rays = AtomicU64::new(0);
-    let results: Vec<Vec<PixelResult>> = tiles
-        .par_iter()
-        .map(|&(x0, y0)| {
-            let (tw, th) = ((x0 + TILE).min(w) - x0, (y0 + TILE).min(h) - y0);
-            let mut out: Vec<PixelResult> = (0..tw * th).map(|_| PixelResult::SKY).collect();
-            let mut tile_rays = 0u64;
+    // Bands of TILE rows in parallel, each in TILE x TILE tiles, row-major within the band.
+    let bands: Vec<Vec<PixelResult>> = (0..h.div_ceil(TILE))
+        .into_par_iter()
+        .map(|band| {
+            let (y0, th) = (band * TILE, (band * TILE + TILE).min(h) - band * TILE);
+            let mut out: Vec<PixelResult> = (0..w * th).map(|_| PixelResult::SKY).collect();
+            let mut band_rays = 0u64;
             let mut scratch = PixelScratch::default();
             let side = if bins.is_some() { 1 } else { block_side(settings) };
-            for by in (y0..y0 + th).step_by(side as usize) {
-                for bx in (x0..x0 + tw).step_by(side as usize) {
-                    let block = match &bins {
-                        Some(bins) => CameraBlock::look_up(scene, &caster, bins, bx, by, &mut scratch),
-                        None => CameraBlock::gather(scene, &caster, &motion, settings, bx, by, side, &mut scratch),
-                    };
-                    for y in by..(by + side).min(y0 + th) {
-                        for x in bx..(bx + side).min(x0 + tw) {
-                            out[((y - y0) * tw + (x - x0)) as usize] = render_pixel(
-                                scene,
-                                view,
-                                &caster,
-                                &motion,
-                                settings,
-                                stream,
-                                with_truth,
-                                block,
-                                grid.as_ref(),
-                                x,
-                                y,
-                                &mut tile_rays,
-                                &mut scratch,
-                            );
+            for x0 in (0..w).step_by(TILE as usize) {
+                let tw = (x0 + TILE).min(w) - x0;
+                for by in (y0..y0 + th).step_by(side as usize) {
+                    for bx in (x0..x0 + tw).step_by(side as usize) {
+                        let block = match &bins {
+                            Some(bins) => CameraBlock::look_up(scene, &caster, bins, bx, by, &mut scratch),
+                            None => CameraBlock::gather(scene, &caster, &motion, settings, bx, by, side, &mut scratch),
+                        };
+                        for y in by..(by + side).min(y0 + th) {
+                            for x in bx..(bx + side).min(x0 + tw) {
+                                out[((y - y0) * w + x) as usize] = render_pixel(
+                                    scene,
+                                    view,
+                                    &caster,
+                                    &motion,
+                                    settings,
+                                    stream,
+                                    with_truth,
+                                    block,
+                                    grid.as_ref(),
+                                    x,
+                                    y,
+                                    &mut band_rays,
+                                    &mut scratch,
+                                );
+                            }
                         }
                     }
                 }
             }
-            rays.fetch_add(tile_rays, Ordering::Relaxed);
+            rays.fetch_add(band_rays, Ordering::Relaxed);
             progress(out.len() as u64 * settings.spp as u64);
             out
         })
@@ -182,20 +190,15 @@ pub fn render_frame(
         shadow: vec![0; n],
         rays: rays.into_inner(),
     };
-    for (&(x0, y0), tile) in tiles.iter().zip(results) {
-        let mut it = tile.into_iter();
-        for y in y0..(y0 + TILE).min(h) {
-            for x in x0..(x0 + TILE).min(w) {
-                let p = it.next().expect("one result per pixel of the tile, row-major");
-                let i = (y * w + x) as usize;
-                film.radiance[i] = p.radiance;
-                film.depth_km[i] = p.depth_km;
-                film.normal_cam[i] = p.normal_cam;
-                film.mask[i] = p.mask;
-                film.shadow[i] = p.shadow;
-            }
-        }
+    let rows = (w * TILE) as usize;
+    fn spread<T: Send>(dst: &mut [T], rows: usize, bands: &[Vec<PixelResult>], f: impl Fn(&PixelResult) -> T + Sync) {
+        dst.par_chunks_mut(rows).zip(bands).for_each(|(d, b)| d.iter_mut().zip(b).for_each(|(d, p)| *d = f(p)));
     }
+    spread(&mut film.radiance, rows, &bands, |p| p.radiance);
+    spread(&mut film.depth_km, rows, &bands, |p| p.depth_km);
+    spread(&mut film.normal_cam, rows, &bands, |p| p.normal_cam);
+    spread(&mut film.mask, rows, &bands, |p| p.mask);
+    spread(&mut film.shadow, rows, &bands, |p| p.shadow);
     film
 }
 
