@@ -41,8 +41,9 @@ pub struct BenchArgs {
     pub spp: u32,
     #[arg(long, default_value_t = 16)]
     pub max_bounces: u32,
-    /// Bounce rays per camera sample from its first hit (`render.first_bounce_rays`).
-    #[arg(long, default_value_t = 1)]
+    /// Bounce rays per camera sample from its first hit (`render.first_bounce_rays`; 0: auto,
+    /// as `render` chooses).
+    #[arg(long, default_value_t = 0)]
     pub first_bounce_rays: u32,
     /// Procedural family of the bodies (none, rocky, comet); Blender then runs the peer
     /// script with --procedural.
@@ -263,7 +264,7 @@ fn bench_scene(path: &Path, args: &BenchArgs) -> Result<()> {
         max_bounces: args.max_bounces,
         seed: 1,
         pixel_culling: true,
-        first_bounce_rays: args.first_bounce_rays,
+        first_bounce_rays: scene.first_bounce_rays(args.first_bounce_rays),
         horizon_bands,
     };
     let mut seconds = 0.0;

@@ -111,6 +111,19 @@ impl Scene {
         }
     }
 
+    /// Bounce rays per camera sample from its first hit for `render.first_bounce_rays =
+    /// configured` (0: auto). Auto sends 2 where the horizons let most bounce rays skip the
+    /// tree, so a second one costs little; measured on Bennu 512 x 512 (`bench --equal-error
+    /// --first-bounce-rays K`, CPU s to 1 % / 0.5 % RMS): k = 1 0.25 / 0.62, k = 2 0.23 / 0.50,
+    /// k = 4 0.28 / 0.54. Without horizons every bounce ray is traced in full: 1.
+    pub fn first_bounce_rays(&self, configured: u32) -> u32 {
+        match configured {
+            0 if self.horizons.memory_bytes() > 0 => 2,
+            0 => 1,
+            k => k,
+        }
+    }
+
     /// Bounds the horizon of every body face ([`crate::accel::horizon`]), so that bounce rays
     /// above it skip the tree and can be drawn below it (`render.horizon_bands`); about 20
     /// CPU-us per face.

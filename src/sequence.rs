@@ -144,7 +144,7 @@ pub fn prepare(resolved: &Resolved) -> Result<Prepared> {
         max_bounces: s.render.max_bounces,
         seed: s.seed,
         pixel_culling: s.render.pixel_culling,
-        first_bounce_rays: s.render.first_bounce_rays,
+        first_bounce_rays: scene.first_bounce_rays(s.render.first_bounce_rays),
         horizon_bands: s.render.horizon_bands,
     };
     let imaging = Imaging::new(&s, &intrinsics)?;

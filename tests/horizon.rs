@@ -37,6 +37,8 @@ fn traced(bounces: u32, horizons: &str, bands: bool, seed: u64) -> (Vec<f32>, u6
         "render.spp=32".into(),
         format!("render.max_bounces={bounces}"),
         format!("render.horizons=\"{horizons}\""),
+        // Fixed, since `auto` sends two where there are horizons.
+        "render.first_bounce_rays=1".into(),
         format!("render.horizon_bands={bands}"),
         format!("seed={seed}"),
     ]);

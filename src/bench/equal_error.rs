@@ -75,7 +75,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         args.error_model,
         args.error_albedo,
         args.max_bounces,
-        args.first_bounce_rays,
+        peer.scene.first_bounce_rays(args.first_bounce_rays),
         args.reference_spp,
     );
     if !args.set.is_empty() {
@@ -187,7 +187,7 @@ fn measure_regolith(peer: &PeerScene, interior: &[bool], args: &BenchArgs) -> Re
             max_bounces: args.max_bounces,
             seed,
             pixel_culling: true,
-            first_bounce_rays: args.first_bounce_rays,
+            first_bounce_rays: peer.scene.first_bounce_rays(args.first_bounce_rays),
             horizon_bands: peer.horizon_bands,
         };
         let (t, cpu) = (Instant::now(), cpu_seconds());

@@ -92,7 +92,8 @@ pub struct RenderConfig {
     /// shadow volume can reach (exact, about twice as fast; off only to check that).
     pub pixel_culling: bool,
     /// Bounce rays each camera sample sends from its first hit: the scattered light is where
-    /// the noise is, and a camera sample's own rays are cheap.
+    /// the noise is, and a camera sample's own rays are cheap. 0 (auto): 2 where per-face
+    /// horizons let most bounce rays skip the tree, else 1 ([`crate::scene::Scene::first_bounce_rays`]).
     pub first_bounce_rays: u32,
     /// Bound each body face's horizon once per body and draw first-bounce directions only
     /// below it, where they can meet a surface (exact; costs ~20 CPU-us per face up front and
@@ -205,7 +206,7 @@ impl Default for TrajectoryConfig {
 
 impl Default for RenderConfig {
     fn default() -> Self {
-        RenderConfig { spp: 64, max_bounces: 16, pixel_culling: true, first_bounce_rays: 1, horizon_bands: false, horizons: "auto".into() }
+        RenderConfig { spp: 64, max_bounces: 16, pixel_culling: true, first_bounce_rays: 0, horizon_bands: false, horizons: "auto".into() }
     }
 }
 
@@ -365,9 +366,9 @@ impl Resolved {
             format!("expected 0 to 1024, got {}", s.render.max_bounces),
         )?;
         check(
-            (1..=256).contains(&s.render.first_bounce_rays),
+            s.render.first_bounce_rays <= 256,
             "render.first_bounce_rays",
-            format!("expected 1 to 256, got {}", s.render.first_bounce_rays),
+            format!("expected 0 (auto) or 1 to 256, got {}", s.render.first_bounce_rays),
         )?;
         check(
             ["auto", "on", "off"].contains(&s.render.horizons.as_str()),
