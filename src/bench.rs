@@ -189,7 +189,16 @@ pub(crate) struct PeerScene {
     pub horizon_bands: bool,
 }
 
-pub(crate) fn peer_scene(path: &Path, family: &str, set: &[String], size: u32, albedo: f32) -> Result<PeerScene> {
+/// `samples`: the camera samples the bench will render of it (frames x pixels x spp), which
+/// `render.horizons = "auto"` weighs as `regolith render` does.
+pub(crate) fn peer_scene(
+    path: &Path,
+    family: &str,
+    set: &[String],
+    size: u32,
+    albedo: f32,
+    samples: u64,
+) -> Result<PeerScene> {
     let t_load = Instant::now();
     let mut sets = vec![format!("model.file={:?}", path.display().to_string()), format!("body.family={family:?}")];
     sets.extend(set.iter().cloned());
@@ -211,10 +220,9 @@ pub(crate) fn peer_scene(path: &Path, family: &str, set: &[String], size: u32, a
     };
     let scene =
         Scene::with_tree(built.mesh, built.tree, field, Photometry::Lambert { albedo }).with_relief(built.relief);
-    // The horizons are part of the body's set-up; the bench stands for a long sequence of
-    // one body, so `auto` counts its samples as unbounded.
+    // The horizons are part of the body's set-up.
     let horizon_bands = s.render.horizon_bands;
-    let scene = if scene.horizons_pay(&s.render.horizons, horizon_bands, u64::MAX) { scene.with_horizons() } else { scene };
+    let scene = if scene.horizons_pay(&s.render.horizons, horizon_bands, samples) { scene.with_horizons() } else { scene };
     let body_s = t_body.elapsed().as_secs_f64();
     let body_cpu_s = cpu_seconds() - cpu_body;
     let build_s = scene.accel.body.build_time.as_secs_f64();
@@ -258,7 +266,14 @@ fn bench_scene(path: &Path, args: &BenchArgs) -> Result<()> {
         features,
         truth,
         horizon_bands,
-    } = peer_scene(path, &args.family, &args.set, args.size, 0.18)?;
+    } = peer_scene(
+        path,
+        &args.family,
+        &args.set,
+        args.size,
+        0.18,
+        u64::from(args.size).pow(2) * u64::from(args.spp) * args.repeat.max(1) as u64,
+    )?;
     let settings = RenderSettings {
         spp: args.spp,
         max_bounces: args.max_bounces,

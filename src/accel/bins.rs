@@ -99,20 +99,23 @@ impl Rows {
             slices.push(mine);
             rest = more;
         }
-        bands.par_iter().zip(&counts).zip(slices).for_each(|((&band, start), out)| {
-            let mut next = start.clone();
+        // Each band's starts serve as its cursors: cell c's cursor ends where cell c + 1
+        // begins, so the starts come back shifted by one.
+        let mut counts = counts;
+        counts.par_iter_mut().zip(&bands).zip(slices).for_each(|((cursor, &band), out)| {
             visit(band, &mut |c, id| {
-                out[next[c] as usize] = id;
-                next[c] += 1;
+                out[cursor[c] as usize] = id;
+                cursor[c] += 1;
             });
         });
         let mut start = Vec::with_capacity(cells + 1);
+        start.push(0);
         let mut offset = 0u32;
         for c in &counts {
+            // Now c[k] is where cell k ends; its last entry repeats the band's total.
             start.extend(c[..c.len() - 1].iter().map(|&k| k + offset));
             offset += c.last().copied().unwrap_or(0);
         }
-        start.push(offset);
         Rows { start, ids }
     }
 
@@ -253,13 +256,19 @@ impl SunGrid {
         // Within the sphere a ray runs at most its diameter; a direction within the half-angle
         // of the axis leaves it by at most that angle per km.
         let drift = 2.02 * radius_km * (half_angle * 1.001 + 1e-6) + margin;
+        // A ray climbs at least cos(half-angle) per km along the axis, from no lower than
+        // -extent: to meet anything at height `top` it runs at most (top + extent) / cos, so it
+        // drifts at most that times the sine. Faces low on the axis (the night side, where
+        // most of the faces that can block are) drift little.
+        let (sin_h, cos_h) = (half_angle.sin() * 1.001 + 1e-6, half_angle.cos());
+        let drift_to = |top: f64| (((top + extent) / cos_h).max(0.0) * sin_h + margin).min(drift);
         let body = &accel.body;
         // Cells about the drift, or about two faces' projections on a side when those are larger.
         let faces = body.len().max(1) as f64;
         let cell = cell_km.unwrap_or(drift.max(extent * (4.0 * std::f64::consts::PI / faces).sqrt()));
         let side = ((2.0 * extent / cell).ceil() as u32).clamp(1, MAX_SIDE);
         let per_km = side as f64 / (2.0 * extent);
-        let cells_of = |lo: [f64; 2], hi: [f64; 2]| -> PixelBox {
+        let cells_of = |lo: [f64; 2], hi: [f64; 2], drift: f64| -> PixelBox {
             let c = |v: f64| ((v + extent) * per_km).floor().clamp(0.0, side as f64 - 1.0) as u32;
             [c(lo[0] - drift), c(hi[0] + drift), c(lo[1] - drift), c(hi[1] + drift)]
         };
@@ -271,7 +280,7 @@ impl SunGrid {
                 hi = [hi[0].max(a), hi[1].max(b)];
                 top = top.max(c.dot(axis));
             }
-            (cells_of(lo, hi), top)
+            (cells_of(lo, hi, drift_to(top)), top)
         };
         let spread = half_angle.sin() * 1.001 + 1e-4;
         let closed = body.is_closed();

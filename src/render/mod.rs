@@ -133,13 +133,30 @@ pub fn render_frame(
             })
         },
     );
+    let n = (w * h) as usize;
+    let mut film = Film {
+        width: w,
+        height: h,
+        radiance: vec![0.0; n],
+        depth_km: vec![f32::NAN; n],
+        normal_cam: vec![[0.0; 3]; n],
+        mask: vec![0; n],
+        shadow: vec![0; n],
+        rays: 0,
+    };
     let rays = AtomicU64::new(0);
-    // Bands of TILE rows in parallel, each in TILE x TILE tiles, row-major within the band.
-    let bands: Vec<Vec<PixelResult>> = (0..h.div_ceil(TILE))
-        .into_par_iter()
-        .map(|band| {
+    // Bands of TILE rows in parallel, each in TILE x TILE tiles, written straight into the film.
+    let rows = (w * TILE) as usize;
+    film.radiance
+        .par_chunks_mut(rows)
+        .zip(film.depth_km.par_chunks_mut(rows))
+        .zip(film.normal_cam.par_chunks_mut(rows))
+        .zip(film.mask.par_chunks_mut(rows))
+        .zip(film.shadow.par_chunks_mut(rows))
+        .enumerate()
+        .for_each(|(band, ((((radiance, depth_km), normal_cam), mask), shadow))| {
+            let band = band as u32;
             let (y0, th) = (band * TILE, (band * TILE + TILE).min(h) - band * TILE);
-            let mut out: Vec<PixelResult> = (0..w * th).map(|_| PixelResult::SKY).collect();
             let mut band_rays = 0u64;
             let mut scratch = PixelScratch::default();
             let side = if bins.is_some() { 1 } else { block_side(settings) };
@@ -153,7 +170,7 @@ pub fn render_frame(
                         };
                         for y in by..(by + side).min(y0 + th) {
                             for x in bx..(bx + side).min(x0 + tw) {
-                                out[((y - y0) * w + x) as usize] = render_pixel(
+                                let p = render_pixel(
                                     scene,
                                     view,
                                     &caster,
@@ -168,37 +185,21 @@ pub fn render_frame(
                                     &mut band_rays,
                                     &mut scratch,
                                 );
+                                let i = ((y - y0) * w + x) as usize;
+                                radiance[i] = p.radiance;
+                                depth_km[i] = p.depth_km;
+                                normal_cam[i] = p.normal_cam;
+                                mask[i] = p.mask;
+                                shadow[i] = p.shadow;
                             }
                         }
                     }
                 }
             }
             rays.fetch_add(band_rays, Ordering::Relaxed);
-            progress(out.len() as u64 * settings.spp as u64);
-            out
-        })
-        .collect();
-
-    let n = (w * h) as usize;
-    let mut film = Film {
-        width: w,
-        height: h,
-        radiance: vec![0.0; n],
-        depth_km: vec![f32::NAN; n],
-        normal_cam: vec![[0.0; 3]; n],
-        mask: vec![0; n],
-        shadow: vec![0; n],
-        rays: rays.into_inner(),
-    };
-    let rows = (w * TILE) as usize;
-    fn spread<T: Send>(dst: &mut [T], rows: usize, bands: &[Vec<PixelResult>], f: impl Fn(&PixelResult) -> T + Sync) {
-        dst.par_chunks_mut(rows).zip(bands).for_each(|(d, b)| d.iter_mut().zip(b).for_each(|(d, p)| *d = f(p)));
-    }
-    spread(&mut film.radiance, rows, &bands, |p| p.radiance);
-    spread(&mut film.depth_km, rows, &bands, |p| p.depth_km);
-    spread(&mut film.normal_cam, rows, &bands, |p| p.normal_cam);
-    spread(&mut film.mask, rows, &bands, |p| p.mask);
-    spread(&mut film.shadow, rows, &bands, |p| p.shadow);
+            progress((w * th) as u64 * settings.spp as u64);
+        });
+    film.rays = rays.into_inner();
     film
 }
 
