@@ -29,6 +29,23 @@ pub struct MeshBvh {
 /// Sorts `ids` by `key` (ties by id, so the order is the same whatever the input order) and
 /// leaves the sorted keys in `keys`: each key computed once, the pairs sorted unstably.
 pub fn sort_by_key(ids: &mut [u32], keys: &mut Vec<f32>, key: impl Fn(u32) -> f32) {
+    keys.clear();
+    // Short lists (a pixel's few candidates) by insertion, without an allocation.
+    if ids.len() <= 16 {
+        keys.extend(ids.iter().map(|&i| key(i)));
+        for j in 1..ids.len() {
+            let (k, id) = (keys[j], ids[j]);
+            let mut i = j;
+            while i > 0 && keys[i - 1].total_cmp(&k).then(ids[i - 1].cmp(&id)).is_gt() {
+                keys[i] = keys[i - 1];
+                ids[i] = ids[i - 1];
+                i -= 1;
+            }
+            keys[i] = k;
+            ids[i] = id;
+        }
+        return;
+    }
     let mut pairs: Vec<(f32, u32)> = ids.iter().map(|&i| (key(i), i)).collect();
     pairs.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
     keys.clear();

@@ -203,7 +203,10 @@ fn scattered_path(
         // graze the ground, which costs more per ray than it saves there.
         let (u3, band) = if horizon_bands && bounce == 0 { below_horizon(&sp, u3) } else { (u3, 1.0) };
         let wi = cosine_direction(sp.n_shade, u3, u4);
-        if sp.n_geom.dot(wi) <= 0.0 {
+        // Below the facet, or above the face's horizon where nothing can be met: the ray
+        // ends here without a traversal.
+        let elevation = sp.n_geom.dot(wi);
+        if elevation <= 0.0 || elevation > sp.horizon + ESCAPE_MARGIN {
             break;
         }
         // brdf * cos / pdf with pdf = cos / pi; capped where the law would return more light
@@ -216,10 +219,6 @@ fn scattered_path(
             break;
         }
         throughput /= survive;
-        // Above the face's horizon nothing can be met: the ray escapes without a traversal.
-        if sp.n_geom.dot(wi) > sp.horizon + ESCAPE_MARGIN {
-            break;
-        }
         *rays += 1;
         let leave = Vec3A::from(sp.p + sp.n_geom * scene.ray_offset_km);
         match scene.intersect(leave, wi.into(), 0.0, f32::INFINITY) {
