@@ -29,7 +29,11 @@ use camera_rays::RayCaster;
 use integrator::Shadow;
 use sampler::PixelSampler;
 
-/// Side of the square tiles handed to threads, px.
+/// Rows of the bands handed to threads, px: short, so that the last bands leave no thread idle
+/// for long (a 512 x 512, 4-spp frame takes ~0.1 s), and a multiple of every block side.
+const BAND: u32 = 4;
+/// Width of the tiles a band is walked in, px (neighbouring pixels share their candidates'
+/// cache lines).
 const TILE: u32 = 16;
 
 /// Settings of the light transport.
@@ -145,8 +149,8 @@ pub fn render_frame(
         rays: 0,
     };
     let rays = AtomicU64::new(0);
-    // Bands of TILE rows in parallel, each in TILE x TILE tiles, written straight into the film.
-    let rows = (w * TILE) as usize;
+    // Bands of BAND rows in parallel, each in tiles TILE wide, written straight into the film.
+    let rows = (w * BAND) as usize;
     film.radiance
         .par_chunks_mut(rows)
         .zip(film.depth_km.par_chunks_mut(rows))
@@ -156,7 +160,7 @@ pub fn render_frame(
         .enumerate()
         .for_each(|(band, ((((radiance, depth_km), normal_cam), mask), shadow))| {
             let band = band as u32;
-            let (y0, th) = (band * TILE, (band * TILE + TILE).min(h) - band * TILE);
+            let (y0, th) = (band * BAND, (band * BAND + BAND).min(h) - band * BAND);
             let mut band_rays = 0u64;
             let mut scratch = PixelScratch::default();
             let side = if bins.is_some() { 1 } else { block_side(settings) };
