@@ -315,36 +315,41 @@ fn culling_changes_nothing(name: &str, extra: &[String], boulder_pixels: usize) 
             0.65 * AU_KM
         ),
     );
-    // 16 spp: pixels gather in 2 x 2 blocks; 64 spp: one pixel at a time (render::block_side).
-    for spp in [16, 64] {
+    // 80 x 60 px holds fewer than a sixteenth as many pixels as the body has faces, so pixels
+    // gather by walking the tree (16 spp: in 2 x 2 blocks, 64 spp: one at a time,
+    // render::block_side); 192 x 144 px bins the faces per frame (and, without boulders, the
+    // shadow rays use the Sun grid).
+    for (spp, width, height) in [(16, 80, 60), (64, 80, 60), (16, 192, 144), (64, 192, 144)] {
         let render = |culling: bool| {
             let mut sets = vec![
                 format!("model.file=\"{}\"", model.display()),
                 format!("trajectory.file=\"{}\"", csv.display()),
-                "camera.width=160".into(),
-                "camera.height=120".into(),
+                format!("camera.width={width}"),
+                format!("camera.height={height}"),
                 format!("render.spp={spp}"),
                 format!("render.pixel_culling={culling}"),
             ];
             sets.extend_from_slice(extra);
             film(&prepared(&sets), 0)
         };
-        compare_films(&format!("{name} at {spp} spp"), &render(true), &render(false), boulder_pixels);
+        let px = (width * height) as usize;
+        compare_films(&format!("{name} at {width} x {height}, {spp} spp"), &render(true), &render(false), boulder_pixels * px / 19_200, width);
     }
 }
 
-fn compare_films(name: &str, on: &Film, off: &Film, boulder_pixels: usize) {
+fn compare_films(name: &str, on: &Film, off: &Film, boulder_pixels: usize, width: usize) {
     assert_eq!(on.mask, off.mask);
+    let px = on.mask.len();
     let lit = off.radiance.iter().filter(|&&l| l > 0.0).count();
     let shadowed = off.mask.iter().zip(&off.radiance).filter(|&(&m, &l)| m == 1 && l == 0.0).count();
     let boulders = off.mask.iter().filter(|&&m| m == 2).count();
-    assert!(lit > 3000 && shadowed > 100, "the view needs lit and shadowed body: {lit} lit, {shadowed} dark");
+    assert!(lit > px * 3 / 20 && shadowed > px / 200, "the view needs lit and shadowed body: {lit} lit, {shadowed} dark");
     assert!(boulders >= boulder_pixels, "{boulders} boulder pixels, wanted {boulder_pixels}");
     // The same hits, the same shadows, the same samples: the same image, bit for bit.
     let differing = on.radiance.iter().zip(&off.radiance).filter(|(a, b)| a.to_bits() != b.to_bits()).count();
     eprintln!("{name}: {lit} lit, {shadowed} shadowed body pixels, {boulders} boulder pixels, {differing} differ");
     for (i, (a, b)) in on.radiance.iter().zip(&off.radiance).enumerate().filter(|(_, (a, b))| a != b).take(10) {
-        eprintln!("  pixel ({}, {}) class {}: culled {a}, full {b}", i % 160, i / 160, off.mask[i]);
+        eprintln!("  pixel ({}, {}) class {}: culled {a}, full {b}", i % width, i / width, off.mask[i]);
     }
     assert_eq!(differing, 0, "{differing} pixels differ");
 }

@@ -232,6 +232,14 @@ pub struct SunGrid {
 const MAX_SIDE: u32 = 2048;
 
 impl SunGrid {
+    /// Whether a grid pays for a mesh of `faces` under a disk of `half_angle` (rad): its cells
+    /// are at least the drift wide, so when faces are much smaller than that a cell lists many
+    /// of them above a sunlit point, each tested (12.6 M-face Bennu at 1 au ran twice as slow).
+    /// Up to a drift of two faces' projections: 570,000 faces at 1 au.
+    pub fn pays(faces: usize, half_angle: f64) -> bool {
+        (4.0 * std::f64::consts::PI / faces.max(1) as f64).sqrt() >= 1.01 * half_angle
+    }
+
     /// The grid for rays towards a disk of `half_angle` (rad) about unit `axis`, from origins
     /// inside a sphere of `radius_km` about the body centre that holds every surface;
     /// `margin_km`: the rays' rounding allowance (the ray offset).

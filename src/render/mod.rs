@@ -122,15 +122,19 @@ pub fn render_frame(
     // one Sun look up a grid across its direction. Not with boulders: their boxes face every
     // way, so the cells' lists grow long (measured: rocky Bennu 512 x 512, 32 spp, 2.61 s per
     // frame with the grid, 2.13 s with per-pixel sweeps).
+    // Binning costs a pass over every face per frame: not for bodies with many more faces
+    // than pixels, whose pixels' lists would overflow anyway (12.6 M faces at 512 x 512, 16 spp:
+    // 6.65 CPU-s per frame with the bins and grid, 3.34 with the tree walks).
+    let bin = culling && scene.accel.body.len() as u64 <= 16 * u64::from(w) * u64::from(h);
     let (bins, grid) = rayon::join(
         || {
-            culling
-                .then(|| caster.pinhole())
+            bin.then(|| caster.pinhole())
                 .flatten()
                 .and_then(|v| PixelBins::build(&scene.accel, &v, scene.ray_offset_km as f64))
         },
         || {
-            (culling && scene.accel.boulders.is_none()).then(|| {
+            let fits = SunGrid::pays(scene.accel.body.len(), view.sun.half_angle_rad() as f64);
+            (culling && scene.accel.boulders.is_none() && fits).then(|| {
                 let sun = &view.sun;
                 let (r, offset) = (scene.bounding_radius_km as f64, scene.ray_offset_km as f64);
                 SunGrid::build(&scene.accel, sun.dir.as_dvec3(), sun.half_angle_rad() as f64, r, offset)
