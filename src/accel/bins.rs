@@ -166,11 +166,7 @@ impl PixelBins {
             Some(field) => (0..field.len() as u32)
                 .into_par_iter()
                 .filter_map(|i| {
-                    let (lo, hi) = field.placement_box(i);
-                    let corners: [DVec3; 8] = std::array::from_fn(|k| {
-                        let pick = |bit: usize, a: f32, b: f32| f64::from(if k & bit == 0 { a } else { b });
-                        DVec3::new(pick(1, lo.x, hi.x), pick(2, lo.y, hi.y), pick(4, lo.z, hi.z))
-                    });
+                    let corners = box_corners(field.placement_box(i));
                     project_box(view, &corners, margin_km).map(|b| b.map(|b| (i, b))).transpose()
                 })
                 .collect::<Result<_, Behind>>()
@@ -306,11 +302,7 @@ impl SunGrid {
             Some(field) => (0..field.len() as u32)
                 .into_par_iter()
                 .map(|i| {
-                    let (lo, hi) = field.placement_box(i);
-                    let corners: [DVec3; 8] = std::array::from_fn(|k| {
-                        let pick = |bit: usize, a: f32, b: f32| f64::from(if k & bit == 0 { a } else { b });
-                        DVec3::new(pick(1, lo.x, hi.x), pick(2, lo.y, hi.y), pick(4, lo.z, hi.z))
-                    });
+                    let corners = box_corners(field.placement_box(i));
                     let (cells, top) = project(&corners);
                     (top as f32, i, cells)
                 })
@@ -381,6 +373,14 @@ impl SunGrid {
     pub fn memory_bytes(&self) -> usize {
         self.body.bytes() + self.boulders.bytes() + 8 * (self.body_slot.len() + self.boulder_id.len())
     }
+}
+
+/// The eight corners of a box (min, max), f64.
+fn box_corners((lo, hi): (Vec3A, Vec3A)) -> [DVec3; 8] {
+    std::array::from_fn(|k| {
+        let pick = |bit: usize, a: f32, b: f32| f64::from(if k & bit == 0 { a } else { b });
+        DVec3::new(pick(1, lo.x, hi.x), pick(2, lo.y, hi.y), pick(4, lo.z, hi.z))
+    })
 }
 
 /// A primitive reaching behind the camera's plane.
@@ -491,20 +491,7 @@ mod tests {
             *p *= 1.0 + 0.04 * (9.0 * p.x).sin() * (7.0 * p.y).cos();
         }
         let mut rng = crate::hash::Rng::new(5);
-        let placements = (0..200)
-            .map(|_| {
-                let z = 2.0 * rng.unit_f32() - 1.0;
-                let phi = std::f32::consts::TAU * rng.unit_f32();
-                let r = (1.0 - z * z).sqrt();
-                crate::accel::instances::Placement {
-                    prototype: 0,
-                    rotation: glam::Quat::from_rotation_z(phi),
-                    scale: 0.02 + 0.03 * rng.unit_f32(),
-                    translation: glam::Vec3::new(r * phi.cos(), r * phi.sin(), z),
-                }
-            })
-            .collect();
-        let field = crate::accel::instances::InstanceField::new(vec![icosphere(1.0, 1)], placements);
+        let field = crate::accel::instances::scattered_on_unit_sphere(200, 0.02, 0.05, &mut rng);
         let radius = field.bounding_radius_km.max(m.bounding_radius()) as f64;
         let accel = Accel::build(&m, None, Some(field));
         let offset = 4e-6 * radius as f32;

@@ -363,20 +363,7 @@ mod tests {
             *p *= 1.0 + 0.03 * (7.0 * p.x).sin() * (5.0 * p.y).cos();
         }
         let mut rng = crate::hash::Rng::new(7);
-        let placements = (0..400)
-            .map(|_| {
-                let z = 2.0 * rng.unit_f32() - 1.0;
-                let phi = std::f32::consts::TAU * rng.unit_f32();
-                let r = (1.0 - z * z).sqrt();
-                super::super::instances::Placement {
-                    prototype: 0,
-                    rotation: glam::Quat::from_rotation_z(phi),
-                    scale: 0.01 + 0.04 * rng.unit_f32(),
-                    translation: glam::Vec3::new(r * phi.cos(), r * phi.sin(), z),
-                }
-            })
-            .collect();
-        let field = InstanceField::new(vec![icosphere(1.0, 1)], placements);
+        let field = super::super::instances::scattered_on_unit_sphere(400, 0.01, 0.05, &mut rng);
         let (bounded, band) = escapes_above_every_horizon(&m, Some(&field));
         // A boulder is bounded by its box, and a face whose origins' box it touches gets no
         // bound: measured 17.9 % of faces keep one (mean band 0.891), against all of them

@@ -258,3 +258,23 @@ impl InstanceField {
         ids.iter().any(|&i| self.blocks(i, origin, dir, t_min, t_max))
     }
 }
+
+/// For tests: `n` icosphere boulders centred on the unit sphere at random, scaled `min` to
+/// `max`, each turned about z by its own azimuth.
+#[cfg(test)]
+pub(crate) fn scattered_on_unit_sphere(n: usize, min: f32, max: f32, rng: &mut crate::hash::Rng) -> InstanceField {
+    let placements = (0..n)
+        .map(|_| {
+            let z = 2.0 * rng.unit_f32() - 1.0;
+            let phi = std::f32::consts::TAU * rng.unit_f32();
+            let r = (1.0 - z * z).sqrt();
+            Placement {
+                prototype: 0,
+                rotation: Quat::from_rotation_z(phi),
+                scale: min + (max - min) * rng.unit_f32(),
+                translation: Vec3::new(r * phi.cos(), r * phi.sin(), z),
+            }
+        })
+        .collect();
+    InstanceField::new(vec![crate::geometry::shapes::icosphere(1.0, 1)], placements)
+}
