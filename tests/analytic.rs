@@ -332,7 +332,7 @@ fn culling_changes_nothing(name: &str, extra: &[String], boulder_pixels: usize) 
             sets.extend_from_slice(extra);
             film(&prepared(&sets), 0)
         };
-        let px = (width * height) as usize;
+        let px = width * height;
         compare_films(&format!("{name} at {width} x {height}, {spp} spp"), &render(true), &render(false), boulder_pixels * px / 19_200, width);
     }
 }
