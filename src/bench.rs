@@ -222,7 +222,8 @@ pub(crate) fn peer_scene(
         Scene::with_tree(built.mesh, built.tree, field, Photometry::Lambert { albedo }).with_relief(built.relief);
     // The horizons are part of the body's set-up.
     let horizon_bands = s.render.horizon_bands;
-    let scene = if scene.horizons_pay(&s.render.horizons, horizon_bands, samples) { scene.with_horizons() } else { scene };
+    let scene =
+        if scene.horizons_pay(&s.render.horizons, horizon_bands, samples) { scene.with_horizons() } else { scene };
     let body_s = t_body.elapsed().as_secs_f64();
     let body_cpu_s = cpu_seconds() - cpu_body;
     let build_s = scene.accel.body.build_time.as_secs_f64();

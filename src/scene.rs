@@ -257,3 +257,39 @@ impl Scene {
         inside_votes >= 2
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::shapes::icosphere;
+
+    fn ball(boulders: bool) -> Scene {
+        let mut rng = crate::hash::Rng::new(2);
+        let field = boulders.then(|| crate::accel::instances::scattered_on_unit_sphere(20, 0.02, 0.05, &mut rng));
+        Scene::new(icosphere(1.0, 2), field, Photometry::Lambert { albedo: 0.2 })
+    }
+
+    #[test]
+    fn horizons_are_built_when_they_pay_or_are_asked_for() {
+        let (plain, rocky) = (ball(false), ball(true));
+        let per_face = HORIZON_PAYBACK_SAMPLES * plain.body.face_count() as u64;
+        assert!(plain.horizons_pay("auto", false, per_face));
+        assert!(!plain.horizons_pay("auto", false, per_face - 1));
+        // Boulders are bounded only by their boxes: auto leaves them out however long the run.
+        assert!(!rocky.horizons_pay("auto", false, u64::MAX));
+        assert!(rocky.horizons_pay("on", false, 0));
+        assert!(!plain.horizons_pay("off", false, u64::MAX));
+        // The bands need them whatever the mode says.
+        assert!(plain.horizons_pay("off", true, 0) && rocky.horizons_pay("auto", true, 0));
+    }
+
+    #[test]
+    fn auto_sends_a_second_bounce_ray_only_where_horizons_skip_most() {
+        let plain = ball(false);
+        assert_eq!(plain.first_bounce_rays(0), 1);
+        assert_eq!(plain.first_bounce_rays(3), 3);
+        let with = plain.with_horizons();
+        assert_eq!(with.first_bounce_rays(0), 2);
+        assert_eq!(with.first_bounce_rays(1), 1);
+    }
+}

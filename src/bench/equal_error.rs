@@ -67,7 +67,8 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let size = args.error_size;
     let model = args.models.join(&args.error_model);
     // Its renders: the reference and every measured point.
-    let spp: u64 = u64::from(args.reference_spp) + args.error_spp.iter().map(|&s| u64::from(s)).sum::<u64>() * args.repeat.max(1) as u64;
+    let spp: u64 = u64::from(args.reference_spp)
+        + args.error_spp.iter().map(|&s| u64::from(s)).sum::<u64>() * args.repeat.max(1) as u64;
     let peer = peer_scene(&model, "none", &args.set, size, args.error_albedo, u64::from(size).pow(2) * spp)?;
     let interior = erode(&mask_of(&peer, args.max_bounces), size as usize);
     let scored = interior.iter().filter(|&&m| m).count();

@@ -117,14 +117,13 @@ pub fn render_frame(
     let motion: Vec<(RayCaster, SunDisk)> =
         view.motion.iter().map(|m| (RayCaster::for_pose(scene, &view.intrinsics, &m.pose), m.sun)).collect();
     let culling = settings.pixel_culling && motion.is_empty() && settings.spp > 0;
-    // One pass over the triangles bins them by pixel; a walk of the tree per block is the
-    // fallback (a moving camera traces every ray in full). Shadow rays towards the frame's
-    // one Sun look up a grid across its direction. Not with boulders: their boxes face every
-    // way, so the cells' lists grow long (measured: rocky Bennu 512 x 512, 32 spp, 2.61 s per
-    // frame with the grid, 2.13 s with per-pixel sweeps).
-    // Binning costs a pass over every face per frame: not for bodies with many more faces
-    // than pixels, whose pixels' lists would overflow anyway (12.6 M faces at 512 x 512, 16 spp:
-    // 6.65 CPU-s per frame with the bins and grid, 3.34 with the tree walks).
+    // Camera rays: one pass over the triangles bins them by pixel, unless the body has many
+    // more faces than pixels (then the pass costs more and the lists overflow anyway: 12.6 M
+    // faces at 512 x 512, 16 spp, 6.65 CPU-s per frame with bins and grid, 3.34 without); the
+    // fallback walks the tree per block, and a moving camera traces every ray in full.
+    // Shadow rays towards the frame's one Sun look up a grid across its direction, but not
+    // with boulders, whose boxes face every way and make the cells' lists long (rocky Bennu
+    // 512 x 512, 32 spp: 2.61 s per frame with the grid, 2.13 s with per-pixel sweeps).
     let bin = culling && scene.accel.body.len() as u64 <= 16 * u64::from(w) * u64::from(h);
     let (bins, grid) = rayon::join(
         || {
@@ -278,7 +277,14 @@ impl CameraBlock {
     }
 
     /// The candidates of pixel (x, y) from the frame's bins, sorted along its centre ray.
-    fn look_up(scene: &Scene, caster: &RayCaster, bins: &PixelBins, x: u32, y: u32, scratch: &mut PixelScratch) -> Self {
+    fn look_up(
+        scene: &Scene,
+        caster: &RayCaster,
+        bins: &PixelBins,
+        x: u32,
+        y: u32,
+        scratch: &mut PixelScratch,
+    ) -> Self {
         if bins.fill(x, y, CANDIDATE_LIMIT, &mut scratch.camera) && !scratch.camera.is_empty() {
             let centre = (caster.body_from_cam * caster.k.ray_cam(x as f64, y as f64)).normalize().as_vec3a();
             let lead = 2.02 * scene.bounding_radius_km * (caster.pixel_spread() as f32 + 1e-4) + scene.ray_offset_km;

@@ -206,7 +206,14 @@ impl Default for TrajectoryConfig {
 
 impl Default for RenderConfig {
     fn default() -> Self {
-        RenderConfig { spp: 64, max_bounces: 16, pixel_culling: true, first_bounce_rays: 0, horizon_bands: false, horizons: "auto".into() }
+        RenderConfig {
+            spp: 64,
+            max_bounces: 16,
+            pixel_culling: true,
+            first_bounce_rays: 0,
+            horizon_bands: false,
+            horizons: "auto".into(),
+        }
     }
 }
 
