@@ -3,22 +3,24 @@
 //! naming the file, what it is (its container, and where that names the instrument) and what
 //! is supported. A new instrument is one file under `instruments/` and one line here.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use super::formats::Container;
 use super::instruments::{
-    Instrument, ProductFile, near_msi::NearMsi, orex_mapcam::OrexMapcam, rosetta_navcam::RosettaNavcam,
-    rosetta_osiris::RosettaOsiris, spc_sumfile::SpcSumfile,
+    Instrument, ProductFile, near_msi::NearMsi, orex_mapcam::OrexMapcam, orex_tagcams::OrexTagcams,
+    rosetta_navcam::RosettaNavcam, rosetta_osiris::RosettaOsiris, spc_sumfile::SpcSumfile,
 };
 use super::observation::Observation;
 use crate::error::{Error, Result};
 
-/// Cheapest look first: FITS, PNG text, SUMFILE, then the PDS3 labels (which parse).
-pub static INSTRUMENTS: &[&dyn Instrument] = &[&RosettaNavcam, &OrexMapcam, &SpcSumfile, &RosettaOsiris, &NearMsi];
+/// Cheapest look first: FITS, PNG text, SUMFILE, then the labels (which parse): PDS3, ISIS.
+pub static INSTRUMENTS: &[&dyn Instrument] =
+    &[&RosettaNavcam, &OrexMapcam, &SpcSumfile, &RosettaOsiris, &NearMsi, &OrexTagcams];
 
-/// Reads one product file into an observation, by the instrument its content names.
-pub fn read_product(path: &Path) -> Result<Observation> {
-    let product = ProductFile::read(path)?;
+/// Reads one product file into an observation, by the instrument its content names;
+/// `kernels`: the instrument kernels given with it (`--kernel`).
+pub fn read_product(path: &Path, kernels: &[PathBuf]) -> Result<Observation> {
+    let product = ProductFile { kernels: kernels.to_vec(), ..ProductFile::read(path)? };
     match INSTRUMENTS.iter().find(|i| i.detect(&product)) {
         Some(instrument) => instrument.read(&product),
         None => Err(unsupported(&product)),
@@ -51,7 +53,7 @@ mod tests {
     use super::*;
 
     fn product(name: &str, bytes: &[u8]) -> ProductFile {
-        ProductFile { path: name.into(), bytes: bytes.to_vec() }
+        ProductFile { path: name.into(), bytes: bytes.to_vec(), kernels: Vec::new() }
     }
 
     fn data(name: &str) -> ProductFile {
@@ -66,6 +68,7 @@ mod tests {
             ("M605862153F5.SUM", "SPC"),
             ("N20140320T204855543ID20F22.IMG", "Rosetta OSIRIS"),
             ("m0126865998f4_2p_iof.lbl", "NEAR MSI"),
+            ("20200303T213031S138_ncm_L0-reduced.cub", "OSIRIS-REx TAGCAMS"),
         ] {
             let p = data(file);
             let takers: Vec<&str> = INSTRUMENTS.iter().filter(|i| i.detect(&p)).map(|i| i.name()).collect();

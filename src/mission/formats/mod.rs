@@ -7,13 +7,21 @@
 //! - [`pds3`]: PDS3 keyword conventions over it: data pointers, IMAGE objects to pixels,
 //!   durations, `START_TIME`;
 //! - [`sumfile`]: Gaskell SUMFILE text;
-//! - [`png_text`]: PNGs with FITS cards in their text chunks.
+//! - [`png_text`]: PNGs with FITS cards in their text chunks;
+//! - [`isis`]: ISIS3 cubes (PVL label, Core pixels, Tables, `AlphaCube`), and
+//!   [`isis_tables`]: the tables `spiceinit` attaches, as time series;
+//! - [`spice_kernel`]: SPICE text kernels (`\begindata` assignments).
 
 pub mod fits;
+pub mod isis;
+pub mod isis_tables;
 pub mod odl;
 pub mod pds3;
 pub mod png_text;
+pub mod spice_kernel;
 pub mod sumfile;
+
+use std::path::{Path, PathBuf};
 
 /// The container formats, told apart by their first bytes: what a file is before what took it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -22,6 +30,7 @@ pub enum Container {
     PngFitsText,
     Sumfile,
     Pds3Label,
+    IsisCube,
 }
 
 impl Container {
@@ -35,6 +44,8 @@ impl Container {
             Some(Container::Sumfile)
         } else if odl::is_label(bytes) {
             Some(Container::Pds3Label)
+        } else if isis::is_cube(bytes) {
+            Some(Container::IsisCube)
         } else {
             None
         }
@@ -46,6 +57,7 @@ impl Container {
             Container::PngFitsText => "PNG with FITS text chunks",
             Container::Sumfile => "Gaskell SUMFILE",
             Container::Pds3Label => "PDS3 label",
+            Container::IsisCube => "ISIS3 cube",
         }
     }
 
@@ -55,6 +67,11 @@ impl Container {
         match self {
             Container::Fits => fits::peek_text(bytes, "INSTRUME"),
             Container::Pds3Label => pds3::instrument_id(&odl::parse_prefix(bytes, "")).ok(),
+            Container::IsisCube => {
+                let cube = isis::Cube::parse_prefix(bytes, "");
+                let group = cube.isis_cube().ok()?.opt_group("Instrument")?;
+                group.get("InstrumentName").or_else(|| group.get("InstrumentId"))?.as_str().map(str::to_string)
+            }
             Container::PngFitsText | Container::Sumfile => None,
         }
     }
@@ -65,6 +82,22 @@ impl Container {
             Container::Fits | Container::PngFitsText => "keyword INSTRUME",
             Container::Sumfile => "line 1 (the image name)",
             Container::Pds3Label => "keyword INSTRUMENT_ID",
+            Container::IsisCube => "Object IsisCube > Group Instrument, keyword InstrumentName",
         }
     }
+}
+
+/// A file named `name` in `dir`, matched without regard to case (archives are unpacked in
+/// either case, labels name files in one).
+pub fn file_beside(dir: &Path, name: &str) -> Option<PathBuf> {
+    let exact = dir.join(name);
+    if exact.is_file() {
+        return Some(exact);
+    }
+    std::fs::read_dir(dir).ok()?.flatten().find(|e| e.file_name().to_string_lossy().eq_ignore_ascii_case(name)).map(|e| e.path())
+}
+
+/// The folder a product file is in (`.` for a bare name).
+pub fn folder_of(path: &Path) -> &Path {
+    path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."))
 }

@@ -1,4 +1,6 @@
-//! PDS3 labels: the Object Description Language (PDS Standards Reference v3.8, chapter 12).
+//! PDS3 labels: the Object Description Language (PDS Standards Reference v3.8, chapter 12);
+//! and ISIS3 cube labels, in PVL (CCSDS 641.0-B-2), the language ODL is a dialect of: one
+//! parser, [`Dialect`] says which rules it reads by.
 //!
 //! Grammar, as parsed here:
 //!
@@ -15,9 +17,23 @@
 //! ```
 //!
 //! Comments `/* ... */` may stand anywhere between tokens; lines end in CR LF or LF. Errors
-//! give the line and column and what was expected.
+//! give the line and column and what was expected. Keywords are case-insensitive (`End_Object`).
+//!
+//! PVL ([`Dialect::Pvl`], what ISIS writes) adds: names with `-`, `.` and `/`
+//! (`INS-64081_FOCAL_LENGTH`); unquoted values of any characters but blanks and `=(){},<>"'`
+//! (`$base/kernels/lsk/naif0012.tls`, `3/0636542973.02560`), kept as literals where they are
+//! not numbers; an unquoted value ending in `-` at a line end continues on the next line
+//! (the `-` dropped); `#` comments to the end of the line; `BEGIN_OBJECT`, `ENDOBJECT` and the
+//! like for `OBJECT`, `END_OBJECT`.
 
 use crate::error::{Error, Result};
+
+/// Which rules a label is read by: PDS3's ODL, or the PVL of ISIS cubes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Dialect {
+    Odl,
+    Pvl,
+}
 
 /// A value, with the unit written after it (`<km>`), if any.
 #[derive(Debug, Clone, PartialEq)]
@@ -198,7 +214,12 @@ pub fn is_label(bytes: &[u8]) -> bool {
 /// Parses a label from the start of `bytes` (an attached label stops at its END line; the
 /// data after it are not read). `source` names the file in errors.
 pub fn parse(bytes: &[u8], source: &str) -> Result<Label> {
-    let mut p = Parser { s: bytes, i: 0, line: 1, col: 1, source };
+    parse_dialect(bytes, source, Dialect::Odl)
+}
+
+/// [`parse`] by the rules of `dialect`.
+pub fn parse_dialect(bytes: &[u8], source: &str, dialect: Dialect) -> Result<Label> {
+    let mut p = Parser { s: bytes, i: 0, line: 1, col: 1, source, dialect };
     let mut statements = Vec::new();
     p.block_into(None, &mut statements)?;
     Ok(Label { source: source.to_string(), statements, length: p.i })
@@ -207,7 +228,12 @@ pub fn parse(bytes: &[u8], source: &str) -> Result<Label> {
 /// The top-level statements before the first error (all of them for a good label): what a
 /// label broken further down still says about itself, for telling products apart.
 pub fn parse_prefix(bytes: &[u8], source: &str) -> Label {
-    let mut p = Parser { s: bytes, i: 0, line: 1, col: 1, source };
+    parse_prefix_dialect(bytes, source, Dialect::Odl)
+}
+
+/// [`parse_prefix`] by the rules of `dialect`.
+pub fn parse_prefix_dialect(bytes: &[u8], source: &str, dialect: Dialect) -> Label {
+    let mut p = Parser { s: bytes, i: 0, line: 1, col: 1, source, dialect };
     let mut statements = Vec::new();
     let _ = p.block_into(None, &mut statements);
     Label { source: source.to_string(), statements, length: p.i }
@@ -219,6 +245,7 @@ struct Parser<'a> {
     line: usize,
     col: usize,
     source: &'a str,
+    dialect: Dialect,
 }
 
 impl Parser<'_> {
@@ -248,6 +275,11 @@ impl Parser<'_> {
             match self.peek() {
                 Some(b' ' | b'\t' | b'\r' | b'\n' | 0x0c) => {
                     self.bump();
+                }
+                Some(b'#') if self.dialect == Dialect::Pvl => {
+                    while self.peek().is_some_and(|c| c != b'\n') {
+                        self.bump();
+                    }
                 }
                 Some(b'/') if self.s.get(self.i + 1) == Some(&b'*') => {
                     let (line, col) = (self.line, self.col);
@@ -284,7 +316,8 @@ impl Parser<'_> {
             let got = self.peek().map_or("the end of the file".to_string(), |c| format!("`{}`", c as char));
             return Err(self.err(format!("expected a keyword (a letter first), got {got}")));
         }
-        while self.peek().is_some_and(|c| c.is_ascii_alphanumeric() || c == b'_' || c == b':') {
+        let pvl = self.dialect == Dialect::Pvl;
+        while self.peek().is_some_and(|c| c.is_ascii_alphanumeric() || b"_:".contains(&c) || (pvl && b"-./".contains(&c))) {
             self.bump();
         }
         Ok(String::from_utf8_lossy(&self.s[start..self.i]).into_owned())
@@ -312,7 +345,9 @@ impl Parser<'_> {
     fn block_into(&mut self, end: Option<(BlockKind, &str)>, out: &mut Vec<Statement>) -> Result<()> {
         loop {
             self.skip()?;
-            if self.peek().is_none() {
+            // An ISIS label's space ends in NUL bytes: there, as at the end of the file, the
+            // label is over.
+            if self.peek().is_none() || (self.dialect == Dialect::Pvl && self.peek() == Some(0)) {
                 return Err(match end {
                     None => self.err("the label ends without an END statement"),
                     Some((k, name)) => self.err(format!(
@@ -324,7 +359,7 @@ impl Parser<'_> {
             }
             let line = self.line;
             let name = self.name()?;
-            let upper = name.to_ascii_uppercase();
+            let upper = self.block_keyword(name.to_ascii_uppercase());
             match upper.as_str() {
                 "END" if end.is_none() => {
                     // The rest of the END line belongs to the label.
@@ -375,6 +410,43 @@ impl Parser<'_> {
                 }
             }
         }
+    }
+
+    /// PVL's other spellings of the block keywords, as ODL's.
+    fn block_keyword(&self, upper: String) -> String {
+        if self.dialect == Dialect::Odl {
+            return upper;
+        }
+        match upper.as_str() {
+            "BEGIN_OBJECT" | "BEGINOBJECT" => "OBJECT".into(),
+            "BEGIN_GROUP" | "BEGINGROUP" => "GROUP".into(),
+            "ENDOBJECT" => "END_OBJECT".into(),
+            "ENDGROUP" => "END_GROUP".into(),
+            _ => upper,
+        }
+    }
+
+    /// An unquoted PVL value: up to a blank or a reserved character; a `-` at the end of a
+    /// line continues it on the next (the `-` and the blanks around the line end dropped).
+    fn pvl_word(&mut self) -> String {
+        let mut word = Vec::new();
+        loop {
+            while let Some(c) = self.peek().filter(|&c| !is_pvl_reserved(c)) {
+                word.push(c);
+                self.bump();
+            }
+            let rest = &self.s[self.i..];
+            let line_end = rest.iter().position(|&c| c != b' ' && c != b'\t' && c != b'\r');
+            let continues = word.last() == Some(&b'-') && line_end.is_some_and(|k| rest[k] == b'\n');
+            if !continues {
+                break;
+            }
+            word.pop();
+            while self.peek().is_some_and(|c| c.is_ascii_whitespace()) {
+                self.bump();
+            }
+        }
+        String::from_utf8_lossy(&word).into_owned()
     }
 
     fn value(&mut self) -> Result<Value> {
@@ -429,6 +501,10 @@ impl Parser<'_> {
                 let text = raw.split_whitespace().collect::<Vec<_>>().join(" ");
                 if q == b'"' { Value::Text(text) } else { Value::Symbol(text) }
             }
+            Some(c) if self.dialect == Dialect::Pvl && !is_pvl_reserved(c) => {
+                let word = self.pvl_word();
+                scalar(&word).unwrap_or(Value::Literal(word))
+            }
             Some(c) if c.is_ascii_alphanumeric() || c == b'-' || c == b'+' || c == b'.' => {
                 let start = self.i;
                 while self.peek().is_some_and(|c| c.is_ascii_alphanumeric() || b"-+._:#/".contains(&c)) {
@@ -461,6 +537,11 @@ impl Parser<'_> {
         (self.i, self.line, self.col) = save;
         Ok(v)
     }
+}
+
+/// Characters that end an unquoted PVL value.
+fn is_pvl_reserved(c: u8) -> bool {
+    c.is_ascii_whitespace() || c == 0 || b"=(){},<>\"'".contains(&c)
 }
 
 /// An unquoted word: number, radix integer, date-time or identifier.

@@ -12,6 +12,7 @@
 use std::path::{Path, PathBuf};
 
 use super::odl::{Label, Statement, Value};
+use super::{file_beside, folder_of};
 use crate::error::{Error, Result};
 use crate::mission::observation::RealImage;
 
@@ -22,17 +23,9 @@ pub fn instrument_id(label: &Label) -> Result<String> {
 
 /// A file named by a pointer, beside the label, matched case-insensitively.
 pub fn pointed_file(label: &Label, label_path: &Path, pointer: &str, name: &str) -> Result<PathBuf> {
-    let dir = label_path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let exact = dir.join(name);
-    if exact.is_file() {
-        return Ok(exact);
-    }
-    if let Ok(entries) = std::fs::read_dir(dir) {
-        for e in entries.flatten() {
-            if e.file_name().to_string_lossy().eq_ignore_ascii_case(name) {
-                return Ok(e.path());
-            }
-        }
+    let dir = folder_of(label_path);
+    if let Some(found) = file_beside(dir, name) {
+        return Ok(found);
     }
     Err(Error::input_at(
         &label.source,

@@ -6,7 +6,7 @@
 //! SUMFILE and the image it describes are joined into one ([`join_companions`]). The body
 //! attitude comes from the product's sub-spacecraft point and the pole of a rotation preset,
 //! or from the preset's full rotation model (J2000 products), or is the product's own
-//! (SUMFILEs are written in the body frame). Rows are written in the body frame (W = body,
+//! (SUMFILEs are written in the body frame; an ISIS cube carries its BodyRotation). Rows are written in the body frame (W = body,
 //! the contract's default) or, with `--frame j2000`, in J2000 with `q_body` per row.
 //!
 //! Outputs, all computed before any is written (a bad input writes nothing):
@@ -65,6 +65,8 @@ pub struct ImportOptions {
     pub image_out: Option<PathBuf>,
     /// Bin the camera and the exported image n x n (1: as is).
     pub bin: u32,
+    /// Instrument kernels (`--kernel`) for products whose camera is in one (ISIS cubes).
+    pub kernels: Vec<PathBuf>,
     pub quiet: bool,
 }
 
@@ -73,6 +75,8 @@ pub struct ImportOptions {
 pub enum Attitude {
     /// The product is written in the body frame (SUMFILE).
     Product,
+    /// A J2000 product's own body attitude (an ISIS cube's BodyRotation table).
+    ProductRotation,
     /// The preset's rotation model at the frame's time.
     Model { preset: String, w_deg: f64 },
     /// The preset's pole and the product's sub-spacecraft longitude.
@@ -83,6 +87,7 @@ impl Attitude {
     pub fn label(&self) -> String {
         match self {
             Attitude::Product => "product".into(),
+            Attitude::ProductRotation => "product-rotation".into(),
             Attitude::Model { preset, .. } => format!("model:{preset}"),
             Attitude::SubSpacecraft { preset, .. } => format!("ssp:{preset}"),
         }
@@ -110,7 +115,7 @@ pub fn build(opts: &ImportOptions) -> Result<Vec<ImportedFrame>> {
     }
     let mut observations = Vec::new();
     for f in &opts.files {
-        observations.push(registry::read_product(f)?);
+        observations.push(registry::read_product(f, &opts.kernels)?);
     }
     let observations = join_companions(observations);
     let mut frames = Vec::new();
@@ -169,6 +174,12 @@ fn to_frame(mut obs: Observation, opts: &ImportOptions) -> Result<ImportedFrame>
                 None
             };
             (Attitude::Product, b)
+        }
+        // The product's own rotation, unless a preset is asked for.
+        Frame::J2000
+            if obs.body_from_j2000.is_some() && opts.rotation.is_none() && opts.attitude == AttitudeChoice::Auto =>
+        {
+            (Attitude::ProductRotation, obs.body_from_j2000)
         }
         Frame::J2000 => {
             let model = rotation_for(&obs, opts)?;
@@ -350,6 +361,7 @@ fn comment_lines(frames: &[ImportedFrame], opts: &ImportOptions) -> Vec<u8> {
 fn describe(a: &Attitude) -> String {
     match a {
         Attitude::Product => "from the product (body-frame geometry)".into(),
+        Attitude::ProductRotation => "from the product (its own J2000 to body-fixed rotation)".into(),
         Attitude::Model { preset, w_deg } => format!("rotation model `{preset}`, W = {w_deg:.4} deg"),
         Attitude::SubSpacecraft { preset, w_deg } => {
             format!("pole of `{preset}` + the product's sub-spacecraft longitude, W = {w_deg:.4} deg")
@@ -364,7 +376,7 @@ fn print_report(frames: &[ImportedFrame], opts: &ImportOptions) {
             f.row.frame,
             f.row.extras[0],
             f.obs.instrument.name(),
-            f.obs.time_utc.as_deref().unwrap_or("no time"),
+            f.obs.time_utc.clone().or_else(|| f.obs.et_s.map(|et| format!("et {et:.4} s"))).as_deref().unwrap_or("no time"),
             f.row.cam_w_km.length(),
             phase_deg(f),
             describe(&f.attitude)
@@ -394,7 +406,8 @@ fn print_report(frames: &[ImportedFrame], opts: &ImportOptions) {
 #[derive(clap::Args, Debug)]
 pub struct ImportArgs {
     /// Mission products: FITS (Rosetta NavCam), PDS3 labels (attached or detached), Gaskell
-    /// SUMFILEs, PNGs with FITS text chunks (OSIRIS-REx MapCam).
+    /// SUMFILEs, PNGs with FITS text chunks (OSIRIS-REx MapCam), ISIS3 cubes (OSIRIS-REx
+    /// TAGCAMS).
     #[arg(required = true)]
     pub files: Vec<PathBuf>,
     /// Trajectory CSV to write; the scenario fragment goes beside it (same name, .toml).
@@ -417,6 +430,11 @@ pub struct ImportArgs {
     /// Bin camera and exported frames n x n (quick looks, small tests).
     #[arg(long, default_value_t = 1)]
     pub bin: u32,
+    /// A SPICE instrument kernel (.ti) for products whose camera is in one (ISIS cubes; by
+    /// default the kernel the cube's label names is looked for beside it). Repeatable: later
+    /// kernels override earlier ones.
+    #[arg(long = "kernel")]
+    pub kernels: Vec<PathBuf>,
     /// Print nothing but errors.
     #[arg(long, short)]
     pub quiet: bool,
@@ -436,6 +454,7 @@ impl ImportArgs {
             rotation: self.rotation.clone(),
             image_out: self.image_out.clone(),
             bin: self.bin,
+            kernels: self.kernels.clone(),
             quiet: self.quiet,
         };
         run(&opts).map(|_| ())

@@ -25,7 +25,7 @@ pub fn import_record(frames: &[ImportedFrame], opts: &ImportOptions) -> Vec<u8> 
         .iter()
         .map(|f| {
             let (w_deg, preset) = match &f.attitude {
-                Attitude::Product => (None, None),
+                Attitude::Product | Attitude::ProductRotation => (None, None),
                 Attitude::Model { preset, w_deg } | Attitude::SubSpacecraft { preset, w_deg } => {
                     (Some(*w_deg), Some(preset.clone()))
                 }
