@@ -173,6 +173,91 @@ fn osiris_attached_label() {
     assert!(toml.contains("width = 128") && toml.contains("height = 2048"), "{toml}");
 }
 
+#[test]
+fn tagcams_isis_cube_rows_and_checks() {
+    let dir = scratch("import-tagcams");
+    let cub = data("20200303T213031S138_ncm_L0-reduced.cub");
+    let (rec, row) = import(&dir, std::slice::from_ref(&cub), &["--image-out", dir.join("real").to_str().unwrap()]);
+    // The exposure middle of the spacecraft clock (the tables' ET), the body attitude the
+    // cube's own BodyRotation.
+    assert_eq!(field(&row, "et"), "636543100.2986277");
+    assert_eq!(num(&row, "exposure_s"), 0.0042976);
+    assert_eq!(field(&row, "x_attitude"), "product-rotation");
+    // data/real/README.md: 0.471 km from Bennu's centre (|InstrumentPosition|), phase at the
+    // body centre 56.73 deg.
+    assert!((range(&row) - 0.470_743_352).abs() < 1e-8, "{}", range(&row));
+    let phase = rec["frames"][0]["phase_deg"].as_f64().unwrap();
+    assert!((phase - 56.73).abs() < 0.005, "{phase}");
+    // The checks (README, "Real images"), each held at about twice its difference.
+    for (name, limit) in [
+        ("the original FITS WCS vs the tables' attitude", 2e-6),
+        ("INST_QA..QZ (original header)", 2e-6),
+        ("SC_QA..QZ (original header)", 2e-6),
+        ("camera +z vs RAAtReferencePixel", 2e-5),
+        ("BodyRotation vs its PoleRa", 1e-6),
+        ("principal point vs NaifKeywords CCD_CENTER", 1e-9),
+        ("tables' ET vs CLOCK_ET", 1e-6),
+        ("MidObservationTime (UTC) vs EphemerisTime", 1e-4),
+    ] {
+        let (d, ok) = check(&rec, name);
+        assert!(ok && d.abs() < limit, "{name}: {d}");
+    }
+    let (d, ok) = check(&rec, "kernel vs the cube's NaifKeywords (17 INS-64081_*)");
+    assert!(ok && d == 0.0, "{d}");
+    // Held as measured, so that a change shows: the SPOC's UTC-based mid-observation time, the
+    // nominal focal length, and the bennu preset (another PCK's rate) against the cube's.
+    let (d, _) = check(&rec, "exposure middle vs EphemerisTime");
+    assert!((d + 0.026802).abs() < 1e-5, "{d}");
+    let (d, _) = check(&rec, "FOCAL_LENGTH / PIXEL_SIZE");
+    assert!((d + 1.7686).abs() < 1e-3, "{d}");
+    let (d, _) = check(&rec, "BodyRotation vs the bennu rotation preset");
+    assert!((d - 0.2779).abs() < 1e-3, "{d}");
+    // The camera: the kernel's OPENCV model on the 259 x 194 grid, rows turned over.
+    let toml = std::fs::read_to_string(dir.join("t.toml")).unwrap();
+    assert!(
+        toml.contains("width = 259") && toml.contains("height = 194") && toml.contains("preset = \"bennu\""),
+        "{toml}"
+    );
+    let cam = &rec["frames"][0]["camera"];
+    let k = |n: &str| cam[n].as_f64().unwrap();
+    // F (1 + A T) / (2592 / 259), with the centre (OPENCV_OD_C, 1-based) carried over.
+    let scale = 1.0 + 2.2933e-5 * -28.89233;
+    assert!(
+        (k("fx") - 3473.260 * scale * 259.0 / 2592.0).abs() < 1e-9
+            && (k("fy") - 3473.321 * scale * 194.0 / 1944.0).abs() < 1e-9
+    );
+    assert!((k("cx") - ((1268.083 + 0.5) * 259.0 / 2592.0 - 0.5)).abs() < 1e-9);
+    assert!((k("cy") - (193.0 - ((949.747 + 0.5) * 194.0 / 1944.0 - 0.5))).abs() < 1e-9);
+    let dist: Vec<f64> = cam["distortion"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+    assert_eq!(dist, [-0.53766, 0.37526, -2.3432e-4, 9.0875e-4, -0.18368]);
+    // The frame as the render lays it out: row 0 is the cube's last line.
+    let png = image::open(dir.join("real/000000.png")).unwrap().into_luma16();
+    assert_eq!(png.dimensions(), (259, 194));
+    let bytes = std::fs::read(&cub).unwrap();
+    let stored =
+        |s: usize, l: usize| i16::from_le_bytes([bytes[65536 + 2 * (l * 259 + s)], bytes[65537 + 2 * (l * 259 + s)]]);
+    let real = std::fs::read_to_string(dir.join("real/real.csv")).unwrap();
+    let cols: Vec<&str> = real.lines().nth(1).unwrap().split(',').collect();
+    assert_eq!(cols[3], "DN");
+    let (offset, scale): (f64, f64) = (cols[4].parse().unwrap(), cols[5].parse().unwrap());
+    for (s, l) in [(0, 0), (100, 50), (258, 193)] {
+        let dn = offset + scale * f64::from(png.get_pixel(s as u32, (193 - l) as u32)[0]);
+        assert!((dn - (f64::from(stored(s, l)) + 32768.0)).abs() <= scale, "({s}, {l}): {dn}");
+    }
+    // Asked for, the preset's rotation model instead; J2000 rows carry q_body.
+    let d2 = scratch("import-tagcams-model");
+    let (_, row2) = import(&d2, std::slice::from_ref(&cub), &["--attitude", "model", "--frame", "j2000"]);
+    assert_eq!(field(&row2, "x_attitude"), "model:bennu");
+    assert!(field(&row2, "q_body_w").parse::<f64>().is_ok() && (range(&row2) - range(&row)).abs() < 1e-12);
+    // The kernel from elsewhere, with --kernel.
+    let d3 = scratch("import-tagcams-kernel");
+    let alone = d3.join("alone.cub");
+    std::fs::copy(&cub, &alone).unwrap();
+    let ti = data("orex_tagcams_addendum_v06.ti");
+    let (rec3, _) = import(&d3, &[alone], &["--kernel", ti.to_str().unwrap()]);
+    assert_eq!(rec3["frames"][0]["camera"], rec["frames"][0]["camera"]);
+}
+
 /// Runs an import expected to fail on bad input: exit 2, every `needles` in the message,
 /// nothing written.
 fn refused(name: &str, files: &[PathBuf], needles: &[&str]) {
@@ -268,4 +353,64 @@ fn bad_labels_sumfiles_and_pngs_exit_2() {
     let junk = dir.join("junk.bin");
     std::fs::write(&junk, b"hello").unwrap();
     refused("junk", &[junk], &["junk.bin"]);
+}
+
+#[test]
+fn bad_isis_cubes_exit_2_naming_object_and_keyword() {
+    let dir = scratch("bad-isis");
+    let cub = std::fs::read(data("20200303T213031S138_ncm_L0-reduced.cub")).unwrap();
+    std::fs::copy(data("orex_tagcams_addendum_v06.ti"), dir.join("orex_tagcams_addendum_v06.ti")).unwrap();
+    let write = |name: &str, bytes: &[u8]| {
+        let p = dir.join(name);
+        std::fs::write(&p, bytes).unwrap();
+        p
+    };
+    // The same cube with one label text replaced by another of the same length (the label's
+    // space is fixed: the pixels and tables stay where they are).
+    let edit = |from: &str, to: &str| {
+        assert_eq!(from.len(), to.len());
+        let label = &cub[..65536];
+        let at = label.windows(from.len()).position(|w| w == from.as_bytes()).unwrap_or_else(|| panic!("{from}"));
+        assert!(label[at + 1..].windows(from.len()).all(|w| w != from.as_bytes()), "{from} twice");
+        let mut b = cub.clone();
+        b[at..at + from.len()].copy_from_slice(to.as_bytes());
+        b
+    };
+    let p = write("truncated.cub", &cub[..100_000]);
+    refused(
+        "isis-truncated",
+        &[p],
+        &["truncated.cub", "Object Table InstrumentPointing, keyword StartByte", "truncated"],
+    );
+    let p = write("notable.cub", &edit("= SunPosition", "= SunPositiox"));
+    refused("isis-no-table", &[p], &["notable.cub", "Object Table SunPosition", "missing"]);
+    let p = write("badstart.cub", &edit("StartByte            = 166093", "StartByte            = 966093"));
+    refused(
+        "isis-table-start",
+        &[p],
+        &["badstart.cub", "Object Table InstrumentPosition, keyword StartByte", "966093"],
+    );
+    let p = write("corestart.cub", &edit("StartByte   = 65537", "StartByte   = 95537"));
+    refused("isis-core-start", &[p], &["corestart.cub", "Object IsisCube > Object Core, keyword StartByte"]);
+    let p = write("pixtype.cub", &edit("Type       = SignedWord", "Type       = SignedLong"));
+    refused("isis-pixel-type", &[p], &["pixtype.cub", "Group Pixels, keyword Type", "SignedLong"]);
+    let p = write("noend.cub", &edit("End_Object\nEnd\n", "End_Object\n   \n"));
+    refused("isis-no-end", &[p], &["noend.cub", "without an END"]);
+    let p = write("frame.cub", &edit("NaifFrameCode             = -64081", "NaifFrameCode             = -64099"));
+    refused("isis-frame", &[p], &["frame.cub", "Group Kernels, keyword NaifFrameCode", "-64099"]);
+    // Without its kernel, the cube names the kernel it needs.
+    let lonely = scratch("bad-isis-kernel");
+    let p = lonely.join("cube.cub");
+    std::fs::write(&p, &cub).unwrap();
+    refused(
+        "isis-no-kernel",
+        std::slice::from_ref(&p),
+        &["cube.cub", "Group Kernels, keyword InstrumentAddendum", "orex_tagcams_addendum_v06.ti", "--kernel"],
+    );
+    // A broken kernel names its file and line.
+    let ti = std::fs::read_to_string(data("orex_tagcams_addendum_v06.ti")).unwrap();
+    let bad_ti = lonely.join("orex_tagcams_addendum_v06.ti");
+    std::fs::write(&bad_ti, ti.replace("INS-64081_FOCAL_LENGTH = 0.00764", "INS-64081_FOCAL_LENGTH = 0.0.0764"))
+        .unwrap();
+    refused("isis-bad-kernel", &[p], &["orex_tagcams_addendum_v06.ti", "line 82", "0.0.0764"]);
 }

@@ -50,7 +50,8 @@ impl<'a> Section<'a> {
 
     fn nested(&self, kind: BlockKind, name: &str, body: &'a [Statement]) -> Section<'a> {
         let what = if kind == BlockKind::Object { "Object" } else { "Group" };
-        let path = if self.path.is_empty() { format!("{what} {name}") } else { format!("{} > {what} {name}", self.path) };
+        let path =
+            if self.path.is_empty() { format!("{what} {name}") } else { format!("{} > {what} {name}", self.path) };
         Section { source: self.source, path, body }
     }
 
@@ -344,7 +345,9 @@ impl Cube {
     /// One band (1-based) of the Core from `data` (the cube's bytes, or the `^Core` file's),
     /// in stored order (row 0 = line 1), Base + Multiplier x stored, NaN for special pixels.
     pub fn band(&self, core: &Core, data: &[u8], band: usize, unit: &str) -> Result<RealImage> {
-        let at = |key: &str, msg: String| Error::input_at(self.source(), format!("Object IsisCube > Object Core, keyword {key}"), msg);
+        let at = |key: &str, msg: String| {
+            Error::input_at(self.source(), format!("Object IsisCube > Object Core, keyword {key}"), msg)
+        };
         if band == 0 || band > core.bands {
             return Err(at("Bands", format!("band {band} asked for; the cube has {}", core.bands)));
         }
@@ -430,10 +433,12 @@ impl Cube {
     pub fn table_section(&self, name: &str) -> Result<Section<'_>> {
         let root = self.root();
         let tables = root.objects("Table");
-        let named = tables.into_iter().find(|t| t.get("Name").and_then(Value::as_str).is_some_and(|n| n.eq_ignore_ascii_case(name)));
-        named
-            .map(|t| Section { path: format!("Object Table {name}"), ..t })
-            .ok_or_else(|| Error::input_at(self.source(), format!("Object Table {name}"), "missing: the cube has no such table"))
+        let named = tables
+            .into_iter()
+            .find(|t| t.get("Name").and_then(Value::as_str).is_some_and(|n| n.eq_ignore_ascii_case(name)));
+        named.map(|t| Section { path: format!("Object Table {name}"), ..t }).ok_or_else(|| {
+            Error::input_at(self.source(), format!("Object Table {name}"), "missing: the cube has no such table")
+        })
     }
 
     /// A table's records from the cube's bytes.
@@ -462,7 +467,10 @@ fn extent(s: &Section, start: i64, len: i64, file: usize) -> Result<(usize, usiz
     }
     let (a, b) = ((start - 1) as usize, (start - 1 + len) as usize);
     if b > file {
-        return Err(s.error("StartByte", format!("bytes {start}..{b} are past the end of the file ({file} bytes): truncated, or a wrong StartByte")));
+        return Err(s.error(
+            "StartByte",
+            format!("bytes {start}..{b} are past the end of the file ({file} bytes): truncated, or a wrong StartByte"),
+        ));
     }
     Ok((a, b))
 }
@@ -525,7 +533,12 @@ impl<'a> Table<'a> {
                 "integer" => FieldType::Integer,
                 "real" => FieldType::Real,
                 "text" => FieldType::Text,
-                _ => return Err(g.error("Type", format!("unknown field type `{kind_name}`; expected Double, Integer, Real or Text"))),
+                _ => {
+                    return Err(g.error(
+                        "Type",
+                        format!("unknown field type `{kind_name}`; expected Double, Integer, Real or Text"),
+                    ));
+                }
             };
             let size = match g.int("Size")? {
                 n if n > 0 => n as usize,
@@ -536,7 +549,11 @@ impl<'a> Table<'a> {
             fields.push(f);
         }
         if fields.is_empty() {
-            return Err(Error::input_at(section.source, format!("{} > Group Field", section.path), "missing: a table needs its fields"));
+            return Err(Error::input_at(
+                section.source,
+                format!("{} > Group Field", section.path),
+                "missing: a table needs its fields",
+            ));
         }
         let records = section.int("Records")?;
         if records < 0 {
@@ -545,7 +562,9 @@ impl<'a> Table<'a> {
         let records = records as usize;
         let len = section.int("Bytes")?;
         if len != (records * offset) as i64 {
-            return Err(section.error("Bytes", format!("{len} is not Records ({records}) x the fields' {offset} bytes")));
+            return Err(
+                section.error("Bytes", format!("{len} is not Records ({records}) x the fields' {offset} bytes"))
+            );
         }
         let (a, b) = extent(&section, section.int("StartByte")?, len, bytes.len())?;
         let order = section.text("ByteOrder")?;
@@ -562,7 +581,10 @@ impl<'a> Table<'a> {
             Error::input_at(
                 self.section.source,
                 format!("{} > Group Field {name}", self.section.path),
-                format!("missing; the table has {}", self.fields.iter().map(|f| f.name.as_str()).collect::<Vec<_>>().join(", ")),
+                format!(
+                    "missing; the table has {}",
+                    self.fields.iter().map(|f| f.name.as_str()).collect::<Vec<_>>().join(", ")
+                ),
             )
         })
     }
@@ -639,7 +661,10 @@ mod tests {
         let cube = Cube::parse(&bytes, "c.cub").unwrap();
         let core = cube.core().unwrap();
         assert_eq!((core.offset, core.samples, core.lines, core.bands), (65536, 259, 194, 1));
-        assert_eq!((core.layout, core.pixel, core.msb, core.base), (Layout::Tile { samples: 259, lines: 194 }, PixelType::SignedWord, false, 32768.0));
+        assert_eq!(
+            (core.layout, core.pixel, core.msb, core.base),
+            (Layout::Tile { samples: 259, lines: 194 }, PixelType::SignedWord, false, 32768.0)
+        );
         let img = cube.band(&core, &bytes, 1, "DN").unwrap();
         // 12-bit data: DN = stored + 32768.
         let (lo, hi) = img.data.iter().fold((f64::MAX, f64::MIN), |(a, b), &v| (a.min(v), b.max(v)));
@@ -682,12 +707,15 @@ mod tests {
         assert_eq!(fits.f64("CRPIX1").unwrap(), 1413.083);
         assert_eq!(fits.text("CTYPE1").unwrap(), "RA---TAN");
         assert!(fits.text("COMMENT").unwrap().starts_with("FITS (Flexible"));
+        // The history is objects one after the other, without an End: all of it is read.
         let history = cube.blob(&bytes, "History").unwrap().unwrap();
-        let h = odl::parse_dialect(history, "hist", Dialect::Pvl).unwrap();
+        let h = odl::parse_prefix_dialect(history, "hist", Dialect::Pvl);
+        assert_eq!((h.statements.len(), h.length), (4, history.len()));
         let reduce = Section::root(&h).object("reduce").unwrap().group("UserParameters").unwrap();
         assert_eq!(reduce.f64("SSCALE").unwrap(), 10.0);
         // The full-resolution label, as text.
-        let pvl = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/data/real/20200303T213031S138_ncm_L0.pvl")).unwrap();
+        let pvl =
+            std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/data/real/20200303T213031S138_ncm_L0.pvl")).unwrap();
         let full = Cube::parse(&pvl, "full.pvl").unwrap();
         let core = full.core().unwrap();
         assert_eq!((core.samples, core.lines, core.layout), (2592, 1944, Layout::Tile { samples: 864, lines: 972 }));
@@ -701,7 +729,10 @@ mod tests {
             C = $a/b-\n        c.ti\n    ins-64081_X = 3\n  End_Group\n  BeginObject = O\n  EndObject\nEnd_Object\nEnd\n\0\0";
         let l = odl::parse_dialect(text.as_bytes(), "t.pvl", Dialect::Pvl).unwrap();
         let g = Section::root(&l).object("isiscube").unwrap().group("g").unwrap();
-        assert_eq!(g.f64s("a").unwrap_err().to_string(), "t.pvl: Object IsisCube > Group G, keyword a: expected a number or a list of numbers, got (1, 2.5, `x-y`)");
+        assert_eq!(
+            g.f64s("a").unwrap_err().to_string(),
+            "t.pvl: Object IsisCube > Group G, keyword a: expected a number or a list of numbers, got (1, 2.5, `x-y`)"
+        );
         assert_eq!(g.text("B").unwrap(), "two lines");
         assert_eq!(g.text("C").unwrap(), "$a/bc.ti");
         assert_eq!(g.f64("INS-64081_x").unwrap(), 3.0);
@@ -749,7 +780,8 @@ mod tests {
         let img = c.band(&c.core().unwrap(), &b, 1, "DN").unwrap();
         assert_eq!(img.data.iter().map(|v| ((v - 10.0) / 2.0) as u8).collect::<Vec<_>>(), [1, 2, 3, 4, 5, 6]);
         // Real: the NULL bit pattern is NaN.
-        let reals: Vec<u8> = [1.5f32, f32::from_bits(0xFF7F_FFFB), -2.0, 0.0, 4.0, 5.0].iter().flat_map(|v| v.to_be_bytes()).collect();
+        let reals: Vec<u8> =
+            [1.5f32, f32::from_bits(0xFF7F_FFFB), -2.0, 0.0, 4.0, 5.0].iter().flat_map(|v| v.to_be_bytes()).collect();
         let b = tiny("BandSequential", "Real", &reals);
         let c = Cube::parse(&b, "t.cub").unwrap();
         let img = c.band(&c.core().unwrap(), &b, 1, "DN").unwrap();
@@ -757,7 +789,12 @@ mod tests {
         assert!(img.data[1].is_nan() && img.data[2] == 6.0);
         // Bad cubes name the block and the keyword.
         let e = Cube::parse(&tiny("Tile", "Double", &[]), "d.cub").unwrap().core().unwrap_err().to_string();
-        assert!(e.contains("d.cub: Object IsisCube > Object Core > Group Pixels, keyword Type: unknown pixel type `Double`"), "{e}");
+        assert!(
+            e.contains(
+                "d.cub: Object IsisCube > Object Core > Group Pixels, keyword Type: unknown pixel type `Double`"
+            ),
+            "{e}"
+        );
         let b = tiny("BandSequential", "SignedWord", &[0; 5]);
         let c = Cube::parse(&b, "short.cub").unwrap();
         let e = c.band(&c.core().unwrap(), &b, 1, "DN").unwrap_err().to_string();

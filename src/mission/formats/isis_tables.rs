@@ -83,11 +83,12 @@ fn bracket(et_s: &[f64], et: f64, source: &str, path: &str) -> Result<Option<(us
 impl RotationSeries {
     pub fn read(cube: &Cube, bytes: &[u8], name: &str) -> Result<RotationSeries> {
         let t = cube.table(bytes, name)?;
-        let q: Vec<Vec<f64>> = ["J2000Q0", "J2000Q1", "J2000Q2", "J2000Q3"].iter().map(|n| t.column(n)).collect::<Result<_>>()?;
+        let [q0, q1, q2, q3] = ["J2000Q0", "J2000Q1", "J2000Q2", "J2000Q3"].map(|n| t.column(n));
+        let (q0, q1, q2, q3) = (q0?, q1?, q2?, q3?);
         let mut norm_error: f64 = 0.0;
         let mut quats = Vec::with_capacity(t.records);
-        for i in 0..t.records {
-            let raw = DQuat::from_xyzw(q[1][i], q[2][i], q[3][i], q[0][i]);
+        for (i, &w) in q0.iter().enumerate() {
+            let raw = DQuat::from_xyzw(q1[i], q2[i], q3[i], w);
             let n = raw.length();
             if !(n > 0.5 && n < 2.0) {
                 return Err(Error::input_at(
@@ -104,7 +105,8 @@ impl RotationSeries {
             Some(_) => {
                 let m = t.section.f64s("ConstantRotation")?;
                 let m: [f64; 9] = m.try_into().map_err(|m: Vec<f64>| {
-                    t.section.error("ConstantRotation", format!("expected 9 numbers (3 x 3, row-major), got {}", m.len()))
+                    t.section
+                        .error("ConstantRotation", format!("expected 9 numbers (3 x 3, row-major), got {}", m.len()))
                 })?;
                 DMat3::from_cols_array(&m).transpose()
             }
@@ -112,7 +114,9 @@ impl RotationSeries {
         let dev = constant * constant.transpose() - DMat3::IDENTITY;
         let constant_orthonormality = dev.to_cols_array().iter().fold(0.0f64, |a, v| a.max(v.abs()));
         if constant_orthonormality > 1e-3 {
-            return Err(t.section.error("ConstantRotation", format!("not a rotation (|C C^T - I| = {constant_orthonormality:.3e})")));
+            return Err(t
+                .section
+                .error("ConstantRotation", format!("not a rotation (|C C^T - I| = {constant_orthonormality:.3e})")));
         }
         Ok(RotationSeries {
             et_s: t.column("ET")?,
@@ -151,7 +155,11 @@ impl RotationSeries {
 impl PositionSeries {
     pub fn read(cube: &Cube, bytes: &[u8], name: &str) -> Result<PositionSeries> {
         let t = cube.table(bytes, name)?;
-        let hermite = t.section.get("CacheType").and_then(|v| v.as_str()).is_some_and(|c| c.eq_ignore_ascii_case("HermiteSpline"));
+        let hermite = t
+            .section
+            .get("CacheType")
+            .and_then(|v| v.as_str())
+            .is_some_and(|c| c.eq_ignore_ascii_case("HermiteSpline"));
         Ok(PositionSeries {
             et_s: t.column("ET")?,
             km: columns3(&t, ["J2000X", "J2000Y", "J2000Z"])?,
@@ -189,20 +197,22 @@ mod tests {
     /// A cube label with one rotation and one position table of three records each, and the
     /// records after the label.
     fn series_cube() -> Vec<u8> {
-        let field = |n: &str| format!("  Group = Field\n    Name = {n}\n    Type = Double\n    Size = 1\n  End_Group\n");
+        let field =
+            |n: &str| format!("  Group = Field\n    Name = {n}\n    Type = Double\n    Size = 1\n  End_Group\n");
         let mut label = String::from("Object = IsisCube\nEnd_Object\n");
-        label += "Object = Table\n  Name = R\n  StartByte = 1025\n  Records = 3\n  Bytes = 120\n  ByteOrder = Lsb\n  \
+        label += "Object = Table\n  Name = R\n  StartByte = 4097\n  Records = 3\n  Bytes = 120\n  ByteOrder = Lsb\n  \
                   TimeDependentFrames = (-64000, 1)\n  ConstantFrames = (-64081, -64000)\n  ConstantRotation = (0, 1, 0, -1, 0, 0, 0, 0, 1)\n";
         for n in ["J2000Q0", "J2000Q1", "J2000Q2", "J2000Q3", "ET"] {
             label += &field(n);
         }
-        label += "End_Object\nObject = Table\n  Name = P\n  StartByte = 1145\n  Records = 3\n  Bytes = 168\n  ByteOrder = Lsb\n  CacheType = HermiteSpline\n";
+        label += "End_Object\nObject = Table\n  Name = P\n  StartByte = 4217\n  Records = 3\n  Bytes = 168\n  ByteOrder = Lsb\n  CacheType = HermiteSpline\n";
         for n in ["J2000X", "J2000Y", "J2000Z", "J2000XV", "J2000YV", "J2000ZV", "ET"] {
             label += &field(n);
         }
         label += "End_Object\nEnd\n";
         let mut b = label.into_bytes();
-        b.resize(1024, 0);
+        assert!(b.len() < 4096);
+        b.resize(4096, 0);
         // Rotations about z by 0, 10 and 20 deg at t = 0, 1, 2 s.
         for (k, t) in [0.0f64, 1.0, 2.0].iter().enumerate() {
             let q = DQuat::from_rotation_z((10.0 * k as f64).to_radians());
@@ -238,11 +248,20 @@ mod tests {
 
     #[test]
     fn the_shipped_cubes_tables() {
-        let b = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/data/real/20200303T213031S138_ncm_L0-reduced.cub")).unwrap();
+        let b = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/data/real/20200303T213031S138_ncm_L0-reduced.cub"))
+            .unwrap();
         let cube = Cube::parse(&b, "c.cub").unwrap();
         let ip = RotationSeries::read(&cube, &b, "InstrumentPointing").unwrap();
-        assert_eq!((ip.time_dependent_frames.clone(), ip.constant_frames.clone()), (vec![-64000, 1], vec![-64081, -64000]));
-        assert!(ip.norm_error < 1e-12 && ip.constant_orthonormality < 1e-13, "{} {}", ip.norm_error, ip.constant_orthonormality);
+        assert_eq!(
+            (ip.time_dependent_frames.clone(), ip.constant_frames.clone()),
+            (vec![-64000, 1], vec![-64081, -64000])
+        );
+        assert!(
+            ip.norm_error < 1e-12 && ip.constant_orthonormality < 1e-13,
+            "{} {}",
+            ip.norm_error,
+            ip.constant_orthonormality
+        );
         let br = RotationSeries::read(&cube, &b, "BodyRotation").unwrap();
         assert_eq!(br.time_dependent_frames[0], 10106);
         let pos = PositionSeries::read(&cube, &b, "InstrumentPosition").unwrap();

@@ -317,7 +317,10 @@ impl Parser<'_> {
             return Err(self.err(format!("expected a keyword (a letter first), got {got}")));
         }
         let pvl = self.dialect == Dialect::Pvl;
-        while self.peek().is_some_and(|c| c.is_ascii_alphanumeric() || b"_:".contains(&c) || (pvl && b"-./".contains(&c))) {
+        while self
+            .peek()
+            .is_some_and(|c| c.is_ascii_alphanumeric() || b"_:".contains(&c) || (pvl && b"-./".contains(&c)))
+        {
             self.bump();
         }
         Ok(String::from_utf8_lossy(&self.s[start..self.i]).into_owned())

@@ -376,7 +376,12 @@ fn print_report(frames: &[ImportedFrame], opts: &ImportOptions) {
             f.row.frame,
             f.row.extras[0],
             f.obs.instrument.name(),
-            f.obs.time_utc.clone().or_else(|| f.obs.et_s.map(|et| format!("et {et:.4} s"))).as_deref().unwrap_or("no time"),
+            f.obs
+                .time_utc
+                .clone()
+                .or_else(|| f.obs.et_s.map(|et| format!("et {et:.4} s")))
+                .as_deref()
+                .unwrap_or("no time"),
             f.row.cam_w_km.length(),
             phase_deg(f),
             describe(&f.attitude)

@@ -67,7 +67,11 @@ impl Instrument for OrexTagcams {
             return false;
         }
         let cube = Cube::parse_prefix(&product.bytes, &product.source());
-        let named = cube.isis_cube().ok().and_then(|c| c.opt_group("Instrument")).and_then(|g| g.get("InstrumentName")?.as_str().map(str::to_string));
+        let named = cube
+            .isis_cube()
+            .ok()
+            .and_then(|c| c.opt_group("Instrument"))
+            .and_then(|g| g.get("InstrumentName")?.as_str().map(str::to_string));
         match named {
             Some(n) => n.eq_ignore_ascii_case("TAGCAMS"),
             // A label broken before its Instrument group: its text still names the camera.
@@ -113,7 +117,8 @@ fn from_cube(product: &ProductFile, cube: &Cube) -> Result<Observation> {
     let naif = cube.root().opt_object("NaifKeywords");
     let sclk = inst.text("SpacecraftClockStartCount")?;
     let clock_key = format!("CLOCK_ET_{}_{}_COMPUTED", code / 1000, sclk);
-    let clock_start = naif.as_ref().and_then(|n| n.get(&clock_key)).and_then(|v| v.as_str()).and_then(isis::cached_double);
+    let clock_start =
+        naif.as_ref().and_then(|n| n.get(&clock_key)).and_then(|v| v.as_str()).and_then(isis::cached_double);
     let label_et = inst.get("EphemerisTime").and_then(odl::Value::as_f64);
     let et = match (clock_start, label_et) {
         (Some(start), _) => start + exposure / 2.0,
@@ -121,7 +126,12 @@ fn from_cube(product: &ProductFile, cube: &Cube) -> Result<Observation> {
             o.notes.push(format!("TAGCAMS: no cached {clock_key} in NaifKeywords: the time is the label's EphemerisTime (the SPOC's mid-observation ET)"));
             et
         }
-        (None, None) => return Err(inst.error("EphemerisTime", format!("missing, and NaifKeywords has no {clock_key}: the cube gives no time"))),
+        (None, None) => {
+            return Err(inst.error(
+                "EphemerisTime",
+                format!("missing, and NaifKeywords has no {clock_key}: the cube gives no time"),
+            ));
+        }
     };
     o.et_s = Some(et);
 
@@ -132,7 +142,10 @@ fn from_cube(product: &ProductFile, cube: &Cube) -> Result<Observation> {
         return Err(Error::input_at(
             &src,
             "Object Table InstrumentPointing, keyword ConstantFrames",
-            format!("the table turns J2000 into frame {:?}, not the camera's {code} (NaifFrameCode)", frame_of(&pointing)),
+            format!(
+                "the table turns J2000 into frame {:?}, not the camera's {code} (NaifFrameCode)",
+                frame_of(&pointing)
+            ),
         ));
     }
     let cam_from_j2000 = pointing.at(et)?;
@@ -270,12 +283,21 @@ fn detector_camera(k: &TextKernel, code: i64, temperature_c: f64, notes: &mut Ve
         }
         "NONE" => {
             let b = k.numbers_n(&key("BORESIGHT"), 2)?;
-            Ok(DetectorCamera { fx: nominal_focal_px, fy: nominal_focal_px, cx: b[0], cy: b[1], distortion: [0.0; 5], nominal_focal_px })
+            Ok(DetectorCamera {
+                fx: nominal_focal_px,
+                fy: nominal_focal_px,
+                cx: b[0],
+                cy: b[1],
+                distortion: [0.0; 5],
+                nominal_focal_px,
+            })
         }
         other => Err(Error::input_at(
             k.sources.join(" + "),
             format!("keyword {}", key("DISTORTION_MODEL")),
-            format!("`{other}`: only the OPENCV and NONE models are read (ISIS's OCAMS form has no OpenCV equivalent here)"),
+            format!(
+                "`{other}`: only the OPENCV and NONE models are read (ISIS's OCAMS form has no OpenCV equivalent here)"
+            ),
         )),
     }
 }
@@ -284,13 +306,19 @@ fn detector_camera(k: &TextKernel, code: i64, temperature_c: f64, notes: &mut Ve
 fn check_detector(cube: &Cube, core: &isis::Core, alpha: Option<&AlphaCube>) -> Result<()> {
     let (size, key) = match alpha {
         Some(a) => ([a.alpha_samples, a.alpha_lines], "Object IsisCube > Group AlphaCube, keyword AlphaSamples"),
-        None => ([core.samples as f64, core.lines as f64], "Object IsisCube > Object Core > Group Dimensions, keyword Samples"),
+        None => (
+            [core.samples as f64, core.lines as f64],
+            "Object IsisCube > Object Core > Group Dimensions, keyword Samples",
+        ),
     };
     if size != DETECTOR {
         return Err(Error::input_at(
             cube.source(),
             key,
-            format!("{} x {}: the TAGCAMS detector is {} x {} (a cropped or reduced cube needs its AlphaCube)", size[0], size[1], DETECTOR[0], DETECTOR[1]),
+            format!(
+                "{} x {}: the TAGCAMS detector is {} x {} (a cropped or reduced cube needs its AlphaCube)",
+                size[0], size[1], DETECTOR[0], DETECTOR[1]
+            ),
         ));
     }
     Ok(())
@@ -340,12 +368,33 @@ fn checks(
     let body_from_j2000 = o.body_from_j2000.expect("set");
     let c = &mut o.checks;
     for (table, r) in [("InstrumentPointing", pointing), ("BodyRotation", body)] {
-        c.push(Check::new(&format!("|J2000Q| of {table}"), 1.0, 1.0 + r.norm_error, "", 1e-6, "the stored quaternions' norms (normalised for use)"));
+        c.push(Check::new(
+            &format!("|J2000Q| of {table}"),
+            1.0,
+            1.0 + r.norm_error,
+            "",
+            1e-6,
+            "the stored quaternions' norms (normalised for use)",
+        ));
     }
-    c.push(Check::new("ConstantRotation of InstrumentPointing: |C C^T - I|", 0.0, pointing.constant_orthonormality, "", 1e-9, ""));
+    c.push(Check::new(
+        "ConstantRotation of InstrumentPointing: |C C^T - I|",
+        0.0,
+        pointing.constant_orthonormality,
+        "",
+        1e-9,
+        "",
+    ));
     // Times: the tables' own against the clock's and the SPOC's.
     if let (Some(start), [record]) = (clock_start, pointing.et_s.as_slice()) {
-        c.push(Check::new("tables' ET vs CLOCK_ET + ExposureDuration/2", start + exposure / 2.0, *record, "s", 1e-5, "spiceinit samples the exposure middle of the spacecraft clock"));
+        c.push(Check::new(
+            "tables' ET vs CLOCK_ET + ExposureDuration/2",
+            start + exposure / 2.0,
+            *record,
+            "s",
+            1e-5,
+            "spiceinit samples the exposure middle of the spacecraft clock",
+        ));
     }
     if let Some(label_et) = inst.get("EphemerisTime").and_then(odl::Value::as_f64) {
         c.push(Check::new(
@@ -359,7 +408,14 @@ fn checks(
         if let Ok(mid) = inst.text("MidObservationTime")
             && let Ok(mid_et) = crate::trajectory::parse_iso_utc(&mid)
         {
-            c.push(Check::new("MidObservationTime (UTC) vs EphemerisTime", label_et, mid_et, "s", 0.002, "UTC to TDB here and at the SPOC; MidObservationTime is written to 1 ms"));
+            c.push(Check::new(
+                "MidObservationTime (UTC) vs EphemerisTime",
+                label_et,
+                mid_et,
+                "s",
+                0.002,
+                "UTC to TDB here and at the SPOC; MidObservationTime is written to 1 ms",
+            ));
         }
     }
     // The camera's boresight against the label's pointing.
@@ -367,17 +423,38 @@ fn checks(
     if let Some(a) = &archive
         && let (Ok(ra), Ok(dec)) = (a.f64("RAAtReferencePixel"), a.f64("DecAtReferencePixel"))
     {
-        c.push(Check::new("camera +z vs RAAtReferencePixel/DecAtReferencePixel", 0.0, angle_deg(cam.row(2), radec_unit(ra, dec)), "deg", 0.001, "the reference pixel is the optical centre"));
+        c.push(Check::new(
+            "camera +z vs RAAtReferencePixel/DecAtReferencePixel",
+            0.0,
+            angle_deg(cam.row(2), radec_unit(ra, dec)),
+            "deg",
+            0.001,
+            "the reference pixel is the optical centre",
+        ));
     }
     // The body's attitude: the table's own PCK numbers, and the rotation preset.
     let body_table = cube.table_section("BodyRotation")?;
     let nutation = body_table.attributes().any(|(n, _)| n.to_ascii_lowercase().contains("nutprec"));
-    if let (false, Some(ra), Some(dec), Some(pm)) =
-        (nutation, polynomial(&body_table, "PoleRa"), polynomial(&body_table, "PoleDec"), polynomial(&body_table, "PrimeMeridian"))
-    {
+    if let (false, Some(ra), Some(dec), Some(pm)) = (
+        nutation,
+        polynomial(&body_table, "PoleRa"),
+        polynomial(&body_table, "PoleDec"),
+        polynomial(&body_table, "PrimeMeridian"),
+    ) {
         let (t, d) = (et / (86400.0 * 36525.0), et / 86400.0);
-        let m = iau_body_from_j2000(ra[0] + ra[1] * t + ra[2] * t * t, dec[0] + dec[1] * t + dec[2] * t * t, pm[0] + pm[1] * d + pm[2] * d * d);
-        c.push(Check::new("BodyRotation vs its PoleRa/PoleDec/PrimeMeridian", 0.0, rotation_between_deg(&m, &body_from_j2000), "deg", 1e-5, ""));
+        let m = iau_body_from_j2000(
+            ra[0] + ra[1] * t + ra[2] * t * t,
+            dec[0] + dec[1] * t + dec[2] * t * t,
+            pm[0] + pm[1] * d + pm[2] * d * d,
+        );
+        c.push(Check::new(
+            "BodyRotation vs its PoleRa/PoleDec/PrimeMeridian",
+            0.0,
+            rotation_between_deg(&m, &body_from_j2000),
+            "deg",
+            1e-5,
+            "",
+        ));
     }
     if let Some(model) = o.target.as_deref().and_then(RotationModel::for_target) {
         c.push(Check::new(
@@ -470,9 +547,19 @@ fn same_value(label: &odl::Value, kernel: &[KernelValue]) -> bool {
 /// against the tables.
 fn original_header_checks(c: &mut Vec<Check>, fits: &Section, cam: &DMat3, sc_from_j2000: &DMat3) {
     let n = |k: &str| fits.f64(k).ok();
-    if let (Some(ra), Some(dec), Some(p1), Some(p2), Some(c11), Some(c12), Some(c21), Some(c22), Some(w), Some(h)) =
-        (n("CRVAL1"), n("CRVAL2"), n("CRPIX1"), n("CRPIX2"), n("CD1_1"), n("CD1_2"), n("CD2_1"), n("CD2_2"), n("NAXIS1"), n("NAXIS2"))
-        && let Ok((wcs, _, _)) = camera_from_wcs(fits.source, [ra, dec], [p1, p2], [[c11, c12], [c21, c22]], [w as u32, h as u32])
+    if let (Some(ra), Some(dec), Some(p1), Some(p2), Some(c11), Some(c12), Some(c21), Some(c22), Some(w), Some(h)) = (
+        n("CRVAL1"),
+        n("CRVAL2"),
+        n("CRPIX1"),
+        n("CRPIX2"),
+        n("CD1_1"),
+        n("CD1_2"),
+        n("CD2_1"),
+        n("CD2_2"),
+        n("NAXIS1"),
+        n("NAXIS2"),
+    ) && let Ok((wcs, _, _)) =
+        camera_from_wcs(fits.source, [ra, dec], [p1, p2], [[c11, c12], [c21, c22]], [w as u32, h as u32])
     {
         c.push(Check::new(
             "the original FITS WCS vs the tables' attitude",
@@ -484,13 +571,30 @@ fn original_header_checks(c: &mut Vec<Check>, fits: &Section, cam: &DMat3, sc_fr
         ));
     }
     let q = |p: &str| -> Option<DMat3> {
-        Some(DMat3::from_quat(DQuat::from_xyzw(n(&format!("{p}X"))?, n(&format!("{p}Y"))?, n(&format!("{p}Z"))?, n(&format!("{p}A"))?).normalize()))
+        Some(DMat3::from_quat(
+            DQuat::from_xyzw(n(&format!("{p}X"))?, n(&format!("{p}Y"))?, n(&format!("{p}Z"))?, n(&format!("{p}A"))?)
+                .normalize(),
+        ))
     };
     // INST_Q and SC_Q take instrument and spacecraft vectors into J2000.
     if let Some(j2000_from_inst) = q("INST_Q") {
-        c.push(Check::new("INST_QA..QZ (original header) vs the tables", 0.0, rotation_between_deg(&j2000_from_inst.transpose(), cam), "deg", 0.001, ""));
+        c.push(Check::new(
+            "INST_QA..QZ (original header) vs the tables",
+            0.0,
+            rotation_between_deg(&j2000_from_inst.transpose(), cam),
+            "deg",
+            0.001,
+            "",
+        ));
     }
     if let Some(j2000_from_sc) = q("SC_Q") {
-        c.push(Check::new("SC_QA..QZ (original header) vs InstrumentPointing", 0.0, rotation_between_deg(&j2000_from_sc.transpose(), sc_from_j2000), "deg", 0.001, ""));
+        c.push(Check::new(
+            "SC_QA..QZ (original header) vs InstrumentPointing",
+            0.0,
+            rotation_between_deg(&j2000_from_sc.transpose(), sc_from_j2000),
+            "deg",
+            0.001,
+            "",
+        ));
     }
 }
