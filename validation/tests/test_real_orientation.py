@@ -6,10 +6,10 @@ Orientation proof, for the chosen orientation and the three other flips of the r
 columns, both): both images are blurred (Gaussian, sigma 1 px) and scaled by their maximum, the
 translation between them found by an exhaustive NCC search (within 12 binned px), and over the overlap
 the silhouette IoU (Otsu's threshold on each blurred image: body against sky, or for the NavCam
-frame, which the comet fills, lit surface against shadow) and the NCC of the blurred images are
-measured. The chosen orientation must clear the floors, beat every other flip's NCC by a margin and
-its IoU, with a shift of a pointing error's size. Frames are binned 4 x 4 (MSI 2 x 2) to keep the
-renders small."""
+and TAGCAMS frames, which the body fills, lit surface against shadow) and the NCC of the blurred
+images are measured. The chosen orientation must clear the floors, beat every other flip's NCC by a
+margin and its IoU, with a shift of a pointing error's size. Frames are binned 4 x 4 (MSI and the
+TAGCAMS cube, already reduced 10 x by ISIS, 2 x 2) to keep the renders small."""
 import csv
 import json
 import os
@@ -29,10 +29,14 @@ PRODUCTS = {
     # name: (files, model, bin, IoU floor, NCC floor, NCC margin over every other flip, largest
     # shift in binned px). Floors, margins and shifts are about half (twice) the measured ones
     # (README, "Real images"): the comet fills the NavCam frame, so its mirror image is a fair
-    # fit too (NCC 0.791 against 0.896); the Eros and Bennu flips are far off.
+    # fit too (NCC 0.791 against 0.896); the Eros and Bennu flips are far off. The TAGCAMS cube
+    # sees Bennu's boulder field from 0.47 km, which no shipped model resolves: the render
+    # matches its slopes and shading (models/bennu.ply, NCC 0.75; Terrasaur's 12.57 m model
+    # fits worse, 0.63, shifted 4 px), and every flip of it is far off.
     "navcam-67p": (["ROS_CAM1_20141024T113435F.FIT"], "67p.ply", 4, 0.65, 0.85, 0.05, 4.0),
     "msi-eros": (["m0126865998f4_2p_iof.lbl"], "eros.ply", 2, 0.85, 0.95, 0.4, 2.0),
     "mapcam-bennu": (["ocams20190314t190123s972_map_iofl2pan_77236.png", "M605862153F5.SUM"], "bennu.ply", 4, 0.93, 0.93, 0.3, 1.5),
+    "tagcams-bennu": (["20200303T213031S138_ncm_L0-reduced.cub"], "bennu.ply", 2, 0.45, 0.65, 0.3, 1.5),
 }
 
 
