@@ -1,7 +1,8 @@
 //! ISIS3 cubes (USGS ISIS, "ISIS Cube Format"): the PVL label at byte 0 (read by
-//! [`odl`](super::odl) in its PVL dialect), the Core pixels and the Tables the label places in
-//! the same file, and the `AlphaCube` group of reduced or cropped cubes. The tables that
-//! `spiceinit` attaches are read as time series in [`isis_tables`](super::isis_tables).
+//! [`odl`](super::odl) in its PVL dialect), the Core pixels, the objects stored in the file
+//! (`OriginalLabel`, `History`) and the `AlphaCube` group of reduced or cropped cubes. Tables
+//! (records of packed fields), and the ones `spiceinit` attaches as time series, are in
+//! [`isis_tables`](super::isis_tables).
 //!
 //! Layout, as read here:
 //!
@@ -15,9 +16,6 @@
 //!   `SpecialPixel.h`: below `VALID_MIN2` = -32752 for `SignedWord`, 0..2 and above 65522 for
 //!   `UnsignedWord`, 0 and 255 for `UnsignedByte`, below the bit pattern 0xFF7FFFFA for `Real`):
 //!   NaN here.
-//! - `Object = Table` (found by its `Name`): `StartByte`, `Records`, `Bytes`, `ByteOrder` and a
-//!   `Group = Field` per field (`Name`, `Type` `Double`/`Integer`/`Real`/`Text`, `Size`);
-//!   records are the fields packed in order.
 //!
 //! Errors name the file, the object or group path and the keyword (`Object IsisCube > Object
 //! Core > Group Pixels, keyword Type`).
@@ -48,7 +46,7 @@ impl<'a> Section<'a> {
         Section { source: &label.source, path: String::new(), body: &label.statements }
     }
 
-    fn nested(&self, kind: BlockKind, name: &str, body: &'a [Statement]) -> Section<'a> {
+    pub(super) fn nested(&self, kind: BlockKind, name: &str, body: &'a [Statement]) -> Section<'a> {
         let what = if kind == BlockKind::Object { "Object" } else { "Group" };
         let path =
             if self.path.is_empty() { format!("{what} {name}") } else { format!("{} > {what} {name}", self.path) };
@@ -441,11 +439,6 @@ impl Cube {
         })
     }
 
-    /// A table's records from the cube's bytes.
-    pub fn table<'a>(&'a self, bytes: &'a [u8], name: &str) -> Result<Table<'a>> {
-        Table::read(self.table_section(name)?, bytes)
-    }
-
     /// The bytes of a top-level object stored in the file (`OriginalLabel`, `History`), by
     /// its `Name`; None if the cube has no such object.
     pub fn blob<'a>(&self, bytes: &'a [u8], object: &str) -> Result<Option<&'a [u8]>> {
@@ -458,7 +451,7 @@ impl Cube {
 }
 
 /// Bytes `StartByte .. StartByte + Bytes` (1-based) as a range, checked against the file.
-fn extent(s: &Section, start: i64, len: i64, file: usize) -> Result<(usize, usize)> {
+pub(super) fn extent(s: &Section, start: i64, len: i64, file: usize) -> Result<(usize, usize)> {
     if start < 1 {
         return Err(s.error("StartByte", format!("expected a byte position of at least 1, got {start}")));
     }
@@ -473,164 +466,6 @@ fn extent(s: &Section, start: i64, len: i64, file: usize) -> Result<(usize, usiz
         ));
     }
     Ok((a, b))
-}
-
-/// The type of a table field.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum FieldType {
-    Double,
-    Integer,
-    Real,
-    Text,
-}
-
-/// One `Group = Field` of a table: `size` values of `kind` at `offset` bytes into a record.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Field {
-    pub name: String,
-    pub kind: FieldType,
-    pub size: usize,
-    pub offset: usize,
-}
-
-impl Field {
-    fn bytes(&self) -> usize {
-        self.size
-            * match self.kind {
-                FieldType::Double => 8,
-                FieldType::Integer | FieldType::Real => 4,
-                FieldType::Text => 1,
-            }
-    }
-}
-
-/// A table of a cube: its label block (keywords such as `ConstantRotation`) and its records.
-#[derive(Debug, Clone)]
-pub struct Table<'a> {
-    pub section: Section<'a>,
-    pub fields: Vec<Field>,
-    pub records: usize,
-    record_bytes: usize,
-    data: &'a [u8],
-    msb: bool,
-}
-
-impl<'a> Table<'a> {
-    fn read(section: Section<'a>, bytes: &'a [u8]) -> Result<Table<'a>> {
-        let mut fields = Vec::new();
-        let mut offset = 0;
-        for g in section.body.iter().filter_map(|s| match s {
-            Statement::Block { kind: BlockKind::Group, name, body, .. } if name.eq_ignore_ascii_case("Field") => {
-                Some(section.nested(BlockKind::Group, name, body))
-            }
-            _ => None,
-        }) {
-            let name = g.text("Name")?;
-            let g = Section { path: format!("{} > Group Field {name}", section.path), ..g };
-            let kind_name = g.text("Type")?;
-            let kind = match kind_name.to_ascii_lowercase().as_str() {
-                "double" => FieldType::Double,
-                "integer" => FieldType::Integer,
-                "real" => FieldType::Real,
-                "text" => FieldType::Text,
-                _ => {
-                    return Err(g.error(
-                        "Type",
-                        format!("unknown field type `{kind_name}`; expected Double, Integer, Real or Text"),
-                    ));
-                }
-            };
-            let size = match g.int("Size")? {
-                n if n > 0 => n as usize,
-                n => return Err(g.error("Size", format!("expected a positive integer, got {n}"))),
-            };
-            let f = Field { name, kind, size, offset };
-            offset += f.bytes();
-            fields.push(f);
-        }
-        if fields.is_empty() {
-            return Err(Error::input_at(
-                section.source,
-                format!("{} > Group Field", section.path),
-                "missing: a table needs its fields",
-            ));
-        }
-        let records = section.int("Records")?;
-        if records < 0 {
-            return Err(section.error("Records", format!("expected a count, got {records}")));
-        }
-        let records = records as usize;
-        let len = section.int("Bytes")?;
-        if len != (records * offset) as i64 {
-            return Err(
-                section.error("Bytes", format!("{len} is not Records ({records}) x the fields' {offset} bytes"))
-            );
-        }
-        let (a, b) = extent(&section, section.int("StartByte")?, len, bytes.len())?;
-        let order = section.text("ByteOrder")?;
-        let msb = match order.to_ascii_lowercase().as_str() {
-            "lsb" => false,
-            "msb" => true,
-            _ => return Err(section.error("ByteOrder", format!("expected Lsb or Msb, got `{order}`"))),
-        };
-        Ok(Table { section, fields, records, record_bytes: offset, data: &bytes[a..b], msb })
-    }
-
-    fn field(&self, name: &str) -> Result<&Field> {
-        self.fields.iter().find(|f| f.name.eq_ignore_ascii_case(name)).ok_or_else(|| {
-            Error::input_at(
-                self.section.source,
-                format!("{} > Group Field {name}", self.section.path),
-                format!(
-                    "missing; the table has {}",
-                    self.fields.iter().map(|f| f.name.as_str()).collect::<Vec<_>>().join(", ")
-                ),
-            )
-        })
-    }
-
-    /// A numeric field's values, per record (`Size` values each).
-    pub fn values(&self, name: &str) -> Result<Vec<Vec<f64>>> {
-        let f = self.field(name)?;
-        let width = match f.kind {
-            FieldType::Double => 8,
-            FieldType::Integer | FieldType::Real => 4,
-            FieldType::Text => {
-                return Err(Error::input_at(
-                    self.section.source,
-                    format!("{} > Group Field {name}, keyword Type", self.section.path),
-                    "expected a number field, got Text",
-                ));
-            }
-        };
-        let mut out = Vec::with_capacity(self.records);
-        for r in 0..self.records {
-            let at = r * self.record_bytes + f.offset;
-            out.push(
-                (0..f.size)
-                    .map(|k| {
-                        let b = &self.data[at + k * width..at + (k + 1) * width];
-                        let mut a = [0u8; 8];
-                        a[..width].copy_from_slice(b);
-                        if self.msb {
-                            a[..width].reverse();
-                        }
-                        match f.kind {
-                            FieldType::Double => f64::from_le_bytes(a),
-                            FieldType::Integer => f64::from(i32::from_le_bytes([a[0], a[1], a[2], a[3]])),
-                            _ => f64::from(f32::from_le_bytes([a[0], a[1], a[2], a[3]])),
-                        }
-                    })
-                    .collect(),
-            );
-        }
-        Ok(out)
-    }
-
-    /// A numeric field of one value per record, as a column.
-    pub fn column(&self, name: &str) -> Result<Vec<f64>> {
-        Ok(self.values(name)?.into_iter().map(|v| v[0]).collect())
-    }
 }
 
 /// A double that ISIS caches in `NaifKeywords` as the hex of its 8 bytes, little-endian

@@ -18,7 +18,7 @@
 //! +y to *decreasing* lines (the kernel's `TRANSY = (0, 0, -0.0022)`), so the cube as stored
 //! (line 1 at the top) is the mirror of the sky. Its lines are turned over (they are the raw
 //! FITS rows, bottom-up): then the camera frame's x, y, z are OpenCV's, and the original FITS
-//! header's WCS (det CD < 0, rows bottom-up) agrees with the tables to 1e-7 deg.
+//! header's WCS (det CD < 0, rows bottom-up) agrees with the tables (to < 1e-6 deg).
 //!
 //! Camera (the kernel's `OPENCV` model, as ISIS's `OsirisRexTagcamsDistortionMap` applies it):
 //! pixel = F (1 + A T) distort(x, y) + C, with (x, y) the camera frame's direction over its z,
@@ -54,7 +54,8 @@ pub struct OrexTagcams;
 /// The TAGCAMS cameras by NAIF frame (and instrument) code.
 const CAMERAS: [(i64, &str); 3] = [(-64081, "NavCam"), (-64082, "NFTCam"), (-64071, "StowCam")];
 
-/// The TAGCAMS detector, px (Bos et al. 2018, Space Sci. Rev. 214, 37: 2592 x 1944 active).
+/// The TAGCAMS detector, px (2592 x 1944 pixels of 2.2 um; Bos et al. 2018, Space Sci. Rev.
+/// 214, 37).
 const DETECTOR: [f64; 2] = [2592.0, 1944.0];
 
 impl Instrument for OrexTagcams {
@@ -189,8 +190,18 @@ fn from_cube(product: &ProductFile, cube: &Cube) -> Result<Observation> {
     );
 
     // Redundant values.
-    checks(&mut o, cube, bytes, &kernel, code, &pointing, &body, et, exposure, clock_start, &detector)?;
+    table_checks(&mut o.checks, &inst, &pointing, &body, &Time { et, exposure, clock_start });
+    attitude_checks(&mut o, cube, et)?;
+    kernel_checks(&mut o.checks, cube, &kernel, code, &detector);
+    original_label_checks(&mut o, cube, bytes, &pointing.time_dependent_at(et)?)?;
     Ok(o)
+}
+
+/// The exposure middle (s past J2000 TDB), the exposure (s) and the clock's start, if cached.
+struct Time {
+    et: f64,
+    exposure: f64,
+    clock_start: Option<f64>,
 }
 
 /// A duration keyword in seconds (`<Sec>`, or `<ms>`).
@@ -348,25 +359,8 @@ fn rows_turned_over(img: RealImage) -> RealImage {
     RealImage { data, ..img }
 }
 
-#[allow(clippy::too_many_arguments)]
-fn checks(
-    o: &mut Observation,
-    cube: &Cube,
-    bytes: &[u8],
-    kernel: &TextKernel,
-    code: i64,
-    pointing: &RotationSeries,
-    body: &RotationSeries,
-    et: f64,
-    exposure: f64,
-    clock_start: Option<f64>,
-    detector: &DetectorCamera,
-) -> Result<()> {
-    let isis_cube = cube.isis_cube()?;
-    let inst = isis_cube.group("Instrument")?;
-    let cam = o.cam_from_frame.expect("set");
-    let body_from_j2000 = o.body_from_j2000.expect("set");
-    let c = &mut o.checks;
+/// The tables' quaternions and times against the clock's and the SPOC's.
+fn table_checks(c: &mut Vec<Check>, inst: &Section, pointing: &RotationSeries, body: &RotationSeries, time: &Time) {
     for (table, r) in [("InstrumentPointing", pointing), ("BodyRotation", body)] {
         c.push(Check::new(
             &format!("|J2000Q| of {table}"),
@@ -385,11 +379,10 @@ fn checks(
         1e-9,
         "",
     ));
-    // Times: the tables' own against the clock's and the SPOC's.
-    if let (Some(start), [record]) = (clock_start, pointing.et_s.as_slice()) {
+    if let (Some(start), [record]) = (time.clock_start, pointing.et_s.as_slice()) {
         c.push(Check::new(
             "tables' ET vs CLOCK_ET + ExposureDuration/2",
-            start + exposure / 2.0,
+            start + time.exposure / 2.0,
             *record,
             "s",
             1e-5,
@@ -400,10 +393,10 @@ fn checks(
         c.push(Check::new(
             "exposure middle vs EphemerisTime (the SPOC's)",
             label_et,
-            et,
+            time.et,
             "s",
             0.05,
-            "the SPOC's mid-observation ET comes from UTC, ISIS's from the spacecraft clock: 0.027 s apart, millimetres of the spacecraft's motion",
+            "the SPOC's mid-observation ET comes from UTC, ISIS's from the spacecraft clock",
         ));
         if let Ok(mid) = inst.text("MidObservationTime")
             && let Ok(mid_et) = crate::trajectory::parse_iso_utc(&mid)
@@ -418,9 +411,15 @@ fn checks(
             ));
         }
     }
-    // The camera's boresight against the label's pointing.
-    let archive = isis_cube.opt_group("Archive");
-    if let Some(a) = &archive
+}
+
+/// The camera's boresight against the label's pointing; the body's attitude against the
+/// table's own PCK numbers and against the rotation preset.
+fn attitude_checks(o: &mut Observation, cube: &Cube, et: f64) -> Result<()> {
+    let cam = o.cam_from_frame.expect("set before the checks");
+    let body_from_j2000 = o.body_from_j2000.expect("set before the checks");
+    let c = &mut o.checks;
+    if let Some(a) = cube.isis_cube()?.opt_group("Archive")
         && let (Ok(ra), Ok(dec)) = (a.f64("RAAtReferencePixel"), a.f64("DecAtReferencePixel"))
     {
         c.push(Check::new(
@@ -432,7 +431,6 @@ fn checks(
             "the reference pixel is the optical centre",
         ));
     }
-    // The body's attitude: the table's own PCK numbers, and the rotation preset.
     let body_table = cube.table_section("BodyRotation")?;
     let nutation = body_table.attributes().any(|(n, _)| n.to_ascii_lowercase().contains("nutprec"));
     if let (false, Some(ra), Some(dec), Some(pm)) = (
@@ -463,10 +461,15 @@ fn checks(
             rotation_between_deg(&model.body_from_j2000(et), &body_from_j2000),
             "deg",
             0.5,
-            "the preset and the cube's PCK (its PrimeMeridian) differ in rate: 0.016 deg apart at 2019-03-14, 0.28 deg at 2020-03-03",
+            "the preset's numbers against the PCK the cube was made with (its PoleRa/PoleDec/PrimeMeridian)",
         ));
     }
-    // The kernel against what spiceinit copied of it into the cube, and the IK's centre.
+    Ok(())
+}
+
+/// The kernel against what spiceinit copied of it into the cube, the centre against the IK's,
+/// the nominal focal length against the calibrated one.
+fn kernel_checks(c: &mut Vec<Check>, cube: &Cube, kernel: &TextKernel, code: i64, detector: &DetectorCamera) {
     let prefix = format!("INS{code}_");
     if let Some(naif) = cube.root().opt_object("NaifKeywords") {
         let mut compared = 0;
@@ -510,12 +513,16 @@ fn checks(
         5.0,
         "the nominal focal length against OPENCV_OD_F at the head temperature",
     ));
-    // The original FITS header (the cube's OriginalLabel): its WCS and quaternions.
+}
+
+/// The original FITS header (the cube's `OriginalLabel`), where the cube keeps it.
+fn original_label_checks(o: &mut Observation, cube: &Cube, bytes: &[u8], sc_from_j2000: &DMat3) -> Result<()> {
+    let cam = o.cam_from_frame.expect("set before the checks");
     if let Some(blob) = cube.blob(bytes, "OriginalLabel")? {
         match odl::parse_dialect(blob, &format!("{} (OriginalLabel)", cube.source()), Dialect::Pvl) {
             Ok(l) => {
                 if let Some(fits) = isis::Section::root(&l).opt_group("FitsLabels") {
-                    original_header_checks(c, &fits, &cam, &pointing.time_dependent_at(et)?);
+                    original_header_checks(&mut o.checks, &fits, &cam, sc_from_j2000);
                 }
             }
             Err(e) => o.notes.push(format!("TAGCAMS: the OriginalLabel does not parse ({e}); its checks are skipped")),
@@ -596,5 +603,58 @@ fn original_header_checks(c: &mut Vec<Check>, fits: &Section, cam: &DMat3, sc_fr
             0.001,
             "",
         ));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_stored_camera_sees_what_the_detector_camera_sees_with_the_lines_turned_over() {
+        // ISIS's model on the detector, in the cube's line order: (u, v) from distort(x, -y).
+        let d = DetectorCamera {
+            fx: 3471.0,
+            fy: 3471.1,
+            cx: 1268.083,
+            cy: 949.747,
+            distortion: [-0.53766, 0.37526, 2.3432e-4, 9.0875e-4, -0.18368],
+            nominal_focal_px: 3472.7,
+        };
+        let alpha = AlphaCube {
+            alpha_samples: 2592.0,
+            alpha_lines: 1944.0,
+            starting_sample: 0.5,
+            starting_line: 0.5,
+            ending_sample: 2592.5,
+            ending_line: 1944.5,
+            beta_samples: 259.0,
+            beta_lines: 194.0,
+        };
+        let k = stored_camera(&d, Some(&alpha), 259, 194);
+        let iso =
+            Intrinsics { width: 2592, height: 1944, fx: d.fx, fy: d.fy, cx: d.cx, cy: d.cy, distortion: d.distortion };
+        let (scale, off) = alpha.detector_from_stored();
+        for p in [DVec3::new(0.1, -0.2, 1.0), DVec3::new(-0.3, 0.25, 1.0), DVec3::Z] {
+            let (u_det, v_det) = iso.project(DVec3::new(p.x, -p.y, p.z)).unwrap();
+            let (u_b, v_b) = ((u_det - off[0]) / scale[0], (v_det - off[1]) / scale[1]);
+            let (u, v) = k.project(p).unwrap();
+            assert!(
+                (u - u_b).abs() < 1e-9 && (v - (193.0 - v_b)).abs() < 1e-9,
+                "{p}: ({u}, {v}) vs ({u_b}, {})",
+                193.0 - v_b
+            );
+        }
+        // The turned-over image: row 0 is the last stored line.
+        let img = RealImage { width: 2, height: 3, data: vec![1.0, 2.0, 3.0, 4.0, 5.0, 6.0], unit: "DN".into() };
+        assert_eq!(rows_turned_over(img).data, [5.0, 6.0, 3.0, 4.0, 1.0, 2.0]);
+    }
+
+    #[test]
+    fn label_values_against_kernel_values() {
+        let seq = odl::Value::Sequence(vec![odl::Value::Real(0.0), odl::Value::Real(0.0022)]);
+        assert!(same_value(&seq, &[KernelValue::Number(0.0), KernelValue::Number(0.00220)]));
+        assert!(!same_value(&seq, &[KernelValue::Number(0.0)]));
+        assert!(same_value(&odl::Value::Literal("OPENCV".into()), &[KernelValue::Text("OpenCV".into())]));
     }
 }
