@@ -86,6 +86,16 @@ mod tests {
         assert!(INSTRUMENTS.iter().all(|i| !i.detect(&p)));
         let e = unsupported(&p).to_string();
         assert!(e.contains("x.lbl") && e.contains("INSTRUMENT_ID") && e.contains("`HRIV`"), "{e}");
+        // An ISIS cube of another camera.
+        let cube =
+            b"Object = IsisCube\n  Group = Instrument\n    InstrumentName = HiRISE\n  End_Group\nEnd_Object\nEnd\n";
+        let p = product("x.cub", cube);
+        assert!(INSTRUMENTS.iter().all(|i| !i.detect(&p)));
+        let e = unsupported(&p).to_string();
+        assert!(
+            e.contains("x.cub") && e.contains("ISIS3 cube") && e.contains("InstrumentName") && e.contains("`HiRISE`"),
+            "{e}"
+        );
         let e = unsupported(&product("junk.bin", b"hello")).to_string();
         assert!(e.contains("junk.bin") && e.contains("`bin`") && e.contains("SUMFILE"), "{e}");
     }
