@@ -25,7 +25,8 @@ pixel grid, (u, v) = (column, row) px:
      `limb_dist_px` (median distance of every extracted point to the true lit limb);
      empty where the real frame shows no sky;
    - texture: `hist_w1_sigma`, `std_ratio`, `psd_slope_real`, `psd_slope_render`,
-     `hf_power_ratio` (similarity.texture).
+     `hf_power_ratio`, `keypoint_density_real`, `keypoint_density_render` (ORB detections per
+     10^4 body px) and the same for SIFT (similarity.texture).
 3. Figures: real | render | difference, a blink GIF, an overlay of the outlines, histograms
    and power spectra (compare_plots.py).
 """
@@ -178,7 +179,8 @@ COLUMNS = ["frame", "real", "shift_u_px", "shift_v_px", "shift_px", "shift_u_deg
            "gain", "offset", "fit_rms", "limb_points", "limb_matched", "limb_bias_px", "limb_sigma_px",
            "limb_dist_px", "shadow_fraction_real", "shadow_fraction_render", "shadow_fraction_render_rule",
            "rule_silhouette_iou_render", "rule_shadow_iou_render", "hist_w1_sigma", "std_ratio",
-           "psd_slope_real", "psd_slope_render", "hf_power_ratio"]
+           "psd_slope_real", "psd_slope_render", "hf_power_ratio", "keypoint_density_real",
+           "keypoint_density_render", "keypoint_density_sift_real", "keypoint_density_sift_render"]
 
 
 def ordered(df: pd.DataFrame) -> pd.DataFrame:
@@ -225,7 +227,8 @@ def summary_markdown(render: Render, df: pd.DataFrame, notes: list[str], figures
         lines.append("| " + " | ".join(fmt(r[c], 4 if c in ("shift_deg", "rotation_deg") else 3) for c in cols) + " |")
     tex = [c for c in ("shadow_fraction_real", "shadow_fraction_render", "rule_shadow_iou_render",
                        "rule_silhouette_iou_render", "hist_w1_sigma", "std_ratio", "psd_slope_real",
-                       "psd_slope_render", "hf_power_ratio") if c in df]
+                       "psd_slope_render", "hf_power_ratio", "keypoint_density_real",
+                       "keypoint_density_render") if c in df]
     lines += ["", "Shadows, the rule's own error on the render, and texture:", "",
               "| frame | " + " | ".join(tex) + " |", "|" + "---|" * (len(tex) + 1)]
     for _, r in df.iterrows():

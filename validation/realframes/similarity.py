@@ -15,6 +15,10 @@ overlap: inside both frames and inside either silhouette).
   spectrum of each (region-masked, Hann-windowed, mean removed), its log-log slope over
   0.02-0.25 cycles/px, and the high-frequency power ratio (real / render, 0.1-0.5 cycles/px,
   each relative to its own total).
+- Keypoint density: the detections per 10^4 region pixels of ORB (FAST threshold 20, no cap on
+  their number) and of SIFT (OpenCV's defaults) on each image, both turned into 8-bit by the
+  same mapping (the real frame's 0.5 and 99.5 percentiles over the region to 0 and 255: the
+  fitted render is on the real frame's scale), counting keypoints inside the region only.
 """
 from __future__ import annotations
 
@@ -116,5 +120,31 @@ def texture(real: np.ndarray, fitted: np.ndarray, region: np.ndarray) -> dict:
     out["psd_slope_render"] = psd_slope(fs, ps)
     hr, hs = high_frequency_share(fr, pr), high_frequency_share(fs, ps)
     out["hf_power_ratio"] = float(hr / hs) if hs and hs > 0 else float("nan")
+    out.update(keypoint_densities(real, fitted, region))
     out["_psd"] = (fr, pr, fs, ps)
+    return out
+
+
+def keypoint_densities(real: np.ndarray, fitted: np.ndarray, region: np.ndarray) -> dict:
+    """`keypoint_density_real`, `keypoint_density_render` (ORB) and `keypoint_density_sift_real`,
+    `keypoint_density_sift_render`: detections per 10^4 region px (module docstring)."""
+    import cv2
+    n = int(region.sum())
+    if n < 100:
+        return {}
+    lo, hi = np.percentile(real[region], [0.5, 99.5])
+    if not hi > lo:
+        return {}
+
+    def eight_bit(a):
+        return np.clip(np.round((np.nan_to_num(a, nan=lo) - lo) / (hi - lo) * 255), 0, 255).astype(np.uint8)
+    detectors = {"": cv2.ORB_create(nfeatures=1_000_000, fastThreshold=20), "_sift": cv2.SIFT_create()}
+    out = {}
+    for name, image in (("real", real), ("render", fitted)):
+        img = eight_bit(image)
+        for suffix, det in detectors.items():
+            pts = det.detect(img, None)
+            inside = sum(1 for k in pts if region[min(int(round(k.pt[1])), region.shape[0] - 1),
+                                                   min(int(round(k.pt[0])), region.shape[1] - 1)])
+            out[f"keypoint_density{suffix}_{name}"] = 1e4 * inside / n
     return out

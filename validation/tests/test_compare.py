@@ -192,3 +192,30 @@ def test_compare_and_refine_report_the_same_scores_at_the_nominal_pose(body8, tm
     assert abs(cmp.shift_u_px - 1.7) < 0.05 and abs(cmp.shift_v_px + 0.8) < 0.05
     for k in ("ncc", "iou", "ssim", "shadow_iou", "shadow_iou_rule"):
         assert abs(cmp[k] - ref[f"{k}_nominal"]) < 2e-6, (k, cmp[k], ref[f"{k}_nominal"])
+
+
+def test_keypoint_density_counts_detections_per_body_pixel():
+    """ORB and SIFT detections per 10^4 region px (similarity.keypoint_densities): 0 on a flat
+    patch, the same on both sides for the same image, proportional to the textured area (a
+    checkerboard of 16 px squares over the whole region against one over its left half only),
+    and only inside the region (texture outside it counts for nothing)."""
+    from validation.realframes.similarity import keypoint_densities
+    v, u = np.mgrid[0:256, 0:256]
+    checker = (((u // 16) + (v // 16)) % 2).astype(float) * 0.8 + 0.1
+    region = np.zeros((256, 256), bool)
+    region[32:224, 32:224] = True
+    flat = np.full_like(checker, 0.5)
+    flat[0, 0], flat[-1, -1] = 0.1, 0.9   # a range for the 8-bit mapping, outside the region
+    d = keypoint_densities(checker, flat, region)
+    assert d["keypoint_density_render"] == 0 and d["keypoint_density_sift_render"] == 0
+    assert d["keypoint_density_real"] > 10 and d["keypoint_density_sift_real"] > 1, d
+    same = keypoint_densities(checker, checker, region)
+    assert same["keypoint_density_real"] == same["keypoint_density_render"]
+    half = np.where(u < 128, checker, 0.5)
+    h = keypoint_densities(checker, half, region)
+    ratio = h["keypoint_density_render"] / h["keypoint_density_real"]
+    print(d, h)
+    assert 0.35 < ratio < 0.65, ratio
+    outside = np.where(region, 0.5, checker)
+    outside[0, 0], outside[-1, -1] = 0.1, 0.9
+    assert keypoint_densities(checker, outside, region)["keypoint_density_render"] < 0.05 * d["keypoint_density_real"]
