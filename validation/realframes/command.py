@@ -67,6 +67,8 @@ def add_parsers(sub) -> None:
     compare.add_argument("--match-px", type=float, default=2.0, help="limb match distance, px (default 2)")
     compare.add_argument("--no-register", action="store_true", help="compare at the nominal pose (no registration)")
     compare.add_argument("--no-figures", action="store_true", help="write no figures")
+    compare.add_argument("--no-noise-match", action="store_true",
+                         help="texture statistics of the render as it is (default: its noise raised to the real frame's)")
     compare.add_argument("--peer", action="append", default=[], metavar="IMAGE",
                          help="a peer tool's render of the same view (repeatable): scored against the real "
                               "frame and against DIR's frame, same rules (shadow IoU by the rule on both); "
@@ -126,7 +128,8 @@ def run_compare(args, argv: list[str]) -> int:
     out = Path(args.out) if args.out else render.path / "compare"
     opts = compare.CompareOptions(motion=args.motion, register=not args.no_register,
                                   shadow_fraction=args.shadow_fraction, orientation=args.orientation,
-                                  real_unit=args.real_unit, match_px=args.match_px, figures=not args.no_figures)
+                                  real_unit=args.real_unit, match_px=args.match_px, figures=not args.no_figures,
+                                  match_noise=not args.no_noise_match)
     peers = [Path(x) for x in args.peer]
     missing = [str(x) for x in peers if not x.is_file()]
     if missing:

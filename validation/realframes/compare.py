@@ -24,7 +24,9 @@ pixel grid, (u, v) = (column, row) px:
      `limb_points`, `limb_matched` (within `match_px`), `limb_bias_px`, `limb_sigma_px`,
      `limb_dist_px` (median distance of every extracted point to the true lit limb);
      empty where the real frame shows no sky;
-   - texture: `hist_w1_sigma`, `std_ratio`, `psd_slope_real`, `psd_slope_render`,
+   - texture, after white noise is added to the render to match the real frame's noise sigma
+     (`noise_sigma_real`, `noise_sigma_render` before, `noise_added`; `--no-noise-match`
+     keeps the render as it is): `hist_w1_sigma`, `std_ratio`, `psd_slope_real`, `psd_slope_render`,
      `hf_power_ratio`, `keypoint_density_real`, `keypoint_density_render` (ORB detections per
      10^4 body px) and the same for SIFT (similarity.texture).
 3. Figures: real | render | difference, a blink GIF, an overlay of the outlines, histograms
@@ -56,6 +58,7 @@ class CompareOptions:
     real_unit: str | None = None
     match_px: float = 2.0
     figures: bool = True
+    match_noise: bool = True            # raise the render's noise to the real frame's for the texture
 
     def evaluation(self) -> EvaluationOptions:
         return EvaluationOptions(motion=self.motion, register=self.register, shadow_fraction=self.shadow_fraction)
@@ -131,7 +134,7 @@ def compare_frame(real: reader.RealFrame, render: Render, frame: int, opts: Comp
         row["lit_iou"] = ev.lit_iou
         row["shadow_fraction_render"] = ev.fraction_of_body(ev.shadow)
         row["rule_shadow_iou_render"] = ev.rule_shadow_iou_render
-    tex = similarity.texture(real_image, ev.fitted, ev.region & ev.seg_real.silhouette)
+    tex = similarity.texture(real_image, ev.fitted, ev.region & ev.seg_real.silhouette, opts.match_noise)
     psd = tex.pop("_psd")
     row.update(tex)
     comparison = FrameComparison(row, real_image, ev, psd=psd, notes=notes)
@@ -179,7 +182,8 @@ COLUMNS = ["frame", "real", "shift_u_px", "shift_v_px", "shift_px", "shift_u_deg
            "gain", "offset", "fit_rms", "limb_points", "limb_matched", "limb_bias_px", "limb_sigma_px",
            "limb_dist_px", "shadow_fraction_real", "shadow_fraction_render", "shadow_fraction_render_rule",
            "rule_silhouette_iou_render", "rule_shadow_iou_render", "hist_w1_sigma", "std_ratio",
-           "psd_slope_real", "psd_slope_render", "hf_power_ratio", "keypoint_density_real",
+           "psd_slope_real", "psd_slope_render", "hf_power_ratio", "noise_sigma_real", "noise_sigma_render",
+           "noise_added", "keypoint_density_real",
            "keypoint_density_render", "keypoint_density_sift_real", "keypoint_density_sift_render"]
 
 

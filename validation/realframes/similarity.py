@@ -15,6 +15,13 @@ overlap: inside both frames and inside either silhouette).
   spectrum of each (region-masked, Hann-windowed, mean removed), its log-log slope over
   0.02-0.25 cycles/px, and the high-frequency power ratio (real / render, 0.1-0.5 cycles/px,
   each relative to its own total).
+- Noise: the white-noise sigma of an image over a region, from its flattest 8 x 8 blocks
+  (`noise_sigma`: each block's residual after a fitted plane, its sigma corrected for the three
+  fitted parameters; the 10th percentile over the blocks, scaled by the ratio a Gaussian's
+  sample sigmas have at that percentile), so texture and edges do not pass for noise.
+- Noise matching (`matched_noise`): white Gaussian noise (seeded) added to the fitted render so
+  that its noise sigma is the real frame's, before the texture statistics, so that the high
+  frequencies compare like with like.
 - Keypoint density: the detections per 10^4 region pixels of ORB (FAST threshold 20, no cap on
   their number) and of SIFT (OpenCV's defaults) on each image, both turned into 8-bit by the
   same mapping (the real frame's 0.5 and 99.5 percentiles over the region to 0 and 255: the
@@ -107,9 +114,14 @@ def high_frequency_share(f: np.ndarray, p: np.ndarray, lo: float = 0.1) -> float
     return float(p[f >= lo].sum() / tot) if tot > 0 else float("nan")
 
 
-def texture(real: np.ndarray, fitted: np.ndarray, region: np.ndarray) -> dict:
+def texture(real: np.ndarray, fitted: np.ndarray, region: np.ndarray, match_noise: bool = True) -> dict:
+    """The texture statistics of the module docstring; with `match_noise` the render's noise is
+    first raised to the real frame's (`matched_noise`)."""
     from scipy.stats import wasserstein_distance
     out = {}
+    if match_noise:
+        fitted, info = matched_noise(real, fitted, region)
+        out.update(info)
     x, y = real[region], fitted[region]
     if x.size >= 16 and x.std() > 0:
         out["hist_w1_sigma"] = float(wasserstein_distance(x, y) / x.std())
@@ -123,6 +135,41 @@ def texture(real: np.ndarray, fitted: np.ndarray, region: np.ndarray) -> dict:
     out.update(keypoint_densities(real, fitted, region))
     out["_psd"] = (fr, pr, fs, ps)
     return out
+
+
+BLOCK_PX = 8
+
+
+def noise_sigma(image: np.ndarray, region: np.ndarray) -> float:
+    """The white-noise sigma of `image` over `region` (image units; module docstring); NaN with
+    fewer than 16 whole blocks inside the region."""
+    h, w = image.shape
+    hb, wb = h // BLOCK_PX, w // BLOCK_PX
+    blocks = image[: hb * BLOCK_PX, : wb * BLOCK_PX].reshape(hb, BLOCK_PX, wb, BLOCK_PX).swapaxes(1, 2)
+    inside = region[: hb * BLOCK_PX, : wb * BLOCK_PX].reshape(hb, BLOCK_PX, wb, BLOCK_PX).swapaxes(1, 2).all(axis=(2, 3))
+    if inside.sum() < 16:
+        return float("nan")
+    y, x = np.mgrid[0:BLOCK_PX, 0:BLOCK_PX]
+    design = np.stack([np.ones(BLOCK_PX * BLOCK_PX), x.ravel(), y.ravel()], axis=1)
+    values = blocks[inside].reshape(-1, BLOCK_PX * BLOCK_PX).T            # [64, blocks]
+    residual = values - design @ np.linalg.lstsq(design, values, rcond=None)[0]
+    sigmas = np.sqrt((residual ** 2).sum(axis=0) / (BLOCK_PX * BLOCK_PX - 3))
+    # For white Gaussian noise a block's residual sum of squares is sigma^2 chi^2 with 61 degrees
+    # of freedom: the 10th percentile of the block sigmas is sigma sqrt(chi2_61(0.1) / 61).
+    from scipy.stats import chi2
+    dof = BLOCK_PX * BLOCK_PX - 3
+    return float(np.percentile(sigmas, 10) / np.sqrt(chi2.ppf(0.1, dof) / dof))
+
+
+def matched_noise(real: np.ndarray, fitted: np.ndarray, region: np.ndarray, seed: int = 0) -> tuple[np.ndarray, dict]:
+    """The fitted render with white noise added to reach the real frame's noise sigma over the
+    region, and what was measured: `noise_sigma_real`, `noise_sigma_render` (before), `noise_added`."""
+    sr, ss = noise_sigma(real, region), noise_sigma(fitted, region)
+    added = float(np.sqrt(sr * sr - ss * ss)) if np.isfinite(sr) and np.isfinite(ss) and sr > ss else 0.0
+    info = {"noise_sigma_real": sr, "noise_sigma_render": ss, "noise_added": added}
+    if added == 0.0:
+        return fitted, info
+    return fitted + np.random.default_rng(seed).normal(0.0, added, fitted.shape), info
 
 
 def keypoint_densities(real: np.ndarray, fitted: np.ndarray, region: np.ndarray) -> dict:
