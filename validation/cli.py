@@ -94,6 +94,9 @@ def main(argv=None) -> int:
         if args.command == "refine":
             from .realframes import command
             return command.run_refine(args, argv)
+        if args.command == "calibrate":
+            from .realframes import command
+            return command.run_calibrate(args, argv)
         if args.command == "vbn":
             from .vbn import command
             try:

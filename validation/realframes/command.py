@@ -46,6 +46,18 @@ REAL as for compare.
 """
 
 
+CALIBRATE_DESCRIPTION = """\
+Fit a body's procedural detail and photometry (the scenario keys given with --param) to the
+texture statistics of real frames seen from DIR's view(s): PSD slope, high-frequency power,
+histogram W1, shadow fraction and ORB keypoint density (compare's, with the render's noise matched
+to the real frame's), searched coordinate by coordinate by rendering DIR's rows with regolith.
+Cross-validated: with several pairs the first --fit-frames are fitted and the rest scored; with
+one, the body's left half is fitted and its right half scored. Writes DIR/calibrate/:
+scenario.toml (DIR's scenario with the fitted keys, and trajectory.csv beside it), report.csv
+(frame, part, statistic, real, before, after), params.csv, trials.csv, summary.md.
+"""
+
+
 def add_parsers(sub) -> None:
     compare = sub.add_parser("compare",
                              help="real frames against a render folder (python3 -m validation compare --help)",
@@ -67,6 +79,20 @@ def add_parsers(sub) -> None:
     compare.add_argument("--match-px", type=float, default=2.0, help="limb match distance, px (default 2)")
     compare.add_argument("--no-register", action="store_true", help="compare at the nominal pose (no registration)")
     compare.add_argument("--no-figures", action="store_true", help="write no figures")
+    calibrate = sub.add_parser("calibrate", help="fit the family and photometry to real frames' texture "
+                               "(python3 -m validation calibrate --help)", description=CALIBRATE_DESCRIPTION,
+                               formatter_class=argparse.RawDescriptionHelpFormatter)
+    calibrate.add_argument("paths", nargs="+", metavar="REAL... DIR", help="real frame(s), then the render folder")
+    calibrate.add_argument("--frames", type=frames_arg, metavar="A..B|A,B,...", help="render frame ids")
+    calibrate.add_argument("--param", action="append", default=[], metavar="KEY=LOW:HIGH[:log][:int]",
+                           help="a scenario key to fit over a range (repeatable; log: searched in log)")
+    calibrate.add_argument("--fit-frames", type=int, help="pairs fitted (the rest scored; default all but the last)")
+    calibrate.add_argument("--sweeps", type=int, default=2, help="coordinate sweeps (default 2)")
+    calibrate.add_argument("--max-renders", type=int, default=80, help="stop after this many renders (default 80)")
+    calibrate.add_argument("--spp", type=int, help="samples per pixel of the candidates (default DIR's)")
+    calibrate.add_argument("--threads", type=int, help="renderer threads")
+    calibrate.add_argument("--out", help="output folder (default DIR/calibrate)")
+    calibrate.add_argument("-q", "--quiet", action="store_true", help="print only the last line")
     compare.add_argument("--no-noise-match", action="store_true",
                          help="texture statistics of the render as it is (default: its noise raised to the real frame's)")
     compare.add_argument("--peer", action="append", default=[], metavar="IMAGE",
@@ -170,4 +196,28 @@ def run_refine(args, argv: list[str]) -> int:
         return 1
     log(f"wrote {out}/trajectory.csv, report.csv and summary.md")
     print(refine_report.one_line(rep))
+    return 0
+
+
+def run_calibrate(args, argv: list[str]) -> int:
+    from . import calibrate
+    log = logger(args.quiet)
+    if len(args.paths) < 2:
+        return _error("calibrate", "give REAL... DIR")
+    reals, render = _reals_and_render(args.paths)
+    out = Path(args.out) if args.out else render.path / "calibrate"
+    if args.sweeps < 1 or args.max_renders < 2:
+        return _error("calibrate", "--sweeps >= 1 and --max-renders >= 2")
+    try:
+        params = [calibrate.Parameter.parse(p) for p in args.param]
+        report = calibrate.run(reals, render, args.frames, params, out, args.fit_frames, args.sweeps,
+                               args.max_renders, args.spp, args.threads, log, argv)
+    except calibrate.CalibrationError as e:
+        return _error("calibrate", str(e))
+    except calibrate.RenderFailed as e:
+        print(f"python3 -m validation calibrate: error: {e}", file=sys.stderr)
+        return 1
+    fit = report[report["part"] == "fit"]
+    log(f"wrote {out}/scenario.toml, report.csv, params.csv and summary.md")
+    print(f"calibrate: {len(fit['frame'].unique())} frame(s) fitted; wrote {out}/scenario.toml")
     return 0
