@@ -88,12 +88,12 @@ class Parameter:
                                    "(LOW > 0 for log)")
         return cls(key.strip(), low, high, "log" in flags, "int" in flags)
 
-    def value(self, t: float) -> float:
+    def value(self, t: float) -> float | int:
         """The value at t in [0, 1] along the (log) range."""
         t = min(max(t, 0.0), 1.0)
         v = math.exp(math.log(self.low) + t * math.log(self.high / self.low)) if self.log else \
             self.low + t * (self.high - self.low)
-        return float(round(v)) if self.integer else v
+        return int(round(v)) if self.integer else v
 
     def position(self, value: float) -> float:
         """t of a value (clamped to the range)."""
@@ -112,11 +112,23 @@ def get_key(scenario: dict, key: str):
 
 
 def set_key(scenario: dict, key: str, value) -> None:
+    """Sets a scalar key; a key holding a [min, max] range (a boulder class's count) gets
+    [value, value]."""
     parts = key.split(".")
     node = scenario
     for part in parts[:-1]:
         node = node.setdefault(part, {})
-    node[parts[-1]] = value
+    node[parts[-1]] = [value, value] if isinstance(node.get(parts[-1]), list) else value
+
+
+def start_value(scenario: dict, key: str) -> float:
+    """The key's value where the search starts: a number, or the low end of a [min, max] range."""
+    v = get_key(scenario, key)
+    if isinstance(v, list) and len(v) == 2 and all(isinstance(x, (int, float)) for x in v):
+        v = v[0]
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise CalibrationError(f"--param {key}: holds {v!r}, not a number (or a [min, max] range)")
+    return float(v)
 
 
 # --- the statistics of one candidate ------------------------------------------------------------
@@ -290,6 +302,7 @@ def run(real_paths: list[Path], render: Render, frames: list[int] | None, params
     for p in params:
         if get_key(render.scenario, p.key) is None:
             raise CalibrationError(f"--param {p.key}: not a key of {render.path}/manifest.json's scenario")
+        start_value(render.scenario, p.key)
     pairs = pairs_of(real_paths, render, frames)
     reals = [(reader.read(path), f) for path, f in pairs]
     scratch = Path(tempfile.mkdtemp(prefix="regolith-calibrate-"))
@@ -304,7 +317,8 @@ def run(real_paths: list[Path], render: Render, frames: list[int] | None, params
             cal.score_parts = [(i, "all") for i in range(k, n)]
         else:
             cal.fit_parts, cal.score_parts = [(0, "left")], [(0, "right")]
-        start = {p.key: float(get_key(render.scenario, p.key)) for p in params}
+        start = {p.key: (int(round(v)) if p.integer else v)
+                 for p in params for v in [start_value(render.scenario, p.key)]}
         before = cal.evaluate(start)
         floor = {part: s["ncc"] - NCC_GUARD for part, s in before.items()}
         log(f"calibrate: {len(params)} parameter(s), fit on {cal.fit_parts}, scored on {cal.score_parts}")
