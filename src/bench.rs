@@ -216,8 +216,9 @@ pub(crate) fn peer_scene(
         craters: built.craters.clone(),
         boulders: built.boulders.clone(),
     };
-    let scene =
-        Scene::with_tree(built.mesh, built.tree, field, Photometry::Lambert { albedo }).with_relief(built.relief);
+    let scene = Scene::with_tree(built.mesh, built.tree, field, Photometry::Lambert { albedo })
+        .with_relief(built.relief)
+        .with_albedo(built.albedo);
     // The horizons are part of the body's set-up.
     let scene = if scene.horizons_pay(&s.render.horizons, samples) { scene.with_horizons() } else { scene };
     let body_s = t_body.elapsed().as_secs_f64();

@@ -109,6 +109,11 @@ impl Rng {
         lo + (self.next_u64() % (hi - lo + 1) as u64) as u32
     }
 
+    /// A standard normal deviate, by inversion ([`inverse_normal_cdf`]): one uniform each.
+    pub fn normal(&mut self) -> f64 {
+        inverse_normal_cdf(self.open_unit())
+    }
+
     /// A uniformly distributed unit vector.
     pub fn direction(&mut self) -> Vec3 {
         let z = self.range(-1.0, 1.0);
@@ -124,6 +129,52 @@ impl Rng {
         let (t2, t3) = (std::f64::consts::TAU * u2, std::f64::consts::TAU * u3);
         Quat::from_xyzw((a * t2.sin()) as f32, (a * t2.cos()) as f32, (b * t3.sin()) as f32, (b * t3.cos()) as f32)
             .normalize()
+    }
+}
+
+/// The standard normal quantile of p in (0, 1): Acklam's rational approximation (relative
+/// error below 1.2e-9), with no logarithm for 95 % of the p.
+pub fn inverse_normal_cdf(p: f64) -> f64 {
+    const A: [f64; 6] = [
+        -3.969_683_028_665_376e1,
+        2.209_460_984_245_205e2,
+        -2.759_285_104_469_687e2,
+        1.383_577_518_672_69e2,
+        -3.066_479_806_614_716e1,
+        2.506_628_277_459_239,
+    ];
+    const B: [f64; 5] = [
+        -5.447_609_879_822_406e1,
+        1.615_858_368_580_409e2,
+        -1.556_989_798_598_866e2,
+        6.680_131_188_771_972e1,
+        -1.328_068_155_288_572e1,
+    ];
+    const C: [f64; 6] = [
+        -7.784_894_002_430_293e-3,
+        -3.223_964_580_411_365e-1,
+        -2.400_758_277_161_838,
+        -2.549_732_539_343_734,
+        4.374_664_141_464_968,
+        2.938_163_982_698_783,
+    ];
+    const D: [f64; 4] =
+        [7.784_695_709_041_462e-3, 3.224_671_290_700_398e-1, 2.445_134_137_142_996, 3.754_408_661_907_416];
+    const P_LOW: f64 = 0.02425;
+    let tail = |p: f64| {
+        let q = (-2.0 * p.ln()).sqrt();
+        (((((C[0] * q + C[1]) * q + C[2]) * q + C[3]) * q + C[4]) * q + C[5])
+            / ((((D[0] * q + D[1]) * q + D[2]) * q + D[3]) * q + 1.0)
+    };
+    if p < P_LOW {
+        tail(p)
+    } else if p > 1.0 - P_LOW {
+        -tail(1.0 - p)
+    } else {
+        let q = p - 0.5;
+        let r = q * q;
+        (((((A[0] * r + A[1]) * r + A[2]) * r + A[3]) * r + A[4]) * r + A[5]) * q
+            / (((((B[0] * r + B[1]) * r + B[2]) * r + B[3]) * r + B[4]) * r + 1.0)
     }
 }
 
@@ -158,5 +209,18 @@ mod tests {
         assert!(unit_f32(u64::MAX) < 1.0 && unit_f64(u64::MAX) < 1.0);
         assert!(open_unit_f64(0) > 0.0 && open_unit_f64(u64::MAX) < 1.0);
         assert_eq!(sha256_hex(b"abc"), "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
+    }
+
+    #[test]
+    fn the_normal_quantile_inverts_the_distribution_function() {
+        // The quantile function inverts the distribution function (libm's erfc, exact to the
+        // last bits, on the nearer tail): Acklam's 1.15e-9 relative error in x moves the tail
+        // probability by |x| phi(x) / tail * 1.15e-9 * |x|, under 6e-8 of it out to p = 1e-12.
+        for p in [1e-12, 1e-6, 0.001, 0.02, 0.024, 0.03, 0.2, 0.5, 0.7, 0.976, 0.99, 1.0 - 1e-9] {
+            let x = inverse_normal_cdf(p);
+            let tail = 0.5 * libm::erfc(x.abs() / std::f64::consts::SQRT_2);
+            let want = p.min(1.0 - p);
+            assert!((tail - want).abs() <= 1e-7 * want, "p {p}: x {x}, tail {tail:e}, {:e}", tail / want - 1.0);
+        }
     }
 }

@@ -1,6 +1,6 @@
-//! What a ray can hit and how it scatters: the body's meshes, their acceleration structures
-//! and the photometric law. Everything here is in the body frame, km, f32 (the origin is the
-//! body centre, so f32 keeps ~0.1 mm on a 1 km body).
+//! What a ray can hit and how it scatters: the body's meshes, their acceleration structures,
+//! the photometric law and the albedo over the surface. Everything here is in the body frame,
+//! km, f32 (the origin is the body centre, so f32 keeps ~0.1 mm on a 1 km body).
 
 use glam::{DVec3, Vec3, Vec3A};
 
@@ -8,6 +8,7 @@ use crate::accel::blas::MeshBvh;
 use crate::accel::horizon::{Horizons, NO_BOUND};
 use crate::accel::instances::InstanceField;
 use crate::accel::{Accel, Candidates, Hit, SurfaceId};
+use crate::body::albedo::SurfaceAlbedo;
 use crate::body::relief::Relief;
 use crate::geometry::mesh::Mesh;
 use crate::photometry::{BounceScale, Photometry};
@@ -34,6 +35,9 @@ pub struct SurfacePoint {
     /// this point meets a surface ([`crate::accel::horizon`]); 1: no bound (boulders, or a
     /// body face met from inside).
     pub horizon: f32,
+    /// The photometric law's albedo parameter here ([`Photometry::albedo_at`] of the surface's
+    /// factor): what the shading uses, and the albedo truth.
+    pub albedo: f32,
 }
 
 /// How the centre of the solar disk lights a surface point: the one definition behind the
@@ -67,6 +71,8 @@ pub struct Scene {
     /// Horizon of each body face (bounce rays are drawn below it); none until
     /// [`Self::with_horizons`].
     pub horizons: Horizons,
+    /// The albedo factor over the body and the boulders; uniform until [`Self::with_albedo`].
+    pub albedo: SurfaceAlbedo,
 }
 
 /// Camera samples per body face from which `render.horizons = "auto"` builds the horizons.
@@ -91,7 +97,18 @@ impl Scene {
         let bounce_scale = BounceScale::new(&photometry);
         let ray_offset_km = 4e-6 * bounding_radius_km;
         let horizons = Horizons::none();
-        Scene { body, accel, photometry, bounce_scale, bounding_radius_km, ray_offset_km, relief: None, horizons }
+        let albedo = SurfaceAlbedo::default();
+        Scene {
+            body,
+            accel,
+            photometry,
+            bounce_scale,
+            bounding_radius_km,
+            ray_offset_km,
+            relief: None,
+            horizons,
+            albedo,
+        }
     }
 
     /// Whether per-face horizons pay for themselves over `camera_samples` camera samples
@@ -126,6 +143,18 @@ impl Scene {
     /// above it skip the tree; about 20 CPU-us per face.
     pub fn with_horizons(mut self) -> Self {
         self.horizons = Horizons::build(&self.body, &self.accel.body, self.accel.boulders.as_ref(), self.ray_offset_km);
+        self
+    }
+
+    /// The albedo factor over the body (its faces and vertices those of the scene's mesh) and
+    /// the boulders (by placement), with the bounce weights for the albedos it reaches.
+    pub fn with_albedo(mut self, albedo: SurfaceAlbedo) -> Self {
+        if !albedo.is_uniform() {
+            let (lo, hi) = albedo.range();
+            let law = &self.photometry;
+            self.bounce_scale = BounceScale::new(law).with_albedo_range(law, law.albedo_at(lo), law.albedo_at(hi));
+        }
+        self.albedo = albedo;
         self
     }
 
@@ -220,7 +249,16 @@ impl Scene {
             SurfaceId::Body if from_outside => self.horizons.sin(hit.face),
             _ => NO_BOUND,
         };
-        SurfacePoint { p: p.into(), n_geom, n_shade, class, horizon }
+        let albedo = if self.albedo.is_uniform() {
+            self.photometry.albedo()
+        } else {
+            let factor = match hit.surface {
+                SurfaceId::Body => self.albedo.body(hit.face as usize, f, b0, hit.b1, hit.b2, p.into()),
+                SurfaceId::Boulder(i) => self.albedo.boulder(i as usize),
+            };
+            self.photometry.albedo_at(factor)
+        };
+        SurfacePoint { p: p.into(), n_geom, n_shade, class, horizon, albedo }
     }
 
     /// Whether `p` (body frame, km) lies inside the closed body mesh (boulders aside): the

@@ -51,6 +51,8 @@ pub struct Boulder {
     pub rotation: Quat,
     /// Where the prototype's origin sits, km.
     pub translation: Vec3,
+    /// Factor on the law's albedo ([`super::albedo::boulder_factors`]; 1 without a spread).
+    pub albedo: f32,
 }
 
 impl Boulder {
@@ -173,7 +175,7 @@ pub fn place(
         let (lo, hi) = vertical_extent(pts, rotation, up);
         // Its lowest points `sink` of its height under the ground below them.
         let translation = base + up * seat(tree, pts, rotation, size, base, up, sink * (hi - lo) * size);
-        Boulder { id: k as u32, base, up, size_km: size, class, prototype, rotation, translation }
+        Boulder { id: k as u32, base, up, size_km: size, class, prototype, rotation, translation, albedo: 1.0 }
     };
     // Medium and large ones one by one, rejecting overlaps among them (bounding spheres).
     let mut out: Vec<Boulder> = Vec::with_capacity(draws.len());

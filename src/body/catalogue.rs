@@ -36,34 +36,44 @@ pub fn craters_csv(craters: &[Crater]) -> Vec<u8> {
 /// `id, x, y, z` (centre of the base on the surface), `size_km` (longest axis), `class`,
 /// `prototype` (index into prototypes/: the rocks at full detail, then the same rocks coarse),
 /// `q_w..q_z` (prototype frame to body frame), then the local up `ux, uy, uz` and the
-/// prototype origin `tx, ty, tz`: p_body = q (size_km p_proto) q* + t.
+/// prototype origin `tx, ty, tz`: p_body = q (size_km p_proto) q* + t; and, when the boulders'
+/// albedo spreads (`body.albedo.boulder_sigma` > 0), `albedo_factor`, the factor on the law's
+/// albedo (without a spread the column is left out, so the file stays as it was).
 pub fn boulders_csv(boulders: &[Boulder]) -> Vec<u8> {
+    let spread = boulders.iter().any(|b| b.albedo != 1.0);
+    let mut header = vec![
+        "id",
+        "x",
+        "y",
+        "z",
+        "size_km",
+        "class",
+        "prototype",
+        "q_w",
+        "q_x",
+        "q_y",
+        "q_z",
+        "ux",
+        "uy",
+        "uz",
+        "tx",
+        "ty",
+        "tz",
+    ];
+    if spread {
+        header.push("albedo_factor");
+    }
     write(
-        &[
-            "id",
-            "x",
-            "y",
-            "z",
-            "size_km",
-            "class",
-            "prototype",
-            "q_w",
-            "q_x",
-            "q_y",
-            "q_z",
-            "ux",
-            "uy",
-            "uz",
-            "tx",
-            "ty",
-            "tz",
-        ],
+        &header,
         boulders.iter().map(|b| {
             let mut r = vec![b.id.to_string()];
             r.extend(b.base.to_array().iter().map(|v| v.to_string()));
             r.extend([b.size_km.to_string(), b.class.name().to_string(), b.prototype.to_string()]);
             r.extend(quat_to_wxyz(b.rotation.as_dquat()).iter().map(|v| (*v as f32).to_string()));
             r.extend(b.up.to_array().iter().chain(b.translation.to_array().iter()).map(|v| v.to_string()));
+            if spread {
+                r.push(b.albedo.to_string());
+            }
             r
         }),
     )

@@ -18,6 +18,24 @@ pub struct BodyConfig {
     pub craters: CratersConfig,
     pub boulders: BouldersConfig,
     pub refine: RefineConfig,
+    pub albedo: AlbedoConfig,
+}
+
+/// Procedural albedo variegation ([`super::albedo`]): a log-normal field over the surface and
+/// a log-normal spread between boulders, both factors on the photometric law's albedo.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct AlbedoConfig {
+    /// Standard deviation of ln(factor) over the surface (0: uniform).
+    pub sigma: f64,
+    /// Lag at which the autocorrelation of ln(factor) falls to 1/e, fraction of the bounding
+    /// radius.
+    pub correlation_length: f64,
+    /// Log-log slope of the field's power spectrum (2D, per unit area of wavenumber) at
+    /// wavelengths below the correlation length; -2 is scale-invariant.
+    pub slope: f64,
+    /// Standard deviation of ln(factor) between boulders (0: every boulder at the law's albedo).
+    pub boulder_sigma: f64,
 }
 
 /// Multi-octave noise displacement along the normal; octaves the mesh cannot carry go into
@@ -120,7 +138,14 @@ impl Default for BodyConfig {
             craters: CratersConfig::default(),
             boulders: BouldersConfig::default(),
             refine: RefineConfig::default(),
+            albedo: AlbedoConfig::default(),
         }
+    }
+}
+
+impl Default for AlbedoConfig {
+    fn default() -> Self {
+        AlbedoConfig { sigma: 0.0, correlation_length: 0.05, slope: -3.0, boulder_sigma: 0.0 }
     }
 }
 
@@ -336,6 +361,28 @@ impl BodyConfig {
         }
         if !(b.sink[0] >= 0.0 && b.sink[0] <= b.sink[1] && b.sink[1] < 1.0) {
             return bad("boulders.sink", format!("expected 0 <= min <= max < 1 of the height, got {:?}", b.sink));
+        }
+        let a = &self.albedo;
+        if !(a.sigma >= 0.0 && a.sigma <= 2.0) {
+            return bad("albedo.sigma", format!("expected 0 (uniform) to 2 (ln of the factor), got {}", a.sigma));
+        }
+        if !(a.correlation_length > 0.0 && a.correlation_length <= 2.0) {
+            return bad(
+                "albedo.correlation_length",
+                format!("expected (0, 2] of the bounding radius, got {}", a.correlation_length),
+            );
+        }
+        if !(a.slope >= -6.0 && a.slope <= -2.0) {
+            return bad(
+                "albedo.slope",
+                format!("expected a power-spectrum slope in [-6, -2] (-2: scale-invariant), got {}", a.slope),
+            );
+        }
+        if !(a.boulder_sigma >= 0.0 && a.boulder_sigma <= 2.0) {
+            return bad(
+                "albedo.boulder_sigma",
+                format!("expected 0 (alike) to 2 (ln of the factor), got {}", a.boulder_sigma),
+            );
         }
         let f = &self.refine;
         if f.crater_min_px.is_nan() || f.crater_min_px <= 0.0 {

@@ -5,9 +5,11 @@
 //!
 //! Order: load -> subdivide (models under `subdivide_below_vertices`) -> craters drawn on that
 //! surface -> local refinement -> displacement by relief and craters along the normals ->
-//! normals -> boulders on the final surface. Every random choice derives from the scenario
-//! seed, so the same seed gives the same body bit for bit.
+//! normals -> boulders on the final surface -> the albedo factors (the file's, split with the
+//! faces; the field's at the final vertices; the boulders' draws). Every random choice
+//! derives from the scenario seed, so the same seed gives the same body bit for bit.
 
+pub mod albedo;
 pub mod boulders;
 pub mod catalogue;
 pub mod config;
@@ -26,10 +28,12 @@ use serde::{Deserialize, Serialize};
 use crate::accel::blas::MeshBvh;
 use crate::accel::instances::InstanceField;
 use crate::error::Result;
-use crate::geometry::load::load_mesh;
+use crate::geometry::albedo::{ModelAlbedo, split_corners};
+use crate::geometry::load::{AlbedoRequest, load_model};
 use crate::geometry::mesh::{Mesh, MeshReport};
 use crate::geometry::shapes;
 use crate::hash::{GOLDEN_GAMMA, mix64, sha256_hex};
+use albedo::{AlbedoField, SurfaceAlbedo};
 use boulders::Boulder;
 use config::BodyConfig;
 use craters::{Crater, CraterField};
@@ -54,6 +58,11 @@ pub struct ModelConfig {
     pub lumpiness: f64,
     /// Icosphere subdivision levels of generated shapes (20 * 4^n faces).
     pub subdivisions: u32,
+    /// Read the file's per-vertex albedo factors: a PLY's `albedo` (or `red, green, blue`), an
+    /// OBJ's vertex colours.
+    pub vertex_albedo: bool,
+    /// PNG of albedo factors on an OBJ's texture coordinates; empty: none.
+    pub albedo_texture: String,
 }
 
 impl Default for ModelConfig {
@@ -66,6 +75,8 @@ impl Default for ModelConfig {
             elongation: [1.3, 1.0, 0.8],
             lumpiness: 0.12,
             subdivisions: 6,
+            vertex_albedo: false,
+            albedo_texture: String::new(),
         }
     }
 }
@@ -102,6 +113,8 @@ pub struct BaseBody {
     /// Body frame, km.
     pub mesh: Mesh,
     pub info: BodyInfo,
+    /// The albedo factors the model file carries, on the mesh's faces.
+    pub albedo: Option<ModelAlbedo>,
 }
 
 /// The finished body.
@@ -117,6 +130,8 @@ pub struct Body {
     pub prototypes: Vec<Mesh>,
     /// The surface's tree, when boulder placement needed it (the scene reuses it).
     pub tree: Option<MeshBvh>,
+    /// The albedo factor over the surface and the boulders.
+    pub albedo: SurfaceAlbedo,
 }
 
 impl Body {
@@ -135,20 +150,25 @@ impl Body {
 /// Loads or generates the model `m` (a generated one from `seed`) and subdivides it if it is
 /// coarse (by `cfg`).
 pub fn load(m: &ModelConfig, cfg: &BodyConfig, seed: u64) -> Result<BaseBody> {
-    let (mut mesh, report, source, source_sha256) = if m.file.is_empty() {
+    let (mut mesh, report, source, source_sha256, mut albedo) = if m.file.is_empty() {
         let mesh = generate(m, seed);
         let report = MeshReport { welded_vertices: 0, dropped_faces: 0, flipped: false, closed: mesh.is_closed() };
-        (mesh, report, format!("generated:{}", m.shape), None)
+        (mesh, report, format!("generated:{}", m.shape), None, None)
     } else {
         let path = Path::new(&m.file);
         let bytes = std::fs::read(path).map_err(|e| crate::error::Error::read(path, e))?;
-        let (mesh, report) = load_mesh(path)?;
-        (mesh, report, m.file.clone(), Some(sha256_hex(&bytes)))
+        let request = AlbedoRequest {
+            vertex: m.vertex_albedo,
+            texture: (!m.albedo_texture.is_empty()).then(|| m.albedo_texture.clone().into()),
+        };
+        let (mesh, report, albedo) = load_model(path, &request)?;
+        (mesh, report, m.file.clone(), Some(sha256_hex(&bytes)), albedo)
     };
     let mut subdivided = 0;
     if mesh.vertex_count() < cfg.subdivide_below_vertices && cfg.subdivision_levels > 0 {
         mesh = subdivide::subdivide(&mesh, cfg.subdivision_levels);
         subdivided = cfg.subdivision_levels;
+        albedo = albedo.map(|a| a.split(|c| split_corners(c, subdivided, &[])));
     }
     let info = BodyInfo {
         source,
@@ -164,7 +184,7 @@ pub fn load(m: &ModelConfig, cfg: &BodyConfig, seed: u64) -> Result<BaseBody> {
         subdivision_levels: subdivided,
         ..BodyInfo::default()
     };
-    Ok(BaseBody { mesh, info })
+    Ok(BaseBody { mesh, info, albedo })
 }
 
 fn generate(m: &ModelConfig, seed: u64) -> Mesh {
@@ -194,11 +214,12 @@ fn mean_edge_km(mesh: &Mesh) -> f32 {
 /// Adds the procedural features of `cfg` to `base`. `pixel_km` is the footprint of one pixel
 /// on the surface at the trajectory's closest approach (None: no local refinement).
 pub fn refine(base: BaseBody, cfg: &BodyConfig, seed: u64, pixel_km: Option<f32>) -> Body {
-    let BaseBody { mut mesh, mut info } = base;
+    let BaseBody { mut mesh, mut info, albedo: mut file_albedo } = base;
     let radius = mesh.bounding_radius();
     let seed_of = |salt: u64| mix64(seed ^ salt.wrapping_mul(GOLDEN_GAMMA));
     let finest = pixel_km.map_or(0.0, |px| 0.5 * px);
-    let relief = Relief::new(&cfg.roughness, radius, mean_edge_km(&mesh), finest, seed_of(11));
+    let base_edge_km = mean_edge_km(&mesh);
+    let relief = Relief::new(&cfg.roughness, radius, base_edge_km, finest, seed_of(11));
     let craters = craters::generate(&mesh, &cfg.craters, radius, seed_of(12));
     let field = CraterField::new(craters.clone());
 
@@ -206,10 +227,12 @@ pub fn refine(base: BaseBody, cfg: &BodyConfig, seed: u64, pixel_km: Option<f32>
         let min_d = cfg.refine.crater_min_px as f32 * px;
         let per_d = cfg.refine.edges_per_diameter as f32;
         let target = |p| field.target_edge(p, min_d, per_d).map(|t: f32| t.max(0.5 * px));
-        let (refined, report) = refine::refine(&mesh, target, cfg.refine.max_faces);
+        let (refined, report, split) =
+            refine::refine_logged(&mesh, target, cfg.refine.max_faces, file_albedo.is_some());
         mesh = refined;
         info.refine_splits = report.splits;
         info.refine_capped = report.capped;
+        file_albedo = file_albedo.map(|a| a.split(|c| split_corners(c, 0, &split)));
     }
 
     if relief.is_some() || !craters.is_empty() {
@@ -226,7 +249,7 @@ pub fn refine(base: BaseBody, cfg: &BodyConfig, seed: u64, pixel_km: Option<f32>
         mesh.compute_normals();
     }
 
-    let (tree, prototypes, boulders) = if boulder_count(cfg) > 0 {
+    let (tree, prototypes, mut boulders) = if boulder_count(cfg) > 0 {
         let tree = MeshBvh::build(&mesh);
         let rocks = rocks::RockLibrary::new(seed_of(13), cfg.boulders.prototypes);
         let coarse_below_km = pixel_km.map_or(0.0, |px| cfg.boulders.coarse_below_px as f32 * px);
@@ -235,13 +258,23 @@ pub fn refine(base: BaseBody, cfg: &BodyConfig, seed: u64, pixel_km: Option<f32>
     } else {
         (None, Vec::new(), Vec::new())
     };
+    let boulder_albedo = if cfg.albedo.boulder_sigma > 0.0 {
+        albedo::boulder_factors(boulders.len(), cfg.albedo.boulder_sigma, seed_of(16))
+    } else {
+        Vec::new()
+    };
+    for (b, a) in boulders.iter_mut().zip(&boulder_albedo) {
+        b.albedo = *a;
+    }
+    let albedo_field = AlbedoField::new(&cfg.albedo, radius, base_edge_km, finest, seed_of(15));
+    let albedo = SurfaceAlbedo::new(&mesh, file_albedo, albedo_field, boulder_albedo);
     info.faces = mesh.face_count();
     info.vertices = mesh.vertex_count();
     info.bounding_radius_km = mesh.bounding_radius() as f64;
     info.craters = craters.len();
     info.boulders = boulders.len();
     info.bump_octaves = relief.as_ref().map_or(0, |r| r.octaves - r.split);
-    Body { mesh, info, relief: relief.filter(Relief::has_bump), craters, boulders, prototypes, tree }
+    Body { mesh, info, relief: relief.filter(Relief::has_bump), craters, boulders, prototypes, tree, albedo }
 }
 
 fn boulder_count(cfg: &BodyConfig) -> u32 {

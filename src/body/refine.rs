@@ -66,6 +66,23 @@ const LOCKED: u32 = u32::MAX - 1;
 /// two faces, and every edge of a face that repeats a vertex, is never split (the report
 /// counts the faces that leaves too coarse).
 pub fn refine(mesh: &Mesh, target: impl Fn(Vec3) -> Option<f32> + Sync, max_faces: usize) -> (Mesh, RefineReport) {
+    let (mesh, report, _) = refine_logged(mesh, target, max_faces, false);
+    (mesh, report)
+}
+
+/// One face split by [`refine`]: face `.0` had its edge `.1` (corners k, k + 1) bisected, its
+/// half with corner k + 1 appended as the next face. Replayed in order, these split what a
+/// file gives per face corner the way the faces were split
+/// ([`crate::geometry::albedo::split_corners`]).
+pub type Bisection = (u32, u8);
+
+/// [`refine`], and with `log` the faces it split, in order (empty without).
+pub fn refine_logged(
+    mesh: &Mesh,
+    target: impl Fn(Vec3) -> Option<f32> + Sync,
+    max_faces: usize,
+    log: bool,
+) -> (Mesh, RefineReport, Vec<Bisection>) {
     let (v0, f0) = (mesh.positions.len(), mesh.triangles.len());
     // Face and vertex indices must stay below the neighbour marks; each split adds a vertex
     // and at least one face, so vertices stay within v0 + (faces - f0).
@@ -82,6 +99,7 @@ pub fn refine(mesh: &Mesh, target: impl Fn(Vec3) -> Option<f32> + Sync, max_face
         queued: vec![false; f0],
         path: Vec::new(),
         limit,
+        log: log.then(Vec::new),
     };
     for t in 0..f0 as u32 {
         if r.needs_split(t) {
@@ -122,7 +140,7 @@ pub fn refine(mesh: &Mesh, target: impl Fn(Vec3) -> Option<f32> + Sync, max_face
     if !with_normals {
         out.compute_normals();
     }
-    (out, report)
+    (out, report, r.log.unwrap_or_default())
 }
 
 enum Outcome {
@@ -149,6 +167,8 @@ struct Refiner<'a, F> {
     /// The longest-edge propagation path being followed (reused buffer).
     path: Vec<u32>,
     limit: usize,
+    /// Every face split, in order, when asked for.
+    log: Option<Vec<Bisection>>,
 }
 
 impl<F: Fn(Vec3) -> Option<f32>> Refiner<'_, F> {
@@ -288,6 +308,9 @@ impl<F: Fn(Vec3) -> Option<f32>> Refiner<'_, F> {
         let (a, b, c) = (v[k], v[(k + 1) % 3], v[(k + 2) % 3]);
         let (n_bc, n_ca) = (n[(k + 1) % 3], n[(k + 2) % 3]);
         let tb = self.triangles.len() as u32;
+        if let Some(log) = &mut self.log {
+            log.push((t, k as u8));
+        }
         self.triangles[t as usize] = [a, m, c];
         self.nbr[t as usize] = [BOUNDARY, tb, n_ca];
         self.triangles.push([m, b, c]);

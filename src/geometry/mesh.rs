@@ -53,6 +53,17 @@ impl Mesh {
     /// `positions` are body frame, km. Output order is input order with removals (no hash
     /// order leaks into it), so the same input always gives the same mesh.
     pub fn from_raw(positions: Vec<Vec3>, triangles: Vec<[u32; 3]>, source: &str) -> Result<(Mesh, MeshReport)> {
+        Self::from_raw_traced(positions, triangles, source).map(|(mesh, report, _)| (mesh, report))
+    }
+
+    /// [`Self::from_raw`], with the input face each face of the mesh comes from (its corners
+    /// in the input's order, or with corners 1 and 2 swapped when the report says `flipped`):
+    /// what values a file gives per face corner follow the faces through it.
+    pub fn from_raw_traced(
+        positions: Vec<Vec3>,
+        triangles: Vec<[u32; 3]>,
+        source: &str,
+    ) -> Result<(Mesh, MeshReport, Vec<u32>)> {
         if positions.is_empty() {
             return Err(Error::input(source, "the mesh has no vertices"));
         }
@@ -103,7 +114,8 @@ impl Mesh {
         // usable normal.
         let min_twice_area = eps * eps;
         let mut kept = Vec::with_capacity(triangles.len());
-        for t in &triangles {
+        let mut sources = Vec::with_capacity(triangles.len());
+        for (f, t) in triangles.iter().enumerate() {
             let t = t.map(|v| remap[v as usize]);
             if t[0] == t[1] || t[1] == t[2] || t[2] == t[0] {
                 continue;
@@ -113,6 +125,7 @@ impl Mesh {
                 continue;
             }
             kept.push(t);
+            sources.push(f as u32);
         }
         let dropped_faces = triangles.len() - kept.len();
         if kept.is_empty() {
@@ -151,7 +164,7 @@ impl Mesh {
         }
         mesh.compute_normals();
         let report = MeshReport { welded_vertices, dropped_faces, flipped, closed };
-        Ok((mesh, report))
+        Ok((mesh, report, sources))
     }
 
     /// Angle-weighted vertex normals from face normals (robust to irregular tessellation: a

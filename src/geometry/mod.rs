@@ -1,5 +1,7 @@
-//! Geometry: frames and poses, triangle meshes, shape-model files, generated shapes.
+//! Geometry: frames and poses, triangle meshes, shape-model files and the albedo they carry,
+//! generated shapes.
 
+pub mod albedo;
 pub mod frames;
 pub mod load;
 pub mod mesh;

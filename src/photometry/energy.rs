@@ -89,28 +89,99 @@ pub struct BounceScale {
     table: Option<Box<[f32]>>,
     /// The law's largest `rho` and the `mu0` where it occurs.
     pub max_reflectance: (f64, f64),
+    /// The law's own albedo parameter: bounces at it take `table`.
+    own: f32,
+    /// `rho` at the other albedo parameters a surface has ([`Self::with_albedo_range`]).
+    varied: Varied,
+}
+
+/// `rho` of a surface whose albedo parameter is not the law's own.
+#[derive(Debug, Clone, PartialEq)]
+enum Varied {
+    /// No such surface, or none whose `rho` passes 1 (Lambert's is its albedo): weight 1.
+    Unit,
+    /// The empirical laws are linear in their albedo: `rho = A rho_1`, with `rho_1` (the law
+    /// at albedo 1) at the [`SCALE_KNOTS`] knots.
+    Linear(Box<[f32]>),
+    /// Hapke is not: `rho` at [`W_KNOTS`] values of w evenly from `lo` by `step`, each at the
+    /// [`GRID_KNOTS`] knots in `sqrt(mu)`.
+    Grid { lo: f32, step: f32, rows: Vec<Box<[f32]>> },
+}
+
+/// Knots of the Hapke grid in w and in `sqrt(mu)`: 1,105 reflectance integrals (about 0.5 CPU-s),
+/// built only when some albedo on the surface reflects more than it receives.
+const W_KNOTS: usize = 17;
+const GRID_KNOTS: usize = 65;
+
+/// `f(mu)` at `n` knots uniform in `sqrt(mu)` on [0, 1] (rho is continuous at grazing
+/// incidence: its value at 1e-6 stands for 0).
+fn knots(n: usize, f: impl Fn(f64) -> f64) -> Box<[f32]> {
+    (0..n)
+        .map(|k| {
+            let t = k as f64 / (n - 1) as f64;
+            f((t * t).max(1e-6)) as f32
+        })
+        .collect()
+}
+
+/// `table` (knots uniform in `sqrt(mu)`) at `mu`, linear between the knots.
+#[inline]
+fn lookup(table: &[f32], mu: f32) -> f32 {
+    let n = table.len();
+    let x = mu.clamp(0.0, 1.0).sqrt() * (n - 1) as f32;
+    let k = (x as usize).min(n - 2);
+    let f = x - k as f32;
+    table[k] + f * (table[k + 1] - table[k])
 }
 
 impl BounceScale {
     /// The scale for `law` (a few ms for a law with a table, nothing for Lambert).
     pub fn new(law: &Photometry) -> Self {
+        let (own, varied) = (law.albedo(), Varied::Unit);
         if let Photometry::Lambert { albedo } = law {
             // rho = A exactly, and A <= 1 is checked when the law is resolved.
-            return BounceScale { table: None, max_reflectance: (f64::from(*albedo), 1.0) };
+            return BounceScale { table: None, max_reflectance: (f64::from(*albedo), 1.0), own, varied };
         }
         let max_reflectance = law.max_directional_hemispherical();
         if max_reflectance.0 <= 1.0 + QUADRATURE_TOLERANCE {
-            return BounceScale { table: None, max_reflectance };
+            return BounceScale { table: None, max_reflectance, own, varied };
         }
-        let table = (0..SCALE_KNOTS)
-            .map(|k| {
-                let t = k as f64 / (SCALE_KNOTS - 1) as f64;
-                // rho is continuous at grazing incidence: its value at 1e-6 stands for 0.
-                let rho = law.directional_hemispherical((t * t).max(1e-6));
-                (1.0 / rho.max(1.0)) as f32
-            })
-            .collect();
-        BounceScale { table: Some(table), max_reflectance }
+        let table = knots(SCALE_KNOTS, |mu| 1.0 / law.directional_hemispherical(mu).max(1.0));
+        BounceScale { table: Some(table), max_reflectance, own, varied }
+    }
+
+    /// The scale for a surface whose albedo parameter ([`Photometry::albedo_at`]) ranges over
+    /// [`lo`, `hi`] around the law's own: tables of `rho` at those albedos when the brightest
+    /// passes 1 somewhere (`rho` grows with the albedo, under Hapke as under the linear laws).
+    pub fn with_albedo_range(mut self, law: &Photometry, lo: f32, hi: f32) -> Self {
+        let passes = |l: &Photometry| l.max_directional_hemispherical().0 > 1.0 + QUADRATURE_TOLERANCE;
+        self.varied = match law {
+            Photometry::Lambert { .. } => Varied::Unit,
+            _ if lo == self.own && hi == self.own => Varied::Unit,
+            Photometry::Hapke(_) if !passes(&law.with_albedo(hi)) => Varied::Unit,
+            Photometry::Hapke(_) => {
+                use rayon::prelude::*;
+                let step = (hi - lo) / (W_KNOTS - 1) as f32;
+                let rows = (0..W_KNOTS)
+                    .into_par_iter()
+                    .map(|j| {
+                        let at = law.with_albedo(lo + step * j as f32);
+                        knots(GRID_KNOTS, |mu| at.directional_hemispherical(mu))
+                    })
+                    .collect();
+                Varied::Grid { lo, step, rows }
+            }
+            _ => {
+                let unit = law.with_albedo(1.0);
+                let max_unit = unit.max_directional_hemispherical().0;
+                if f64::from(hi) * max_unit <= 1.0 + QUADRATURE_TOLERANCE {
+                    Varied::Unit
+                } else {
+                    Varied::Linear(knots(SCALE_KNOTS, |mu| unit.directional_hemispherical(mu)))
+                }
+            }
+        };
+        self
     }
 
     /// Whether any bounce is scaled (the law passes `rho = 1` somewhere).
@@ -123,10 +194,28 @@ impl BounceScale {
     #[inline]
     pub fn at(&self, mu_i: f32) -> f32 {
         let Some(table) = &self.table else { return 1.0 };
-        let x = mu_i.clamp(0.0, 1.0).sqrt() * (SCALE_KNOTS - 1) as f32;
-        let k = (x as usize).min(SCALE_KNOTS - 2);
-        let f = x - k as f32;
-        table[k] + f * (table[k + 1] - table[k])
+        lookup(table, mu_i)
+    }
+
+    /// [`Self::at`] for a surface whose albedo parameter is `albedo` ([`Photometry::albedo_at`]):
+    /// `1 / max(1, rho(mu_i))` with that surface's `rho`; exactly [`Self::at`] at the law's own.
+    #[inline]
+    pub fn at_albedo(&self, mu_i: f32, albedo: f32) -> f32 {
+        if albedo == self.own {
+            return self.at(mu_i);
+        }
+        let rho = match &self.varied {
+            Varied::Unit => return 1.0,
+            Varied::Linear(unit) => albedo * lookup(unit, mu_i),
+            Varied::Grid { lo, step, rows } => {
+                let x = if *step > 0.0 { ((albedo - lo) / step).clamp(0.0, (W_KNOTS - 1) as f32) } else { 0.0 };
+                let j = (x as usize).min(W_KNOTS - 2);
+                let f = x - j as f32;
+                let (a, b) = (lookup(&rows[j], mu_i), lookup(&rows[j + 1], mu_i));
+                a + f * (b - a)
+            }
+        };
+        1.0 / rho.max(1.0)
     }
 }
 

@@ -118,7 +118,6 @@ impl Hapke {
             theta_bar: clamp_or_low(params.theta_bar, 0.0, 89.9_f32.to_radians()),
             porosity_k: params.porosity_k.max(1.0),
         };
-        let gamma = (1.0 - p.w).sqrt();
         let tan_theta = p.theta_bar.tan();
         // Only used when tan_theta > 0 (the smooth case skips the roughness correction).
         let (e1_k, e2_k) =
@@ -127,7 +126,7 @@ impl Hapke {
             params: p,
             w_back: 0.5 * (1.0 + p.hg_c),
             w_fwd: 0.5 * (1.0 - p.hg_c),
-            r0: (1.0 - gamma) / (1.0 + gamma),
+            r0: r0_of(p.w),
             tan_theta,
             chi: 1.0 / (1.0 + PI * tan_theta * tan_theta).sqrt(),
             e1_k,
@@ -140,17 +139,20 @@ impl Hapke {
         &self.params
     }
 
-    /// `r` for a lit, visible geometry (`mu0`, `mu` in [MU_MIN, 1], `cos_g` in [-1, 1]).
+    /// `r` for a lit, visible geometry (`mu0`, `mu` in [MU_MIN, 1], `cos_g` in [-1, 1]) with
+    /// the single-scattering albedo `w` (in [0, 1]): the law's own, or a surface's whose
+    /// albedo varies; the law's own `w` takes the r0 computed once.
     #[inline]
-    pub(super) fn eval(&self, mu0: f32, mu: f32, cos_g: f32) -> f32 {
+    pub(super) fn eval_with_w(&self, w: f32, mu0: f32, mu: f32, cos_g: f32) -> f32 {
         let p = &self.params;
+        let r0 = if w == p.w { self.r0 } else { r0_of(w.clamp(0.0, 1.0)) };
         let t = tan_half(cos_g);
         let (mu0e, mue, s) = self.roughness(mu0, mu, cos_g);
         let k = p.porosity_k;
         let single = self.particle_phase(cos_g) * (1.0 + shadow_hiding(p.b0_sh, p.h_sh, t));
-        let multiple = h_function(mu0e / k, p.w, self.r0) * h_function(mue / k, p.w, self.r0) - 1.0;
+        let multiple = h_function(mu0e / k, w, r0) * h_function(mue / k, w, r0) - 1.0;
         let cb = 1.0 + coherent_backscatter(p.b0_cb, p.h_cb, t);
-        k * p.w / (4.0 * PI) * mu0e / (mu0e + mue) * (single + multiple) * cb * s
+        k * w / (4.0 * PI) * mu0e / (mu0e + mue) * (single + multiple) * cb * s
     }
 
     /// Double Henyey-Greenstein particle phase function, normalised to a mean of 1 over the sphere.
@@ -207,6 +209,13 @@ impl Hapke {
         let cot = cos_x / sin_x.max(1e-30);
         ((-self.e1_k * cot).exp(), (-self.e2_k * cot * cot).exp())
     }
+}
+
+/// Hapke's r0 = (1 - gamma) / (1 + gamma), gamma = sqrt(1 - w), the diffusive reflectance.
+#[inline]
+fn r0_of(w: f32) -> f32 {
+    let gamma = (1.0 - w).sqrt();
+    (1.0 - gamma) / (1.0 + gamma)
 }
 
 /// `x` clamped to [lo, hi]; NaN becomes `lo`.

@@ -63,6 +63,51 @@ impl Photometry {
     /// the directions to the light and to the viewer. 0 when `mu0 <= 0` or `mu <= 0`.
     #[inline]
     pub fn reflectance(&self, mu0: f32, mu: f32, cos_g: f32) -> f32 {
+        self.reflectance_with(self.albedo(), mu0, mu, cos_g)
+    }
+
+    /// `r / mu0`, the BRDF (1/sr); 0 when `mu0 <= 0` or `mu <= 0`.
+    #[inline]
+    pub fn brdf(&self, mu0: f32, mu: f32, cos_g: f32) -> f32 {
+        self.brdf_with(self.albedo(), mu0, mu, cos_g)
+    }
+
+    /// The law's albedo parameter: `A` of Lambert, Lommel-Seeliger and McEwen, Hapke's `w`.
+    #[inline]
+    pub fn albedo(&self) -> f32 {
+        match self {
+            Photometry::Lambert { albedo }
+            | Photometry::LommelSeeliger { albedo, .. }
+            | Photometry::McEwen { albedo, .. } => *albedo,
+            Photometry::Hapke(h) => h.params().w,
+        }
+    }
+
+    /// The albedo parameter of a surface whose albedo is `factor` (>= 0) times the law's:
+    /// `A factor`, at most 1 (the range of `photometry.albedo`), for the empirical laws; for
+    /// Hapke the odds `w / (1 - w)` times `factor`, which is `w factor` for a dark surface and
+    /// stays inside (0, 1) for any factor. Exactly the law's own parameter at `factor` = 1.
+    #[inline]
+    pub fn albedo_at(&self, factor: f32) -> f32 {
+        let own = self.albedo();
+        if factor == 1.0 {
+            return own;
+        }
+        let factor = factor.max(0.0);
+        match self {
+            Photometry::Hapke(_) => {
+                let odds = own * factor;
+                let w = odds / (1.0 - own + odds);
+                if w.is_finite() { w } else { own.min(1.0) }
+            }
+            _ => (own * factor).min(1.0),
+        }
+    }
+
+    /// [`Self::reflectance`] of the surface whose albedo parameter is `albedo` (from
+    /// [`Self::albedo_at`]) in place of the law's own; bit for bit the same at the law's own.
+    #[inline]
+    pub fn reflectance_with(&self, albedo: f32, mu0: f32, mu: f32, cos_g: f32) -> f32 {
         // Also false for NaN inputs.
         if !(mu0 > 0.0 && mu > 0.0) {
             return 0.0;
@@ -71,23 +116,34 @@ impl Photometry {
         let mu = mu.clamp(MU_MIN, 1.0);
         let cos_g = cos_g.clamp(-1.0, 1.0);
         let r = match self {
-            Photometry::Lambert { albedo } => empirical::lambert(*albedo, mu0),
-            Photometry::LommelSeeliger { albedo, phase } => empirical::lommel_seeliger(*albedo, phase, mu0, mu, cos_g),
-            Photometry::McEwen { albedo, phase } => empirical::mcewen(*albedo, phase, mu0, mu, cos_g),
-            Photometry::Hapke(h) => h.eval(mu0, mu, cos_g),
+            Photometry::Lambert { .. } => empirical::lambert(albedo, mu0),
+            Photometry::LommelSeeliger { phase, .. } => empirical::lommel_seeliger(albedo, phase, mu0, mu, cos_g),
+            Photometry::McEwen { phase, .. } => empirical::mcewen(albedo, phase, mu0, mu, cos_g),
+            Photometry::Hapke(h) => h.eval_with_w(albedo, mu0, mu, cos_g),
         };
         // A parameter set built by hand with a negative albedo must not emit negative light;
         // `max` also maps a NaN to 0.
         r.max(0.0)
     }
 
-    /// `r / mu0`, the BRDF (1/sr); 0 when `mu0 <= 0` or `mu <= 0`.
+    /// [`Self::brdf`] with the albedo parameter `albedo` (see [`Self::reflectance_with`]).
     #[inline]
-    pub fn brdf(&self, mu0: f32, mu: f32, cos_g: f32) -> f32 {
+    pub fn brdf_with(&self, albedo: f32, mu0: f32, mu: f32, cos_g: f32) -> f32 {
         if !(mu0 > 0.0 && mu > 0.0) {
             return 0.0;
         }
-        self.reflectance(mu0, mu, cos_g) / mu0.clamp(MU_MIN, 1.0)
+        self.reflectance_with(albedo, mu0, mu, cos_g) / mu0.clamp(MU_MIN, 1.0)
+    }
+
+    /// The law with its albedo parameter set to `albedo` (a [`Self::albedo_at`] value): what
+    /// [`Self::reflectance_with`] evaluates, as a law of its own (for the energy tables).
+    pub fn with_albedo(&self, albedo: f32) -> Photometry {
+        match *self {
+            Photometry::Lambert { .. } => Photometry::Lambert { albedo },
+            Photometry::LommelSeeliger { phase, .. } => Photometry::LommelSeeliger { albedo, phase },
+            Photometry::McEwen { phase, .. } => Photometry::McEwen { albedo, phase },
+            Photometry::Hapke(h) => Photometry::Hapke(Hapke::new(HapkeParams { w: albedo, ..*h.params() })),
+        }
     }
 }
 

@@ -150,7 +150,7 @@ fn direct(
         return 0.0;
     }
     let mu = sp.n_shade.dot(wo).max(0.0);
-    sun.radiance * sun.solid_angle_sr * scene.photometry.reflectance(mu0, mu, wi.dot(wo))
+    sun.radiance * sun.solid_angle_sr * scene.photometry.reflectance_with(sp.albedo, mu0, mu, wi.dot(wo))
 }
 
 /// Light scattered at `first` towards `wo` from the surroundings: one path of up to
@@ -183,11 +183,12 @@ fn scattered_path(
         if elevation <= 0.0 || elevation > sp.horizon + ESCAPE_MARGIN {
             break;
         }
-        // brdf * cos / pdf with pdf = cos / pi; capped where the law would return more light
-        // than arrives from wi (photometry::energy).
+        // brdf * cos / pdf with pdf = cos / pi; capped where the law, at this point's albedo,
+        // would return more light than arrives from wi (photometry::energy).
         let mu = sp.n_shade.dot(wo).max(0.0);
         let mu_i = sp.n_shade.dot(wi);
-        throughput *= PI * scene.photometry.brdf(mu_i, mu, wi.dot(wo)) * scene.bounce_scale.at(mu_i);
+        let brdf = scene.photometry.brdf_with(sp.albedo, mu_i, mu, wi.dot(wo));
+        throughput *= PI * brdf * scene.bounce_scale.at_albedo(mu_i, sp.albedo);
         let survive = if bounce == 0 { 1.0 } else { throughput.min(1.0) };
         if survive.is_nan() || survive <= 0.0 || (survive < 1.0 && sampler.get_1d(index, pair + 1) >= survive) {
             break;

@@ -2,7 +2,8 @@
 //!
 //! The image is the mean radiance over each pixel's area (a box filter: a detector pixel with
 //! full fill factor integrates its square), sampled at `spp` low-discrepancy positions. The
-//! ground truth (depth, normal, class, shadow) is taken from one ray through each pixel centre.
+//! ground truth (depth, normal, class, shadow, albedo) is taken from one ray through each pixel
+//! centre.
 //!
 //! Camera rays are set up in f64 and start where they enter the body's bounding sphere, so
 //! the f32 part of the renderer only ever sees coordinates of the size of the body: a camera
@@ -97,6 +98,9 @@ pub struct Film {
     /// 1 where the pixel-centre ray meets the surface and the Sun's centre does not light it
     /// (attached or cast shadow, [`Sunlight`]); 0 for lit surface and sky.
     pub shadow: Vec<u8>,
+    /// The photometric law's albedo parameter at the pixel-centre hit (the value the shading
+    /// uses there); NaN: sky.
+    pub albedo: Vec<f32>,
     /// Rays traced (camera, shadow and bounce), for the benchmark.
     pub rays: u64,
 }
@@ -147,6 +151,7 @@ pub fn render_frame(
         normal_cam: vec![[0.0; 3]; n],
         mask: vec![0; n],
         shadow: vec![0; n],
+        albedo: vec![f32::NAN; n],
         rays: 0,
     };
     let rays = AtomicU64::new(0);
@@ -158,8 +163,9 @@ pub fn render_frame(
         .zip(film.normal_cam.par_chunks_mut(rows))
         .zip(film.mask.par_chunks_mut(rows))
         .zip(film.shadow.par_chunks_mut(rows))
+        .zip(film.albedo.par_chunks_mut(rows))
         .enumerate()
-        .for_each(|(band, ((((radiance, depth_km), normal_cam), mask), shadow))| {
+        .for_each(|(band, (((((radiance, depth_km), normal_cam), mask), shadow), albedo))| {
             let band = band as u32;
             let (y0, th) = (band * BAND, (band * BAND + BAND).min(h) - band * BAND);
             let mut band_rays = 0u64;
@@ -196,6 +202,7 @@ pub fn render_frame(
                                 normal_cam[i] = p.normal_cam;
                                 mask[i] = p.mask;
                                 shadow[i] = p.shadow;
+                                albedo[i] = p.albedo;
                             }
                         }
                     }
@@ -214,11 +221,12 @@ struct PixelResult {
     normal_cam: [f32; 3],
     mask: u8,
     shadow: u8,
+    albedo: f32,
 }
 
 impl PixelResult {
     const SKY: PixelResult =
-        PixelResult { radiance: 0.0, depth_km: f32::NAN, normal_cam: [0.0; 3], mask: 0, shadow: 0 };
+        PixelResult { radiance: 0.0, depth_km: f32::NAN, normal_cam: [0.0; 3], mask: 0, shadow: 0, albedo: f32::NAN };
 }
 
 /// Side of the square blocks of pixels that share one gathering of camera-ray candidates, px.
@@ -330,6 +338,7 @@ fn render_pixel(
             result.normal_cam = n.to_array();
             result.mask = sp.class as u8;
             result.shadow = (scene.sunlight(&sp, view.sun.dir) != Sunlight::Lit) as u8;
+            result.albedo = sp.albedo;
         }
     }
     if settings.spp == 0 {

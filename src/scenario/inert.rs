@@ -11,12 +11,12 @@
 //! a change the user made and the run would ignore is refused.
 //!
 //! Keys under an off switch (`stars.enabled`, `motion.enabled`, `optics.glare_strength = 0`,
-//! `sensor.noise`) are refused only while the switch is off by default: a user who set a
+//! `body.albedo.sigma = 0`, `sensor.noise`) are refused only while the switch is off by default: a user who set a
 //! star or motion key but left the switch alone has most likely forgotten it, while one who
 //! turned the switch off themselves is comparing with and without (the keys stay, for the next
 //! run). The detector model is no such switch: its keys are refused under `ideal` whoever
-//! chose it. Not refused either: `[body]` keys (each family reads them all) and keys inert only
-//! at a particular value (a halo shape with `halo_fraction = 0`).
+//! chose it. Not refused either: the other `[body]` keys (each family reads them all) and keys
+//! inert only at a particular value (a halo shape with `halo_fraction = 0`).
 
 use toml::{Table, Value};
 
@@ -69,6 +69,9 @@ const SHAPE_KEYS: &[(&str, &[&str])] = &[
     ("lumpiness", &["potato"]),
     ("subdivisions", &["potato", "sphere", "ellipsoid"]),
 ];
+
+/// The model file's albedo keys (read from the file, so inert for a generated shape).
+const MODEL_ALBEDO_KEYS: &[&str] = &["vertex_albedo", "albedo_texture"];
 
 /// The photometric keys and which laws read them.
 const LAW_KEYS: &[(&str, &[&str])] = &[
@@ -284,6 +287,25 @@ pub fn inert_keys(s: &Scenario) -> Vec<Inert> {
             );
         }
     }
+    if m.file.is_empty() {
+        for k in MODEL_ALBEDO_KEYS {
+            out.add(
+                format!("model.{k}"),
+                &["model.file"],
+                "has no effect without model.file (it reads the albedo a model file carries)".into(),
+            );
+        }
+    }
+    if s.body.albedo.sigma == 0.0 {
+        for k in ["correlation_length", "slope"] {
+            out.switch(
+                format!("body.albedo.{k}"),
+                &["body.albedo.sigma"],
+                "has no effect while body.albedo.sigma = 0 (uniform albedo); it shapes the field when sigma > 0"
+                    .into(),
+            );
+        }
+    }
     let t = &s.trajectory;
     for (k, kinds) in GENERATOR_KEYS.iter().copied().chain([("kind", &["orbit", "flyby", "approach"][..])]) {
         if !t.file.is_empty() {
@@ -422,6 +444,10 @@ mod tests {
             (&["trajectory.kind=flyby", "trajectory.inclination_deg=5"], &["trajectory.inclination_deg", "\"orbit\""]),
             (&["photometry.w=0.3"], &["photometry.w", "\"hapke\"", "\"lambert\""]),
             (&["photometry.law=hapke", "photometry.albedo=0.3"], &["photometry.albedo", "\"lommel-seeliger\""]),
+            (&["body.albedo.slope=-2.5"], &["body.albedo.slope", "body.albedo.sigma = 0"]),
+            (&["body.albedo.correlation_length=0.2"], &["body.albedo.correlation_length", "sigma"]),
+            (&["model.vertex_albedo=true"], &["model.vertex_albedo", "model.file"]),
+            (&["model.albedo_texture=\"a.png\""], &["model.albedo_texture", "model.file"]),
         ] {
             let m = sets(args).unwrap_err();
             for n in needles {
@@ -444,6 +470,8 @@ mod tests {
         assert!(sets(&["motion.enabled=false", "motion.slices=32"]).is_ok());
         assert!(sets(&["stars.enabled=false", "stars.magnitude_limit=5"]).is_ok());
         assert!(sets(&["optics.glare_strength=0", "optics.glare_threshold=0.5"]).is_ok());
+        assert!(sets(&["body.albedo.sigma=0", "body.albedo.slope=-2.5"]).is_ok());
+        assert!(sets(&["body.albedo.sigma=0.3", "body.albedo.slope=-2.5"]).is_ok());
         // A later layer that switches the whole setting overrides quietly: --trajectory over a
         // generated orbit's keys, the ideal detector over a CCD's.
         assert!(sets(&["trajectory.frames=12", "trajectory.file=\"t.csv\""]).is_ok());

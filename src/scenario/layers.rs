@@ -24,7 +24,7 @@ pub struct Override {
 }
 
 /// Keys that hold paths: relative values in a scenario file are relative to the file.
-const PATH_KEYS: &[&str] = &["model.file", "trajectory.file", "optics.kernel"];
+const PATH_KEYS: &[&str] = &["model.file", "model.albedo_texture", "trajectory.file", "optics.kernel"];
 
 impl Override {
     /// `--set key=value`: the value is read as TOML (`64`, `true`, `[1, 2]`, `"text"`), and a

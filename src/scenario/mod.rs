@@ -297,6 +297,11 @@ impl Resolved {
                 format!("expected 0 to 9 levels (20 * 4^9 = 5.2 M faces), got {}", m.subdivisions),
             )?;
         }
+        check(
+            !(m.vertex_albedo && !m.albedo_texture.is_empty()),
+            "model.albedo_texture",
+            "expected one source of the model's albedo: a texture or model.vertex_albedo, not both".into(),
+        )?;
         s.body.check().map_err(|(key, msg)| self.bad(&key, msg))?;
         let t = &s.trajectory;
         if t.file.is_empty() {

@@ -1,6 +1,6 @@
 //! One trajectory row rendered: its view (the pose and the Sun of the row, and the instants
 //! of its exposure under motion blur), the image through optics and detector, and its truth
-//! files (depth, normals, masks, shadow, limbs, stars, features, flow), with its frames.csv
+//! files (depth, normals, masks, shadow, albedo, limbs, stars, features, flow), with its frames.csv
 //! cells. Poses as [`crate::geometry::frames::FramePose`] states them (body frame, km).
 
 use super::Prepared;
@@ -72,8 +72,8 @@ pub fn render_row(
             true,
             &|_| {},
         );
-        (film.depth_km, film.normal_cam, film.mask, film.shadow) =
-            (truth.depth_km, truth.normal_cam, truth.mask, truth.shadow);
+        (film.depth_km, film.normal_cam, film.mask, film.shadow, film.albedo) =
+            (truth.depth_km, truth.normal_cam, truth.mask, truth.shadow, truth.albedo);
         pinhole
     } else {
         FrameView { motion: Vec::new(), ..view.clone() }
@@ -89,6 +89,9 @@ pub fn render_row(
         files.push((format!("stars/{name}.csv"), crate::imaging::stars_csv(&stars)));
     }
     files.extend(truth_files(p, i, &view, &name)?);
+    if p.scenario.truth.albedo {
+        files.push((format!("albedo/{name}.exr"), encode::exr_y(&film.albedo, w, h)?));
+    }
     files.extend([
         (format!("limbs/{name}.csv"), render::limb::to_csv(&limbs)),
         (format!("depth/{name}.exr"), encode::exr_y(&film.depth_km, w, h)?),

@@ -37,6 +37,7 @@ const OWN_ENTRIES: &[&str] = &[
     "normals",
     "masks",
     "shadow",
+    "albedo",
     "limbs",
     "stars",
     "frames.csv",

@@ -82,9 +82,9 @@ pub fn prepare(resolved: &Resolved) -> Result<Prepared> {
     let pixel_km = closest_pixel_km(&trajectory, base.info.bounding_radius_km, &intrinsics);
     let built = body::refine(base, &s.body, s.seed, Some(pixel_km));
     let field = built.instance_field();
-    let Body { mesh, info, relief, craters, boulders, prototypes, tree } = built;
+    let Body { mesh, info, relief, craters, boulders, prototypes, tree, albedo } = built;
     let landmarks = if s.truth.features { landmarks::generate(&mesh, s.truth.landmarks, s.seed) } else { Vec::new() };
-    let scene = Scene::with_tree(mesh, tree, field, photometry).with_relief(relief);
+    let scene = Scene::with_tree(mesh, tree, field, photometry).with_relief(relief).with_albedo(albedo);
     let samples =
         trajectory.rows.len() as u64 * intrinsics.width as u64 * intrinsics.height as u64 * s.render.spp as u64;
     let scene = if scene.horizons_pay(&s.render.horizons, samples) { scene.with_horizons() } else { scene };

@@ -35,11 +35,13 @@ pub struct TruthConfig {
     pub flow: bool,
     /// `flow_back/NNNNNN.exr`: optical flow from each frame to the previous trajectory row.
     pub flow_back: bool,
+    /// `albedo/NNNNNN.exr`: the photometric law's albedo parameter at each pixel centre's hit.
+    pub albedo: bool,
 }
 
 impl Default for TruthConfig {
     fn default() -> Self {
-        TruthConfig { features: true, feature_px_min: 1.0, landmarks: 1000, flow: true, flow_back: false }
+        TruthConfig { features: true, feature_px_min: 1.0, landmarks: 1000, flow: true, flow_back: false, albedo: false }
     }
 }
 

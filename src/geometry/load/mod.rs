@@ -1,6 +1,8 @@
 //! Shape-model files: [`load_mesh`] reads one by its extension (one file per format: `obj`,
 //! `ply`) and hands the raw positions and triangles to [`Mesh::from_raw`], the one place where
-//! every mesh is checked and cleaned (welding, degenerate faces, orientation).
+//! every mesh is checked and cleaned (welding, degenerate faces, orientation); [`load_model`]
+//! also reads the albedo the file carries ([`ModelAlbedo`]), which follows the faces through
+//! the cleaning.
 //!
 //! Coordinates are taken as they are: km, in the body-fixed frame of the model.
 
@@ -9,28 +11,58 @@ mod ply;
 
 pub use ply::write_ply;
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
+use super::albedo::{ModelAlbedo, Texture};
 use super::mesh::{Mesh, MeshReport};
 use crate::error::{Error, Result};
 
 /// Load OBJ or PLY (chosen by extension, case-insensitive; anything else is an error listing
 /// the two), km, body frame; then [`Mesh::from_raw`].
 pub fn load_mesh(path: &Path) -> Result<(Mesh, MeshReport)> {
+    load_model(path, &AlbedoRequest::default()).map(|(mesh, report, _)| (mesh, report))
+}
+
+/// Which albedo to read from a model file: the scenario's `model.vertex_albedo` (a PLY's
+/// per-vertex `albedo` or colour, an OBJ's vertex colours) and `model.albedo_texture` (a PNG
+/// on an OBJ's texture coordinates).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct AlbedoRequest {
+    pub vertex: bool,
+    pub texture: Option<PathBuf>,
+}
+
+/// [`load_mesh`], with the albedo `albedo` asks for on the cleaned mesh's faces (None when it
+/// asks for none). Errors name the file, and the key that asked.
+pub fn load_model(path: &Path, albedo: &AlbedoRequest) -> Result<(Mesh, MeshReport, Option<ModelAlbedo>)> {
     let source = path.display().to_string();
     let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
-    let (positions, triangles) = match ext.as_deref() {
+    let texture = match &albedo.texture {
+        Some(t) if ext.as_deref() == Some("obj") => Some(Texture::from_png(t, "model.albedo_texture")?),
+        Some(_) => {
+            return Err(Error::input(
+                source,
+                "model.albedo_texture: a texture needs texture coordinates, read from an OBJ's `vt`; this model \
+                 is not an OBJ (a PLY's albedo comes per vertex: model.vertex_albedo)",
+            ));
+        }
+        None => None,
+    };
+    let (positions, triangles, corners) = match ext.as_deref() {
         Some("ply") => {
             let bytes = std::fs::read(path).map_err(|e| Error::read(path, e))?;
-            ply::parse_ply(&bytes, &source)?
+            let (p, t, a) = ply::parse_ply_albedo(&bytes, &source, albedo.vertex)?;
+            let corners = a.map(|a| ModelAlbedo::Factors(t.iter().map(|f| f.map(|v| a[v as usize])).collect()));
+            (p, t, corners)
         }
-        Some("obj") => obj::read_obj(path)?,
+        Some("obj") => obj::read_obj_albedo(path, albedo.vertex, texture)?,
         _ => {
             let found = ext.map_or("no extension".to_string(), |e| format!("extension `.{e}`"));
             return Err(Error::input(source, format!("unknown shape-model format ({found}): expected .obj or .ply")));
         }
     };
-    Mesh::from_raw(positions, triangles, &source)
+    let (mesh, report, kept) = Mesh::from_raw_traced(positions, triangles, &source)?;
+    Ok((mesh, report, corners.map(|c| c.kept(&kept, report.flipped))))
 }
 
 /// A shape model the project ships in `models/` (provenance and licence in models/README.md),

@@ -13,20 +13,86 @@ use std::io::Write;
 use glam::Vec3;
 
 use crate::error::{Error, Result};
+use crate::geometry::albedo::grey;
 use crate::geometry::mesh::Mesh;
 
 /// Parse a PLY file (`ascii`, `binary_little_endian` or `binary_big_endian`): vertex `x, y, z`
 /// (float or double, km, body frame; other vertex properties skipped) and the `face` element's
 /// `vertex_indices` (or `vertex_index`) list, polygons fan-triangulated; other elements
 /// skipped. Errors are input errors naming `source`.
+#[cfg(test)]
 pub fn parse_ply(bytes: &[u8], source: &str) -> Result<(Vec<Vec3>, Vec<[u32; 3]>)> {
-    let header = parse_header(bytes, source)?;
+    parse_ply_albedo(bytes, source, false).map(|(p, t, _)| (p, t))
+}
+
+/// [`parse_ply`], and with `albedo` each vertex's albedo factor: its `albedo` property
+/// (float or double, as stored), else its `red, green, blue` (uchar over 255, ushort over
+/// 65535, float or double as stored) through [`grey`]. Errors name the file and the vertex or
+/// property (`model.vertex_albedo` asks for them); a factor must be finite and >= 0.
+pub fn parse_ply_albedo(
+    bytes: &[u8],
+    source: &str,
+    albedo: bool,
+) -> Result<(Vec<Vec3>, Vec<[u32; 3]>, Option<Vec<f32>>)> {
+    let mut header = parse_header(bytes, source)?;
+    if albedo {
+        header.albedo = Some(albedo_properties(&header, source)?);
+    }
     let data = &bytes[header.data_start..];
-    match header.format {
+    let (p, t, a) = match header.format {
         Format::Ascii => decode(&header, &mut AsciiData { data, pos: 0, line: header.lines + 1 }, data.len(), source),
         Format::BinaryLe => decode(&header, &mut BinaryData { data, pos: 0, big: false }, data.len(), source),
         Format::BinaryBe => decode(&header, &mut BinaryData { data, pos: 0, big: true }, data.len(), source),
+    }?;
+    Ok((p, t, albedo.then_some(a)))
+}
+
+/// Where a vertex's albedo is read from: the `albedo` property, or the three colour ones, with
+/// the scale each value is divided by.
+#[derive(Debug, Clone, Copy)]
+enum AlbedoProps {
+    Albedo(usize),
+    Colour([(usize, f64); 3]),
+}
+
+fn albedo_properties(h: &Header, source: &str) -> Result<AlbedoProps> {
+    let props = &h.elements[h.vertex].props;
+    let find = |name: &str| props.iter().position(|p| p.name == name);
+    let wrong = |name: &str, kind: &Kind, expected: &str| {
+        let got = match kind {
+            Kind::Scalar(t) => format!("{t:?}").to_lowercase(),
+            Kind::List { .. } => "a list".into(),
+        };
+        Error::input_at(
+            source,
+            format!("vertex property `{name}`"),
+            format!("model.vertex_albedo: the property is {got}; expected {expected}"),
+        )
+    };
+    if let Some(i) = find("albedo") {
+        return match props[i].kind {
+            Kind::Scalar(Scalar::F32 | Scalar::F64) => Ok(AlbedoProps::Albedo(i)),
+            ref k => Err(wrong("albedo", k, "float or double (a factor on the law's albedo)")),
+        };
     }
+    let mut colour = [(0, 1.0); 3];
+    for (slot, name) in colour.iter_mut().zip(["red", "green", "blue"]) {
+        let Some(i) = find(name) else {
+            return Err(Error::input(
+                source,
+                "model.vertex_albedo: the PLY `vertex` element has no `albedo` property and no \
+                 `red, green, blue` colour",
+            ));
+        };
+        let scale = match props[i].kind {
+            Kind::Scalar(Scalar::U8) => 255.0,
+            Kind::Scalar(Scalar::U16) => 65535.0,
+            Kind::Scalar(Scalar::F32 | Scalar::F64) => 1.0,
+            ref k => return Err(wrong(name, k, "uchar, ushort, float or double")),
+        };
+        *slot = (i, scale);
+    }
+    Ok(AlbedoProps::Colour(colour))
 }
 
 /// Binary little-endian PLY (float x y z; faces list uchar int), readable by
@@ -142,6 +208,8 @@ struct Header {
     /// Index of the face element and of its index list.
     face: usize,
     indices: usize,
+    /// The vertex properties albedo is read from, when asked for.
+    albedo: Option<AlbedoProps>,
 }
 
 fn parse_header(bytes: &[u8], source: &str) -> Result<Header> {
@@ -238,7 +306,7 @@ fn parse_header(bytes: &[u8], source: &str) -> Result<Header> {
             return Err(Error::input(source, "the PLY face property `vertex_indices` must be a list of integers"));
         }
     }
-    Ok(Header { format, elements, data_start, lines: number, vertex, xyz, face, indices })
+    Ok(Header { format, elements, data_start, lines: number, vertex, xyz, face, indices, albedo: None })
 }
 
 /// Where a value could not be read: the data ended, or (ASCII) a token is not a number.
@@ -373,18 +441,31 @@ fn plural(name: &str) -> String {
 #[derive(Clone, Copy)]
 enum Role {
     Axis(usize),
+    /// Albedo value `slot` (the albedo, or red, green, blue) over `scale`.
+    Albedo(usize, f64),
     Indices,
     Skip,
 }
 
-/// Reads every element in header order, keeping vertex x, y, z and face index lists.
-fn decode<D: Data>(h: &Header, d: &mut D, data_len: usize, source: &str) -> Result<(Vec<Vec3>, Vec<[u32; 3]>)> {
+/// The decoded data: positions, triangles, and per vertex the albedo factor (empty unless
+/// asked for).
+type Decoded = (Vec<Vec3>, Vec<[u32; 3]>, Vec<f32>);
+
+/// Reads every element in header order, keeping vertex x, y, z (and albedo, when asked for)
+/// and face index lists.
+fn decode<D: Data>(h: &Header, d: &mut D, data_len: usize, source: &str) -> Result<Decoded> {
     let n_vertices = h.elements[h.vertex].count;
     // Every record takes at least 3 bytes: a lying header cannot make us allocate terabytes.
     let cap = |count: usize| count.min(data_len / 3 + 1);
     let mut positions = Vec::with_capacity(cap(n_vertices));
     let mut triangles = Vec::with_capacity(cap(h.elements[h.face].count));
+    let mut albedo = Vec::with_capacity(if h.albedo.is_some() { cap(n_vertices) } else { 0 });
     let mut polygon: Vec<u32> = Vec::new();
+    let albedo_role = |p: usize| match h.albedo {
+        Some(AlbedoProps::Albedo(i)) if i == p => Some(Role::Albedo(0, 1.0)),
+        Some(AlbedoProps::Colour(c)) => c.iter().position(|&(i, _)| i == p).map(|slot| Role::Albedo(slot, c[slot].1)),
+        _ => None,
+    };
     for (e, element) in h.elements.iter().enumerate() {
         if element.props.is_empty() {
             continue; // no data at all, whatever the count
@@ -392,6 +473,7 @@ fn decode<D: Data>(h: &Header, d: &mut D, data_len: usize, source: &str) -> Resu
         let roles: Vec<Role> = (0..element.props.len())
             .map(|p| match h.xyz.iter().position(|&k| k == p) {
                 Some(axis) if e == h.vertex => Role::Axis(axis),
+                _ if e == h.vertex && albedo_role(p).is_some() => albedo_role(p).expect("just seen"),
                 _ if e == h.face && p == h.indices => Role::Indices,
                 _ => Role::Skip,
             })
@@ -414,10 +496,12 @@ fn decode<D: Data>(h: &Header, d: &mut D, data_len: usize, source: &str) -> Resu
         };
         for i in 0..element.count {
             let mut xyz = [0f64; 3];
+            let mut value = [0f64; 3];
             for (prop, &role) in element.props.iter().zip(&roles) {
                 let fail = |b| fail(i, &prop.name, b);
                 match (prop.kind, role) {
                     (Kind::Scalar(t), Role::Axis(axis)) => xyz[axis] = d.float(t).map_err(fail)?,
+                    (Kind::Scalar(t), Role::Albedo(slot, scale)) => value[slot] = d.float(t).map_err(fail)? / scale,
                     (Kind::Scalar(t), _) => d.skip(t).map_err(fail)?,
                     (Kind::List { count, item }, role) => {
                         let k = d.int(count).map_err(fail)?;
@@ -477,10 +561,24 @@ fn decode<D: Data>(h: &Header, d: &mut D, data_len: usize, source: &str) -> Resu
                     ));
                 }
                 positions.push(p);
+                if let Some(props) = h.albedo {
+                    let a = match props {
+                        AlbedoProps::Albedo(_) => value[0] as f32,
+                        AlbedoProps::Colour(_) => grey(value[0] as f32, value[1] as f32, value[2] as f32),
+                    };
+                    if !(a.is_finite() && a >= 0.0) {
+                        return Err(Error::input_at(
+                            source,
+                            format!("vertex {i}"),
+                            format!("model.vertex_albedo: albedo factor {a}; expected a finite factor >= 0"),
+                        ));
+                    }
+                    albedo.push(a);
+                }
             }
         }
     }
-    Ok((positions, triangles))
+    Ok((positions, triangles, albedo))
 }
 
 #[cfg(test)]
