@@ -312,6 +312,64 @@ mod tests {
     }
 
     #[test]
+    fn bounces_at_every_albedo_a_surface_has_return_no_more_light_than_arrives() {
+        // (law, the smallest and largest factor on its albedo over the surface).
+        let surge = HapkeParams { w: 0.5, b0_sh: 5.0, h_sh: 1.0, ..HapkeParams::default() };
+        let cases = [
+            (Photometry::LommelSeeliger { albedo: 0.1, phase: ExpPhase::default() }, 0.2, 4.0),
+            (Photometry::McEwen { albedo: 0.3, phase: ExpPhase::default() }, 0.5, 3.0),
+            (Photometry::Hapke(Hapke::new(surge)), 0.1, 20.0),
+            (Photometry::Lambert { albedo: 0.18 }, 0.1, 10.0),
+        ];
+        for (law, lo, hi) in &cases {
+            let scale = BounceScale::new(law).with_albedo_range(law, law.albedo_at(*lo), law.albedo_at(*hi));
+            let mut worst = 0.0f64;
+            for j in 0..9 {
+                // Factors spread geometrically over the range, between the Hapke grid's knots too.
+                let factor = lo * (hi / lo).powf((j as f32 + 0.37) / 8.37);
+                let albedo = law.albedo_at(factor);
+                let at = law.with_albedo(albedo);
+                for k in 0..64 {
+                    let t = (k as f64 + 0.5) / 64.0;
+                    let mu_i = (t * t).max(1e-6);
+                    let rho = at.directional_hemispherical(mu_i);
+                    let weight = scale.at_albedo(mu_i as f32, albedo);
+                    worst = worst.max(rho * f64::from(weight));
+                    if rho < 0.99 {
+                        assert_eq!(weight, 1.0, "{law:?} at factor {factor}, mu_i {mu_i}: rho {rho}");
+                    }
+                }
+            }
+            eprintln!("{law:?}, factors {lo} to {hi}: a bounce returns at most {worst:.5}");
+            assert!(worst <= 1.0 + 2e-3, "{law:?}: {worst}");
+            if !matches!(law, Photometry::Lambert { .. }) {
+                assert!(worst > 0.99, "{law:?}: the cap should bind at the brightest albedo: {worst}");
+            }
+            // The law's own albedo takes the law's own table, bit for bit.
+            for mu in [0.0, 0.01, 0.3, 1.0] {
+                assert_eq!(scale.at_albedo(mu, law.albedo()).to_bits(), BounceScale::new(law).at(mu).to_bits());
+            }
+        }
+    }
+
+    #[test]
+    fn hapke_reflects_more_as_its_single_scattering_albedo_grows() {
+        // What the bounce tables of a varying albedo rely on: rho at the brightest is the largest.
+        for base in [
+            HapkeParams { w: 0.5, b0_sh: 5.0, h_sh: 1.0, ..HapkeParams::default() },
+            HapkeParams { w: 0.5, hg_b: 0.4, hg_c: 0.6, theta_bar: 0.4, porosity_k: 1.8, ..HapkeParams::default() },
+        ] {
+            for mu0 in [1.0, 0.3, 0.01] {
+                let rho: Vec<f64> = (1..=10)
+                    .map(|k| Photometry::Hapke(Hapke::new(HapkeParams { w: k as f32 / 10.0, ..base })))
+                    .map(|l| l.directional_hemispherical(mu0))
+                    .collect();
+                assert!(rho.windows(2).all(|w| w[1] > w[0]), "{base:?} at mu0 {mu0}: {rho:?}");
+            }
+        }
+    }
+
+    #[test]
     fn capped_bounces_never_return_more_light_than_arrives() {
         let laws = [
             Photometry::LommelSeeliger { albedo: 0.18, phase: ExpPhase::default() },

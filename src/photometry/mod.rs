@@ -202,6 +202,45 @@ mod tests {
     }
 
     #[test]
+    fn a_surface_albedo_factor_scales_the_albedo_parameter() {
+        let laws = [
+            Photometry::Lambert { albedo: 0.18 },
+            merged("bennu", "").resolve().unwrap(),
+            Photometry::McEwen { albedo: 0.5, phase: ExpPhase { b: -0.03, c: 2e-4, d: -1e-6 } },
+            preset_67p(),
+            merged("itokawa", "").resolve().unwrap(),
+        ];
+        for law in &laws {
+            let own = law.albedo();
+            // Factor 1 is the law itself, bit for bit, in every geometry.
+            assert_eq!(law.albedo_at(1.0).to_bits(), own.to_bits());
+            for (mu0, mu, cg) in [(1.0, 1.0, 1.0), (0.3, 0.8, 0.2), (0.05, 0.9, -0.5)] {
+                assert_eq!(law.reflectance_with(own, mu0, mu, cg).to_bits(), law.reflectance(mu0, mu, cg).to_bits());
+                assert_eq!(law.brdf_with(own, mu0, mu, cg).to_bits(), law.brdf(mu0, mu, cg).to_bits());
+                // Another albedo is the law built with it.
+                let a = law.albedo_at(1.7);
+                let (x, y) = (law.reflectance_with(a, mu0, mu, cg), law.with_albedo(a).reflectance(mu0, mu, cg));
+                assert!(rel(f64::from(x), f64::from(y)) < 1e-6, "{law:?}: {x} {y}");
+            }
+            let grows = [0.0, 0.1, 0.5, 2.0, 10.0, 1e6].map(|f| law.albedo_at(f));
+            assert!(grows.windows(2).all(|w| w[1] >= w[0]) && grows.iter().all(|a| (0.0..=1.0).contains(a)), "{grows:?}");
+        }
+        // The empirical laws: A factor, at most 1; the r they give is linear in it.
+        let l = Photometry::Lambert { albedo: 0.18 };
+        assert_eq!((l.albedo_at(2.0), l.albedo_at(10.0), l.albedo_at(0.0)), (0.36, 1.0, 0.0));
+        assert!(rel(f64::from(l.reflectance_with(0.36, 0.5, 0.5, 0.5)), 2.0 * f64::from(l.reflectance(0.5, 0.5, 0.5))) < 1e-6);
+        // Hapke: the odds w / (1 - w) times the factor: w factor while w is small, inside (0, 1).
+        let h = preset_67p();
+        let w = f64::from(h.albedo());
+        for f in [0.5_f64, 2.0, 4.0] {
+            let got = f64::from(h.albedo_at(f as f32));
+            assert!(rel(got / (1.0 - got), f * w / (1.0 - w)) < 1e-5, "{got}");
+            assert!((got / (w * f) - 1.0).abs() < 0.11, "dark surface: about w factor, {got} vs {}", w * f);
+        }
+        assert!(h.albedo_at(1e4) < 1.0 && h.albedo_at(1e4) > 0.99);
+    }
+
+    #[test]
     fn every_law_is_finite_and_non_negative_everywhere() {
         let extreme = HapkeParams {
             w: 1.0,

@@ -195,4 +195,133 @@ mod tests {
             }
         }
     }
+
+    /// A PLY square in z = 0 (two faces sharing the diagonal 0-2) with `props` after x, y, z
+    /// and each vertex's values `vals` (ASCII).
+    fn square_ply(props: &str, vals: [&str; 4]) -> String {
+        let corners = ["-1 -1 0", "1 -1 0", "1 1 0", "-1 1 0"];
+        let rows: Vec<String> = corners.iter().zip(vals).map(|(c, v)| format!("{c} {v}")).collect();
+        format!(
+            "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\n{props}\
+             element face 2\nproperty list uchar int vertex_indices\nend_header\n{}\n3 0 1 2\n3 0 2 3\n",
+            rows.join("\n")
+        )
+    }
+
+    #[test]
+    fn ply_vertex_albedo_and_colour_reach_the_face_corners() {
+        let dir = std::env::temp_dir().join(format!("regolith_ply_albedo_{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let write = |name: &str, text: String| {
+            let p = dir.join(name);
+            std::fs::write(&p, text).unwrap();
+            p
+        };
+        let vertex = AlbedoRequest { vertex: true, texture: None };
+        let cases = [
+            ("albedo.ply", square_ply("property float albedo\n", ["0.5", "1", "1.5", "2"]), [[0.5, 1.0, 1.5], [0.5, 1.5, 2.0]]),
+            (
+                "rgb.ply",
+                square_ply(
+                    "property uchar red\nproperty uchar green\nproperty uchar blue\nproperty uchar alpha\n",
+                    ["255 0 0 9", "0 255 0 9", "0 0 255 9", "255 255 255 0"],
+                ),
+                [[0.2126, 0.7152, 0.0722], [0.2126, 0.0722, 1.0]],
+            ),
+            (
+                "rgb16.ply",
+                square_ply(
+                    "property ushort red\nproperty float green\nproperty ushort blue\n",
+                    ["65535 0 0", "0 0.5 0", "0 0 65535", "0 2 0"],
+                ),
+                [[0.2126, 0.3576, 0.0722], [0.2126, 0.0722, 1.4304]],
+            ),
+        ];
+        for (name, text, want) in cases {
+            let path = write(name, text);
+            let (mesh, _, albedo) = load_model(&path, &vertex).unwrap();
+            assert_eq!(mesh.face_count(), 2);
+            let Some(crate::geometry::albedo::ModelAlbedo::Factors(c)) = albedo else { panic!("{name}: no factors") };
+            for (got, want) in c.iter().flatten().zip(want.iter().flatten()) {
+                assert!((got - want).abs() < 1e-6, "{name}: {c:?} vs {want:?}");
+            }
+            // Unasked, the same file gives the mesh alone.
+            assert!(load_model(&path, &AlbedoRequest::default()).unwrap().2.is_none());
+        }
+        let bad = [
+            ("int.ply", square_ply("property uchar albedo\n", ["1", "1", "1", "1"]), vec!["int.ply", "vertex property `albedo`", "is uchar", "float or double", "model.vertex_albedo"]),
+            ("neg.ply", square_ply("property float albedo\n", ["1", "-0.2", "1", "1"]), vec!["neg.ply: vertex 1", "-0.2", ">= 0"]),
+            ("nan.ply", square_ply("property double albedo\n", ["1", "1", "nan", "1"]), vec!["nan.ply: vertex 2", "finite"]),
+            ("none.ply", square_ply("property float nx\n", ["1", "1", "1", "1"]), vec!["none.ply", "no `albedo` property", "red, green, blue"]),
+            ("short.ply", square_ply("property short red\nproperty short green\nproperty short blue\n", ["1 1 1"; 4]), vec!["vertex property `red`", "uchar, ushort"]),
+        ];
+        let mut messages = Vec::new();
+        for (name, text, wanted) in bad {
+            let path = write(name, text);
+            messages.push((input_message(load_model(&path, &vertex)), wanted));
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
+        for (msg, wanted) in messages {
+            for w in wanted {
+                assert!(msg.contains(w), "`{msg}` lacks `{w}`");
+            }
+        }
+    }
+
+    #[test]
+    fn obj_texture_coordinates_reach_the_face_corners_and_missing_ones_are_refused() {
+        let dir = std::env::temp_dir().join(format!("regolith_obj_texture_{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let png = dir.join("t.png");
+        image::GrayImage::from_raw(2, 1, vec![0, 255]).unwrap().save(&png).unwrap();
+        let plate = "v -1 -1 0\nv 1 -1 0\nv 1 1 0\nv -1 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\n";
+        let write = |name: &str, text: String| {
+            let p = dir.join(name);
+            std::fs::write(&p, text).unwrap();
+            p
+        };
+        let good = write("plate.obj", format!("{plate}f 1/1 2/2 3/3\nf 1/1 3/3 4/4\n"));
+        let textured = AlbedoRequest { vertex: false, texture: Some(png.clone()) };
+        let (mesh, _, albedo) = load_model(&good, &textured).unwrap();
+        let Some(crate::geometry::albedo::ModelAlbedo::Texture { uv, texture }) = albedo else { panic!("no texture") };
+        assert_eq!((texture.width, texture.height, texture.texels.clone()), (2, 1, vec![0.0, 1.0]));
+        // Each corner's uv is its position mapped from [-1, 1] to [0, 1].
+        for (t, c) in mesh.triangles.iter().zip(&uv) {
+            for k in 0..3 {
+                let p = mesh.positions[t[k] as usize];
+                assert_eq!(c[k], glam::Vec2::new(0.5 * (p.x + 1.0), 0.5 * (p.y + 1.0)));
+            }
+        }
+        // A quad is triangulated with its corners' uvs.
+        let quad = write("quad.obj", format!("{plate}f 1/1 2/2 3/3 4/4\n"));
+        assert_eq!(load_model(&quad, &textured).unwrap().0.face_count(), 2);
+        let cases = [
+            (write("gap.obj", format!("{plate}f 1/1 2/2 3/3\nf 1/1 3 4/4\n")), textured.clone(), vec!["gap.obj: line 10", "`3`", "model.albedo_texture"]),
+            (write("nouv.obj", format!("{plate}f 1 2 3\n")), textured.clone(), vec!["nouv.obj: line 9", "model.albedo_texture"]),
+            (
+                good.clone(),
+                AlbedoRequest { vertex: false, texture: Some(dir.join("absent.png")) },
+                vec!["absent.png", "cannot read"],
+            ),
+            (good.clone(), AlbedoRequest { vertex: false, texture: Some(good.clone()) }, vec!["plate.obj", "model.albedo_texture", "not a readable PNG"]),
+            (
+                write("plate.ply", square_ply("", ["", "", "", ""])),
+                textured.clone(),
+                vec!["plate.ply", "model.albedo_texture", "not an OBJ"],
+            ),
+            (good.clone(), AlbedoRequest { vertex: true, texture: None }, vec!["plate.obj", "model.vertex_albedo", "no colour"]),
+        ];
+        let messages: Vec<_> = cases.iter().map(|(p, r, w)| (input_message(load_model(p, r)), w.clone())).collect();
+        // OBJ vertex colours: v x y z r g b.
+        let coloured = write("colour.obj", "v 0 0 0 1 0 0\nv 1 0 0 0 1 0\nv 0 1 0 0 0 1\nf 1 2 3\n".into());
+        let (_, _, c) = load_model(&coloured, &AlbedoRequest { vertex: true, texture: None }).unwrap();
+        std::fs::remove_dir_all(&dir).unwrap();
+        for (msg, wanted) in messages {
+            for w in wanted {
+                assert!(msg.contains(w), "`{msg}` lacks `{w}`");
+            }
+        }
+        let Some(crate::geometry::albedo::ModelAlbedo::Factors(c)) = c else { panic!("no factors") };
+        assert_eq!(c, vec![[0.2126, 0.7152, 0.0722]]);
+    }
 }

@@ -60,7 +60,7 @@ fn albedo_properties(h: &Header, source: &str) -> Result<AlbedoProps> {
     let find = |name: &str| props.iter().position(|p| p.name == name);
     let wrong = |name: &str, kind: &Kind, expected: &str| {
         let got = match kind {
-            Kind::Scalar(t) => format!("{t:?}").to_lowercase(),
+            Kind::Scalar(t) => t.name().to_string(),
             Kind::List { .. } => "a list".into(),
         };
         Error::input_at(
@@ -168,6 +168,20 @@ impl Scalar {
             "double" | "float64" => Scalar::F64,
             _ => return None,
         })
+    }
+
+    /// The PLY type name.
+    fn name(self) -> &'static str {
+        match self {
+            Scalar::I8 => "char",
+            Scalar::U8 => "uchar",
+            Scalar::I16 => "short",
+            Scalar::U16 => "ushort",
+            Scalar::I32 => "int",
+            Scalar::U32 => "uint",
+            Scalar::F32 => "float",
+            Scalar::F64 => "double",
+        }
     }
 
     fn is_integer(self) -> bool {
