@@ -73,6 +73,8 @@ pub struct Scene {
     pub horizons: Horizons,
     /// The albedo factor over the body and the boulders; uniform until [`Self::with_albedo`].
     pub albedo: SurfaceAlbedo,
+    /// The law's albedo parameter while the albedo is uniform (every hit's), None otherwise.
+    uniform_albedo: Option<f32>,
 }
 
 /// Camera samples per body face from which `render.horizons = "auto"` builds the horizons.
@@ -98,6 +100,7 @@ impl Scene {
         let ray_offset_km = 4e-6 * bounding_radius_km;
         let horizons = Horizons::none();
         let albedo = SurfaceAlbedo::default();
+        let uniform_albedo = Some(photometry.albedo());
         Scene {
             body,
             accel,
@@ -108,6 +111,7 @@ impl Scene {
             relief: None,
             horizons,
             albedo,
+            uniform_albedo,
         }
     }
 
@@ -154,6 +158,7 @@ impl Scene {
             let law = &self.photometry;
             self.bounce_scale = BounceScale::new(law).with_albedo_range(law, law.albedo_at(lo), law.albedo_at(hi));
         }
+        self.uniform_albedo = albedo.is_uniform().then(|| self.photometry.albedo());
         self.albedo = albedo;
         self
     }
@@ -249,14 +254,15 @@ impl Scene {
             SurfaceId::Body if from_outside => self.horizons.sin(hit.face),
             _ => NO_BOUND,
         };
-        let albedo = if self.albedo.is_uniform() {
-            self.photometry.albedo()
-        } else {
-            let factor = match hit.surface {
-                SurfaceId::Body => self.albedo.body(hit.face as usize, f, b0, hit.b1, hit.b2, p.into()),
-                SurfaceId::Boulder(i) => self.albedo.boulder(i as usize),
-            };
-            self.photometry.albedo_at(factor)
+        let albedo = match self.uniform_albedo {
+            Some(a) => a,
+            None => {
+                let factor = match hit.surface {
+                    SurfaceId::Body => self.albedo.body(hit.face as usize, f, b0, hit.b1, hit.b2, p.into()),
+                    SurfaceId::Boulder(i) => self.albedo.boulder(i as usize),
+                };
+                self.photometry.albedo_at(factor)
+            }
         };
         SurfacePoint { p: p.into(), n_geom, n_shade, class, horizon, albedo }
     }

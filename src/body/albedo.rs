@@ -132,7 +132,7 @@ impl AlbedoField {
     /// ln(factor) of the octaves `range` at `p` (body frame, km).
     #[inline]
     pub fn log_factor(&self, p: Vec3, range: std::ops::Range<u32>) -> f32 {
-        self.scale * self.fbm.eval(Vec3A::from(p), range).0
+        self.scale * self.fbm.value(Vec3A::from(p), range)
     }
 
     /// The largest |ln(factor)| anywhere (the noise is bounded by 1 in each octave).

@@ -130,6 +130,17 @@ impl Fbm {
         (value, grad)
     }
 
+    /// The value of [`Self::eval`] alone, bit for bit, without the gradients (the albedo
+    /// field's use: it needs no normal).
+    #[inline]
+    pub fn value(&self, p: Vec3A, range: Range<u32>) -> f32 {
+        let mut value = 0.0;
+        for o in &self.ladder.table[self.ladder.indices(range)] {
+            value += o.amp * o.noise.value(p * o.scale + o.offset);
+        }
+        value
+    }
+
     /// Wavelength of octave k, km: 1 / (frequency * lacunarity^k), the lattice unit of its noise
     /// (whose correlation is 1/2 at a quarter of it and ~0 from half of it on).
     pub fn wavelength(&self, k: u32) -> f32 {
@@ -299,6 +310,17 @@ mod tests {
     use super::super::gradient::G3;
     use super::super::tests::{Rng, check_gradient, mean_sd_max};
     use super::*;
+
+    #[test]
+    fn fbm_value_alone_is_its_eval_value_bit_for_bit() {
+        let f = Fbm::new(5, 0.7, 9, 2.0, 0.6);
+        let mut rng = Rng::at(8);
+        for k in 0..20_000 {
+            let p = rng.point(30.0);
+            let range = (k % 4) as u32..(5 + k % 5) as u32;
+            assert_eq!(f.value(p, range.clone()).to_bits(), f.eval(p, range).0.to_bits());
+        }
+    }
 
     #[test]
     fn fbm_gradient_matches_finite_differences_in_each_band() {

@@ -115,6 +115,35 @@ impl GradientNoise {
     /// Value and gradient (d value / d p, per unit of `p`) at `p`.
     #[inline]
     pub fn eval(&self, p: Vec3A) -> (f32, Vec3A) {
+        let Corners { dx, dy, dz, gx, gy, gz } = self.corners(p);
+        // Each corner adds t^4 (g.d) with t = max(r^2 - |d|^2, 0); its gradient is
+        // t^4 g - 8 t^3 (g.d) d, since d(|d|^2)/dp = 2d.
+        let t = (Vec4::splat(KERNEL_R2) - (dx * dx + dy * dy + dz * dz)).max(Vec4::ZERO);
+        let t2 = t * t;
+        let t4 = t2 * t2;
+        let gd = gx * dx + gy * dy + gz * dz;
+        let a = t2 * t * gd * 8.0;
+        // Sum the lanes of the four quantities at once: transpose, add the rows.
+        let s = Mat4::from_cols(t4 * gd, t4 * gx - a * dx, t4 * gy - a * dy, t4 * gz - a * dz).transpose();
+        let sum = (s.x_axis + s.y_axis + s.z_axis + s.w_axis) * NOISE_SCALE;
+        (sum.x, Vec3A::new(sum.y, sum.z, sum.w))
+    }
+
+    /// The value of [`Self::eval`] alone, bit for bit (the lanes summed in the same order),
+    /// without the gradient's arithmetic.
+    #[inline]
+    pub fn value(&self, p: Vec3A) -> f32 {
+        let Corners { dx, dy, dz, gx, gy, gz } = self.corners(p);
+        let t = (Vec4::splat(KERNEL_R2) - (dx * dx + dy * dy + dz * dz)).max(Vec4::ZERO);
+        let t2 = t * t;
+        let v = t2 * t2 * (gx * dx + gy * dy + gz * dz);
+        (v.x + v.y + v.z + v.w) * NOISE_SCALE
+    }
+
+    /// The four corners of the tetrahedron holding `p`: their unskewed offsets from `p` and
+    /// their gradients, per axis, one corner per lane.
+    #[inline(always)]
+    fn corners(&self, p: Vec3A) -> Corners {
         // Skewed, the simplex lattice is the integer grid and each unit cube six tetrahedra.
         let cell = (p + (p.x + p.y + p.z) * F3).floor();
         let d0 = p - cell + (cell.x + cell.y + cell.z) * G3;
@@ -140,20 +169,18 @@ impl GradientNoise {
             GRADIENTS[gradient_index(h3)],
         )
         .transpose();
-        let (gx, gy, gz) = (g.x_axis, g.y_axis, g.z_axis);
-
-        // Each corner adds t^4 (g.d) with t = max(r^2 - |d|^2, 0); its gradient is
-        // t^4 g - 8 t^3 (g.d) d, since d(|d|^2)/dp = 2d.
-        let t = (Vec4::splat(KERNEL_R2) - (dx * dx + dy * dy + dz * dz)).max(Vec4::ZERO);
-        let t2 = t * t;
-        let t4 = t2 * t2;
-        let gd = gx * dx + gy * dy + gz * dz;
-        let a = t2 * t * gd * 8.0;
-        // Sum the lanes of the four quantities at once: transpose, add the rows.
-        let s = Mat4::from_cols(t4 * gd, t4 * gx - a * dx, t4 * gy - a * dy, t4 * gz - a * dz).transpose();
-        let sum = (s.x_axis + s.y_axis + s.z_axis + s.w_axis) * NOISE_SCALE;
-        (sum.x, Vec3A::new(sum.y, sum.z, sum.w))
+        Corners { dx, dy, dz, gx: g.x_axis, gy: g.y_axis, gz: g.z_axis }
     }
+}
+
+/// A point's four lattice corners, one per lane: offsets from the point and gradients by axis.
+struct Corners {
+    dx: Vec4,
+    dy: Vec4,
+    dz: Vec4,
+    gx: Vec4,
+    gy: Vec4,
+    gz: Vec4,
 }
 
 #[cfg(test)]
@@ -231,6 +258,16 @@ mod tests {
             }
             println!("neighbour {name} pair chi2 {:.1} (255 dof)", chi2(&pairs));
             assert!(chi2(&pairs) < 400.0, "gradient indices of neighbours {name} correlated");
+        }
+    }
+
+    #[test]
+    fn the_value_alone_is_the_value_of_eval_bit_for_bit() {
+        let noise = GradientNoise::new(12);
+        let mut rng = Rng::at(3);
+        for _ in 0..100_000 {
+            let p = rng.point(50.0);
+            assert_eq!(noise.value(p).to_bits(), noise.eval(p).0.to_bits(), "at {p}");
         }
     }
 
