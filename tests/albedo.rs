@@ -90,7 +90,11 @@ fn a_lambert_plate_of_constant_factor_has_i_over_f_a_times_the_factor() {
     // sees the plate (30 deg inside its 36.9).
     let want = a * factor;
     let worst = got.iter().map(|x| (x / want - 1.0).abs()).fold(0.0, f64::max);
-    eprintln!("plate A {a} x factor {factor}: I/F {:.6} .. {:.6}, worst relative {worst:.1e}", got[0], got[got.len() / 2]);
+    eprintln!(
+        "plate A {a} x factor {factor}: I/F {:.6} .. {:.6}, worst relative {worst:.1e}",
+        got[0],
+        got[got.len() / 2]
+    );
     assert!(worst < 1e-4, "{worst}");
     for t in &shot.albedo {
         assert!((f64::from(*t) - want).abs() < 1e-6, "albedo truth {t} vs {want}");
@@ -229,7 +233,8 @@ fn a_checkerboard_texture_on_a_plate_shows_its_values_the_right_way_round() {
     // The PNG's top-left texel is at the image's top left (x < 0, y > 0 seen from +z), and the
     // value there is that texel's, not a neighbour's (the texels differ by at least 12 / 255).
     let (u, v, t, _) = at_first_texel.expect("a pixel");
-    let nearest = (0..16).min_by(|&i, &j| (a * texels[i] - f64::from(t)).abs().total_cmp(&(a * texels[j] - f64::from(t)).abs()));
+    let nearest =
+        (0..16).min_by(|&i, &j| (a * texels[i] - f64::from(t)).abs().total_cmp(&(a * texels[j] - f64::from(t)).abs()));
     eprintln!("first texel's centre at pixel ({u}, {v}): {t}, nearest texel {nearest:?}");
     assert!(u < size as usize / 2 && v < size as usize / 2);
     assert_eq!(nearest, Some(0));
@@ -286,7 +291,8 @@ fn the_albedo_truth_is_written_listed_merged_and_resumed() {
         let values = read_exr_y(&one.join(&name));
         let masks = image::open(one.join(format!("masks/{f:06}.png"))).unwrap().into_luma8().into_raw();
         // Sky is NaN, the surface the law's A_LS (Bennu's 0.027) times a factor that varies.
-        let surface: Vec<f64> = values.iter().zip(&masks).filter(|(_, m)| **m > 0).map(|(v, _)| f64::from(*v)).collect();
+        let surface: Vec<f64> =
+            values.iter().zip(&masks).filter(|(_, m)| **m > 0).map(|(v, _)| f64::from(*v)).collect();
         assert!(values.iter().zip(&masks).all(|(v, m)| (*m == 0) == v.is_nan()));
         let ln: Vec<f64> = surface.iter().map(|a| (a / 0.027).ln()).collect();
         let mean = ln.iter().sum::<f64>() / ln.len() as f64;
@@ -338,20 +344,33 @@ fn bad_albedo_inputs_exit_2_naming_the_file_and_the_key_or_element() {
     let csv = trajectory(&dir, "z");
     let set = |k: &str, v: &Path| format!("{k}={:?}", v.display().to_string());
     let cases: Vec<(Vec<String>, Vec<&str>)> = vec![
-        (vec![set("model.file", &negative), "model.vertex_albedo=true".into()], vec!["negative.ply", "vertex 2", "model.vertex_albedo", "-0.5"]),
-        (vec![set("model.file", &integer), "model.vertex_albedo=true".into()], vec!["integer.ply", "vertex property `albedo`", "int", "float or double"]),
+        (
+            vec![set("model.file", &negative), "model.vertex_albedo=true".into()],
+            vec!["negative.ply", "vertex 2", "model.vertex_albedo", "-0.5"],
+        ),
+        (
+            vec![set("model.file", &integer), "model.vertex_albedo=true".into()],
+            vec!["integer.ply", "vertex property `albedo`", "int", "float or double"],
+        ),
         (
             vec![set("model.file", &plate), set("model.albedo_texture", &dir.join("missing.png"))],
             vec!["missing.png", "cannot read"],
         ),
-        (vec![set("model.file", &bare), set("model.albedo_texture", &png)], vec!["bare.obj", "line 9", "model.albedo_texture", "texture coordinate"]),
-        (vec![set("model.file", &negative), set("model.albedo_texture", &png)], vec!["negative.ply", "model.albedo_texture", "not an OBJ"]),
+        (
+            vec![set("model.file", &bare), set("model.albedo_texture", &png)],
+            vec!["bare.obj", "line 9", "model.albedo_texture", "texture coordinate"],
+        ),
+        (
+            vec![set("model.file", &negative), set("model.albedo_texture", &png)],
+            vec!["negative.ply", "model.albedo_texture", "not an OBJ"],
+        ),
         (vec!["body.albedo.sigma=-0.1".into()], vec!["body.albedo.sigma", "expected 0"]),
         (vec!["body.albedo.sigma=0.2".into(), "body.albedo.slope=-1".into()], vec!["body.albedo.slope", "[-6, -2]"]),
         (vec!["model.vertex_albedo=true".into()], vec!["model.vertex_albedo", "model.file"]),
     ];
     for (sets, wanted) in cases {
-        let mut args = vec!["render".to_string(), "--out".into(), dir.join("out").display().to_string(), "--quiet".into()];
+        let mut args =
+            vec!["render".to_string(), "--out".into(), dir.join("out").display().to_string(), "--quiet".into()];
         args.extend(["--set".into(), set("trajectory.file", &csv)]);
         for s in &sets {
             args.extend(["--set".into(), s.clone()]);

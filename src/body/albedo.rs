@@ -190,7 +190,8 @@ impl SurfaceAlbedo {
             None => file,
             Some((field, at)) => {
                 let coarse = at[v[0] as usize] * b0 + at[v[1] as usize] * b1 + at[v[2] as usize] * b2;
-                let fine = if field.split < field.octaves { field.log_factor(p, field.split..field.octaves) } else { 0.0 };
+                let fine =
+                    if field.split < field.octaves { field.log_factor(p, field.split..field.octaves) } else { 0.0 };
                 file * (coarse + fine).exp()
             }
         }
@@ -254,7 +255,9 @@ mod tests {
         assert!((var.sqrt() / NOISE_SD - 1.0).abs() < 0.005, "{}", var.sqrt());
         for k in [4, 8, 12, 16, 20, 28] {
             let lag = k as f32 / 32.0;
-            let c: f64 = (0..n).map(|i| (vals[i] - mean) * (f64::from(f.eval(pts[i] + dirs[i] * lag, 0..1).0) - mean)).sum::<f64>()
+            let c: f64 = (0..n)
+                .map(|i| (vals[i] - mean) * (f64::from(f.eval(pts[i] + dirs[i] * lag, 0..1).0) - mean))
+                .sum::<f64>()
                 / n as f64
                 / var;
             eprintln!("lag {lag}: correlation {c:.4}, pinned {:.4}", OCTAVE_CORRELATION[k]);
@@ -393,8 +396,7 @@ mod tests {
             let field = AlbedoField::new(&cfg(0.3, length / f64::from(R), slope), R, 1e-5, 4.0 * h, 5).unwrap();
             let side = 512;
             let centres = [Vec3::X, Vec3::Y, Vec3::Z, Vec3::new(1.0, -1.0, 1.0)];
-            let spectra: Vec<Vec<(f64, f64)>> =
-                centres.iter().map(|&c| patch_spectrum(&field, c, side, h)).collect();
+            let spectra: Vec<Vec<(f64, f64)>> = centres.iter().map(|&c| patch_spectrum(&field, c, side, h)).collect();
             // Log-log least squares over k from 2 / correlation length to 1 / (10 h): wavelengths
             // from half the correlation length down to 10 points, 2.3 octaves of k.
             let (lo, hi) = (2.0 / length, 1.0 / (10.0 * f64::from(h)));
@@ -418,14 +420,20 @@ mod tests {
     #[test]
     fn the_same_seed_gives_the_same_field_and_another_seed_another() {
         let c = cfg(0.5, 0.05, -3.0);
-        let (a, b, other) =
-            (AlbedoField::new(&c, 1.0, 1e-3, 0.0, 3), AlbedoField::new(&c, 1.0, 1e-3, 0.0, 3), AlbedoField::new(&c, 1.0, 1e-3, 0.0, 4));
+        let (a, b, other) = (
+            AlbedoField::new(&c, 1.0, 1e-3, 0.0, 3),
+            AlbedoField::new(&c, 1.0, 1e-3, 0.0, 3),
+            AlbedoField::new(&c, 1.0, 1e-3, 0.0, 4),
+        );
         let (a, b, other) = (a.unwrap(), b.unwrap(), other.unwrap());
         let pts = on_sphere(20_000, 1.0, 1);
         let la: Vec<f32> = pts.iter().map(|&p| a.log_factor(p, 0..a.octaves)).collect();
         let lb: Vec<f32> = pts.iter().map(|&p| b.log_factor(p, 0..b.octaves)).collect();
         let lo: Vec<f32> = pts.iter().map(|&p| other.log_factor(p, 0..other.octaves)).collect();
-        assert_eq!(la.iter().map(|x| x.to_bits()).collect::<Vec<_>>(), lb.iter().map(|x| x.to_bits()).collect::<Vec<_>>());
+        assert_eq!(
+            la.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+            lb.iter().map(|x| x.to_bits()).collect::<Vec<_>>()
+        );
         let dot: f64 = la.iter().zip(&lo).map(|(x, y)| f64::from(*x) * f64::from(*y)).sum();
         let norm = |v: &[f32]| v.iter().map(|x| f64::from(*x).powi(2)).sum::<f64>().sqrt();
         let corr = dot / (norm(&la) * norm(&lo));

@@ -76,7 +76,8 @@ impl ModelAlbedo {
     /// The smallest and largest factor anywhere (barycentric and bilinear interpolation stay
     /// within the values interpolated).
     pub fn range(&self) -> (f32, f32) {
-        let fold = |it: &mut dyn Iterator<Item = f32>| it.fold((f32::INFINITY, 0.0f32), |(lo, hi), x| (lo.min(x), hi.max(x)));
+        let fold =
+            |it: &mut dyn Iterator<Item = f32>| it.fold((f32::INFINITY, 0.0f32), |(lo, hi), x| (lo.min(x), hi.max(x)));
         match self {
             ModelAlbedo::Factors(c) => fold(&mut c.iter().flatten().copied()),
             ModelAlbedo::Texture { texture, .. } => fold(&mut texture.texels.iter().copied()),

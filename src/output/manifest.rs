@@ -32,7 +32,7 @@ fn conventions() -> Value {
         "normals": "normals/NNNNNN.exr channels R, G, B = x, y, z of the unit shading normal in the camera frame; 0 for sky",
         "masks": "masks/NNNNNN.png: 0 sky, 1 body surface, 2 boulder; at the pixel centre",
         "shadow": "shadow/NNNNNN.png: 1 where the pixel-centre ray meets the surface but the Sun's centre does not light it (attached: mu0 <= 0; cast: the ray to the Sun's centre is blocked), 0 lit surface or sky",
-        "albedo": "albedo/NNNNNN.exr channel Y (with truth.albedo): the photometric law's albedo parameter (photometry.albedo, or Hapke's w) at the pixel-centre ray's first hit, times the surface's albedo factor as the shading used it; NaN for sky",
+        "albedo": "albedo/NNNNNN.exr channel Y (with truth.albedo): the photometric law's albedo parameter (photometry.albedo, or Hapke's w) with the surface's albedo factor applied, at the pixel-centre ray's first hit: the value the shading used; NaN for sky",
         "truth": "ground truth at pixel centres; through the lens distortion unless camera.truth_distorted is false",
         "stars": "stars/NNNNNN.csv (with stars on): Hipparcos number, image position u, v (px, through the lens), V magnitude, irradiance W/m^2 of every star drawn",
         "apparent_radius_px": "f * tan(asin(bounding_radius_km / range_km)), the bounding sphere seen on the boresight",

@@ -223,12 +223,18 @@ mod tests {
                 assert!(rel(f64::from(x), f64::from(y)) < 1e-6, "{law:?}: {x} {y}");
             }
             let grows = [0.0, 0.1, 0.5, 2.0, 10.0, 1e6].map(|f| law.albedo_at(f));
-            assert!(grows.windows(2).all(|w| w[1] >= w[0]) && grows.iter().all(|a| (0.0..=1.0).contains(a)), "{grows:?}");
+            assert!(
+                grows.windows(2).all(|w| w[1] >= w[0]) && grows.iter().all(|a| (0.0..=1.0).contains(a)),
+                "{grows:?}"
+            );
         }
         // The empirical laws: A factor, at most 1; the r they give is linear in it.
         let l = Photometry::Lambert { albedo: 0.18 };
         assert_eq!((l.albedo_at(2.0), l.albedo_at(10.0), l.albedo_at(0.0)), (0.36, 1.0, 0.0));
-        assert!(rel(f64::from(l.reflectance_with(0.36, 0.5, 0.5, 0.5)), 2.0 * f64::from(l.reflectance(0.5, 0.5, 0.5))) < 1e-6);
+        assert!(
+            rel(f64::from(l.reflectance_with(0.36, 0.5, 0.5, 0.5)), 2.0 * f64::from(l.reflectance(0.5, 0.5, 0.5)))
+                < 1e-6
+        );
         // Hapke: the odds w / (1 - w) times the factor: w factor while w is small, inside (0, 1).
         let h = preset_67p();
         let w = f64::from(h.albedo());

@@ -301,8 +301,7 @@ pub fn inert_keys(s: &Scenario) -> Vec<Inert> {
             out.switch(
                 format!("body.albedo.{k}"),
                 &["body.albedo.sigma"],
-                "has no effect while body.albedo.sigma = 0 (uniform albedo); it shapes the field when sigma > 0"
-                    .into(),
+                "has no effect while body.albedo.sigma = 0 (uniform albedo); it shapes the field when sigma > 0".into(),
             );
         }
     }

@@ -298,7 +298,7 @@ impl Resolved {
             )?;
         }
         check(
-            !(m.vertex_albedo && !m.albedo_texture.is_empty()),
+            !m.vertex_albedo || m.albedo_texture.is_empty(),
             "model.albedo_texture",
             "expected one source of the model's albedo: a texture or model.vertex_albedo, not both".into(),
         )?;

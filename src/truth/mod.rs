@@ -41,7 +41,14 @@ pub struct TruthConfig {
 
 impl Default for TruthConfig {
     fn default() -> Self {
-        TruthConfig { features: true, feature_px_min: 1.0, landmarks: 1000, flow: true, flow_back: false, albedo: false }
+        TruthConfig {
+            features: true,
+            feature_px_min: 1.0,
+            landmarks: 1000,
+            flow: true,
+            flow_back: false,
+            albedo: false,
+        }
     }
 }
 

@@ -219,7 +219,11 @@ mod tests {
         };
         let vertex = AlbedoRequest { vertex: true, texture: None };
         let cases = [
-            ("albedo.ply", square_ply("property float albedo\n", ["0.5", "1", "1.5", "2"]), [[0.5, 1.0, 1.5], [0.5, 1.5, 2.0]]),
+            (
+                "albedo.ply",
+                square_ply("property float albedo\n", ["0.5", "1", "1.5", "2"]),
+                [[0.5, 1.0, 1.5], [0.5, 1.5, 2.0]],
+            ),
             (
                 "rgb.ply",
                 square_ply(
@@ -249,11 +253,31 @@ mod tests {
             assert!(load_model(&path, &AlbedoRequest::default()).unwrap().2.is_none());
         }
         let bad = [
-            ("int.ply", square_ply("property uchar albedo\n", ["1", "1", "1", "1"]), vec!["int.ply", "vertex property `albedo`", "is uchar", "float or double", "model.vertex_albedo"]),
-            ("neg.ply", square_ply("property float albedo\n", ["1", "-0.2", "1", "1"]), vec!["neg.ply: vertex 1", "-0.2", ">= 0"]),
-            ("nan.ply", square_ply("property double albedo\n", ["1", "1", "nan", "1"]), vec!["nan.ply: vertex 2", "finite"]),
-            ("none.ply", square_ply("property float nx\n", ["1", "1", "1", "1"]), vec!["none.ply", "no `albedo` property", "red, green, blue"]),
-            ("short.ply", square_ply("property short red\nproperty short green\nproperty short blue\n", ["1 1 1"; 4]), vec!["vertex property `red`", "uchar, ushort"]),
+            (
+                "int.ply",
+                square_ply("property uchar albedo\n", ["1", "1", "1", "1"]),
+                vec!["int.ply", "vertex property `albedo`", "is uchar", "float or double", "model.vertex_albedo"],
+            ),
+            (
+                "neg.ply",
+                square_ply("property float albedo\n", ["1", "-0.2", "1", "1"]),
+                vec!["neg.ply: vertex 1", "-0.2", ">= 0"],
+            ),
+            (
+                "nan.ply",
+                square_ply("property double albedo\n", ["1", "1", "nan", "1"]),
+                vec!["nan.ply: vertex 2", "finite"],
+            ),
+            (
+                "none.ply",
+                square_ply("property float nx\n", ["1", "1", "1", "1"]),
+                vec!["none.ply", "no `albedo` property", "red, green, blue"],
+            ),
+            (
+                "short.ply",
+                square_ply("property short red\nproperty short green\nproperty short blue\n", ["1 1 1"; 4]),
+                vec!["vertex property `red`", "uchar, ushort"],
+            ),
         ];
         let mut messages = Vec::new();
         for (name, text, wanted) in bad {
@@ -296,20 +320,36 @@ mod tests {
         let quad = write("quad.obj", format!("{plate}f 1/1 2/2 3/3 4/4\n"));
         assert_eq!(load_model(&quad, &textured).unwrap().0.face_count(), 2);
         let cases = [
-            (write("gap.obj", format!("{plate}f 1/1 2/2 3/3\nf 1/1 3 4/4\n")), textured.clone(), vec!["gap.obj: line 10", "`3`", "model.albedo_texture"]),
-            (write("nouv.obj", format!("{plate}f 1 2 3\n")), textured.clone(), vec!["nouv.obj: line 9", "model.albedo_texture"]),
+            (
+                write("gap.obj", format!("{plate}f 1/1 2/2 3/3\nf 1/1 3 4/4\n")),
+                textured.clone(),
+                vec!["gap.obj: line 10", "`3`", "model.albedo_texture"],
+            ),
+            (
+                write("nouv.obj", format!("{plate}f 1 2 3\n")),
+                textured.clone(),
+                vec!["nouv.obj: line 9", "model.albedo_texture"],
+            ),
             (
                 good.clone(),
                 AlbedoRequest { vertex: false, texture: Some(dir.join("absent.png")) },
                 vec!["absent.png", "cannot read"],
             ),
-            (good.clone(), AlbedoRequest { vertex: false, texture: Some(good.clone()) }, vec!["plate.obj", "model.albedo_texture", "not a readable PNG"]),
+            (
+                good.clone(),
+                AlbedoRequest { vertex: false, texture: Some(good.clone()) },
+                vec!["plate.obj", "model.albedo_texture", "not a readable PNG"],
+            ),
             (
                 write("plate.ply", square_ply("", ["", "", "", ""])),
                 textured.clone(),
                 vec!["plate.ply", "model.albedo_texture", "not an OBJ"],
             ),
-            (good.clone(), AlbedoRequest { vertex: true, texture: None }, vec!["plate.obj", "model.vertex_albedo", "no colour"]),
+            (
+                good.clone(),
+                AlbedoRequest { vertex: true, texture: None },
+                vec!["plate.obj", "model.vertex_albedo", "no colour"],
+            ),
         ];
         let messages: Vec<_> = cases.iter().map(|(p, r, w)| (input_message(load_model(p, r)), w.clone())).collect();
         // OBJ vertex colours: v x y z r g b.

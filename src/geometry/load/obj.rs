@@ -9,6 +9,9 @@ use glam::{Vec2, Vec3};
 use crate::error::{Error, Result};
 use crate::geometry::albedo::{ModelAlbedo, Texture, grey};
 
+/// Positions (km, body frame), triangles, and the albedo on the triangles' corners.
+type RawModel = (Vec<Vec3>, Vec<[u32; 3]>, Option<ModelAlbedo>);
+
 /// Read a Wavefront OBJ with tobj: positions (km, body frame) and faces, polygons
 /// triangulated, all objects and groups concatenated. Materials, normals and texture
 /// coordinates are ignored. tobj numbers each object's vertices in order of first use, so
@@ -21,11 +24,7 @@ pub(super) fn read_obj(path: &Path) -> Result<(Vec<Vec3>, Vec<[u32; 3]>)> {
 /// [`read_obj`], with the albedo of its face corners: with `vertex_colours` each corner's
 /// vertex colour (`v x y z r g b`, as stored) through [`grey`]; with a `texture`, each corner's
 /// texture coordinates (`vt`, every face corner must have one: `f v/vt ...`) and the texture.
-pub fn read_obj_albedo(
-    path: &Path,
-    vertex_colours: bool,
-    texture: Option<Texture>,
-) -> Result<(Vec<Vec3>, Vec<[u32; 3]>, Option<ModelAlbedo>)> {
+pub fn read_obj_albedo(path: &Path, vertex_colours: bool, texture: Option<Texture>) -> Result<RawModel> {
     let source = path.display().to_string();
     // Read here rather than by tobj, whose error drops the reason (missing, permission).
     let bytes = std::fs::read(path).map_err(|e| Error::read(path, e))?;

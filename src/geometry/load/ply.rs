@@ -25,15 +25,14 @@ pub fn parse_ply(bytes: &[u8], source: &str) -> Result<(Vec<Vec3>, Vec<[u32; 3]>
     parse_ply_albedo(bytes, source, false).map(|(p, t, _)| (p, t))
 }
 
+/// Positions (km, body frame), triangles and, when asked for, each vertex's albedo factor.
+type RawPly = (Vec<Vec3>, Vec<[u32; 3]>, Option<Vec<f32>>);
+
 /// [`parse_ply`], and with `albedo` each vertex's albedo factor: its `albedo` property
 /// (float or double, as stored), else its `red, green, blue` (uchar over 255, ushort over
 /// 65535, float or double as stored) through [`grey`]. Errors name the file and the vertex or
 /// property (`model.vertex_albedo` asks for them); a factor must be finite and >= 0.
-pub fn parse_ply_albedo(
-    bytes: &[u8],
-    source: &str,
-    albedo: bool,
-) -> Result<(Vec<Vec3>, Vec<[u32; 3]>, Option<Vec<f32>>)> {
+pub fn parse_ply_albedo(bytes: &[u8], source: &str, albedo: bool) -> Result<RawPly> {
     let mut header = parse_header(bytes, source)?;
     if albedo {
         header.albedo = Some(albedo_properties(&header, source)?);
