@@ -71,8 +71,9 @@ pub struct Scene {
     /// Horizon of each body face (bounce rays are drawn below it); none until
     /// [`Self::with_horizons`].
     pub horizons: Horizons,
-    /// The albedo factor over the body and the boulders; uniform until [`Self::with_albedo`].
-    pub albedo: SurfaceAlbedo,
+    /// The albedo factor over the body and the boulders; uniform until [`Self::with_albedo`]
+    /// (which also sets `uniform_albedo` and the bounce weights to match it).
+    albedo: SurfaceAlbedo,
     /// The law's albedo parameter while the albedo is uniform (every hit's), None otherwise.
     uniform_albedo: Option<f32>,
 }
