@@ -63,6 +63,51 @@ impl Photometry {
     /// the directions to the light and to the viewer. 0 when `mu0 <= 0` or `mu <= 0`.
     #[inline]
     pub fn reflectance(&self, mu0: f32, mu: f32, cos_g: f32) -> f32 {
+        self.reflectance_with(self.albedo(), mu0, mu, cos_g)
+    }
+
+    /// `r / mu0`, the BRDF (1/sr); 0 when `mu0 <= 0` or `mu <= 0`.
+    #[inline]
+    pub fn brdf(&self, mu0: f32, mu: f32, cos_g: f32) -> f32 {
+        self.brdf_with(self.albedo(), mu0, mu, cos_g)
+    }
+
+    /// The law's albedo parameter: `A` of Lambert, Lommel-Seeliger and McEwen, Hapke's `w`.
+    #[inline]
+    pub fn albedo(&self) -> f32 {
+        match self {
+            Photometry::Lambert { albedo }
+            | Photometry::LommelSeeliger { albedo, .. }
+            | Photometry::McEwen { albedo, .. } => *albedo,
+            Photometry::Hapke(h) => h.params().w,
+        }
+    }
+
+    /// The albedo parameter of a surface whose albedo is `factor` (>= 0) times the law's:
+    /// `A factor`, at most 1 (the range of `photometry.albedo`), for the empirical laws; for
+    /// Hapke the odds `w / (1 - w)` times `factor`, which is `w factor` for a dark surface and
+    /// stays inside (0, 1) for any factor. Exactly the law's own parameter at `factor` = 1.
+    #[inline]
+    pub fn albedo_at(&self, factor: f32) -> f32 {
+        let own = self.albedo();
+        if factor == 1.0 {
+            return own;
+        }
+        let factor = factor.max(0.0);
+        match self {
+            Photometry::Hapke(_) => {
+                let odds = own * factor;
+                let w = odds / (1.0 - own + odds);
+                if w.is_finite() { w } else { own.min(1.0) }
+            }
+            _ => (own * factor).min(1.0),
+        }
+    }
+
+    /// [`Self::reflectance`] of the surface whose albedo parameter is `albedo` (from
+    /// [`Self::albedo_at`]) in place of the law's own; bit for bit the same at the law's own.
+    #[inline]
+    pub fn reflectance_with(&self, albedo: f32, mu0: f32, mu: f32, cos_g: f32) -> f32 {
         // Also false for NaN inputs.
         if !(mu0 > 0.0 && mu > 0.0) {
             return 0.0;
@@ -71,23 +116,34 @@ impl Photometry {
         let mu = mu.clamp(MU_MIN, 1.0);
         let cos_g = cos_g.clamp(-1.0, 1.0);
         let r = match self {
-            Photometry::Lambert { albedo } => empirical::lambert(*albedo, mu0),
-            Photometry::LommelSeeliger { albedo, phase } => empirical::lommel_seeliger(*albedo, phase, mu0, mu, cos_g),
-            Photometry::McEwen { albedo, phase } => empirical::mcewen(*albedo, phase, mu0, mu, cos_g),
-            Photometry::Hapke(h) => h.eval(mu0, mu, cos_g),
+            Photometry::Lambert { .. } => empirical::lambert(albedo, mu0),
+            Photometry::LommelSeeliger { phase, .. } => empirical::lommel_seeliger(albedo, phase, mu0, mu, cos_g),
+            Photometry::McEwen { phase, .. } => empirical::mcewen(albedo, phase, mu0, mu, cos_g),
+            Photometry::Hapke(h) => h.eval_with_w(albedo, mu0, mu, cos_g),
         };
         // A parameter set built by hand with a negative albedo must not emit negative light;
         // `max` also maps a NaN to 0.
         r.max(0.0)
     }
 
-    /// `r / mu0`, the BRDF (1/sr); 0 when `mu0 <= 0` or `mu <= 0`.
+    /// [`Self::brdf`] with the albedo parameter `albedo` (see [`Self::reflectance_with`]).
     #[inline]
-    pub fn brdf(&self, mu0: f32, mu: f32, cos_g: f32) -> f32 {
+    pub fn brdf_with(&self, albedo: f32, mu0: f32, mu: f32, cos_g: f32) -> f32 {
         if !(mu0 > 0.0 && mu > 0.0) {
             return 0.0;
         }
-        self.reflectance(mu0, mu, cos_g) / mu0.clamp(MU_MIN, 1.0)
+        self.reflectance_with(albedo, mu0, mu, cos_g) / mu0.clamp(MU_MIN, 1.0)
+    }
+
+    /// The law with its albedo parameter set to `albedo` (a [`Self::albedo_at`] value): what
+    /// [`Self::reflectance_with`] evaluates, as a law of its own (for the energy tables).
+    pub fn with_albedo(&self, albedo: f32) -> Photometry {
+        match *self {
+            Photometry::Lambert { .. } => Photometry::Lambert { albedo },
+            Photometry::LommelSeeliger { phase, .. } => Photometry::LommelSeeliger { albedo, phase },
+            Photometry::McEwen { phase, .. } => Photometry::McEwen { albedo, phase },
+            Photometry::Hapke(h) => Photometry::Hapke(Hapke::new(HapkeParams { w: albedo, ..*h.params() })),
+        }
     }
 }
 
@@ -143,6 +199,51 @@ mod tests {
         }
         table.insert("preset".into(), preset.into());
         table.try_into().expect("preset deserializes")
+    }
+
+    #[test]
+    fn a_surface_albedo_factor_scales_the_albedo_parameter() {
+        let laws = [
+            Photometry::Lambert { albedo: 0.18 },
+            merged("bennu", "").resolve().unwrap(),
+            Photometry::McEwen { albedo: 0.5, phase: ExpPhase { b: -0.03, c: 2e-4, d: -1e-6 } },
+            preset_67p(),
+            merged("itokawa", "").resolve().unwrap(),
+        ];
+        for law in &laws {
+            let own = law.albedo();
+            // Factor 1 is the law itself, bit for bit, in every geometry.
+            assert_eq!(law.albedo_at(1.0).to_bits(), own.to_bits());
+            for (mu0, mu, cg) in [(1.0, 1.0, 1.0), (0.3, 0.8, 0.2), (0.05, 0.9, -0.5)] {
+                assert_eq!(law.reflectance_with(own, mu0, mu, cg).to_bits(), law.reflectance(mu0, mu, cg).to_bits());
+                assert_eq!(law.brdf_with(own, mu0, mu, cg).to_bits(), law.brdf(mu0, mu, cg).to_bits());
+                // Another albedo is the law built with it.
+                let a = law.albedo_at(1.7);
+                let (x, y) = (law.reflectance_with(a, mu0, mu, cg), law.with_albedo(a).reflectance(mu0, mu, cg));
+                assert!(rel(f64::from(x), f64::from(y)) < 1e-6, "{law:?}: {x} {y}");
+            }
+            let grows = [0.0, 0.1, 0.5, 2.0, 10.0, 1e6].map(|f| law.albedo_at(f));
+            assert!(
+                grows.windows(2).all(|w| w[1] >= w[0]) && grows.iter().all(|a| (0.0..=1.0).contains(a)),
+                "{grows:?}"
+            );
+        }
+        // The empirical laws: A factor, at most 1; the r they give is linear in it.
+        let l = Photometry::Lambert { albedo: 0.18 };
+        assert_eq!((l.albedo_at(2.0), l.albedo_at(10.0), l.albedo_at(0.0)), (0.36, 1.0, 0.0));
+        assert!(
+            rel(f64::from(l.reflectance_with(0.36, 0.5, 0.5, 0.5)), 2.0 * f64::from(l.reflectance(0.5, 0.5, 0.5)))
+                < 1e-6
+        );
+        // Hapke: the odds w / (1 - w) times the factor: w factor while w is small, inside (0, 1).
+        let h = preset_67p();
+        let w = f64::from(h.albedo());
+        for f in [0.5_f64, 2.0, 4.0] {
+            let got = f64::from(h.albedo_at(f as f32));
+            assert!(rel(got / (1.0 - got), f * w / (1.0 - w)) < 1e-5, "{got}");
+            assert!((got / (w * f) - 1.0).abs() < 0.11, "dark surface: about w factor, {got} vs {}", w * f);
+        }
+        assert!(h.albedo_at(1e4) < 1.0 && h.albedo_at(1e4) > 0.99);
     }
 
     #[test]
