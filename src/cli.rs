@@ -81,8 +81,9 @@ pub struct ScenarioArgs {
     /// Shape model, OBJ or PLY, km, body frame (model.file).
     #[arg(long)]
     pub model: Option<String>,
-    /// Procedural family (body.family): none, rocky (Bennu-like) or comet (67P-like).
-    #[arg(long, value_parser = ["none", "rocky", "comet"])]
+    /// Procedural family (body.family): none, rocky (Bennu-like) or comet (67P-like), the PoliMi
+    /// recipes; or a body preset of literature populations and photometry: bennu, ryugu, eros, 67p.
+    #[arg(long, value_parser = ["none", "rocky", "comet", "bennu", "ryugu", "eros", "67p"])]
     pub family: Option<String>,
     #[arg(long)]
     pub seed: Option<u64>,

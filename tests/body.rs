@@ -45,12 +45,15 @@ fn two_loop_levels_on_itokawa_768_keep_it_closed_and_its_volume() {
     assert_eq!(bennu.scene.body.face_count(), 196_608);
 }
 
-/// Rocky Bennu with fewer small boulders (the test stays fast), 1 km away.
+/// Rocky Bennu with fewer small boulders (the test stays fast), 1 km away. The model's
+/// resolution is set far above its 3 m facets, so the PoliMi recipe's craters and boulders
+/// all stay (these tests hold their geometry; tests/families.rs the cut at the resolution).
 fn rocky_bennu(dir: &std::path::Path, extra: &[&str]) -> regolith::sequence::Prepared {
     let mut sets = vec![
         format!("model.file=\"{}\"", shipped_model("bennu.ply").display()),
         format!("trajectory.file=\"{}\"", one_row(dir, 1.0)),
         "body.family=\"rocky\"".into(),
+        "body.model_resolution_m=1e5".into(),
         "body.boulders.small.count=[20000, 20000]".into(),
         "camera.width=256".into(),
         "camera.height=256".into(),

@@ -11,6 +11,7 @@ use rayon::prelude::*;
 
 use super::config::{BoulderClass, BouldersConfig};
 use super::craters::SurfaceSampler;
+use super::population::{Absolute, Bounds, truncated_power_law};
 use super::rocks::{Detail, RockLibrary};
 use crate::accel::blas::MeshBvh;
 use crate::accel::instances::Placement;
@@ -64,23 +65,34 @@ impl Boulder {
     }
 }
 
-/// How many boulders of which class and size: from the classes, or from one power law split
-/// into classes by the class size ranges.
-fn draws(cfg: &BouldersConfig, radius_km: f32, rng: &mut Rng) -> Vec<(SizeClass, f32)> {
+/// How many boulders of which class and size: from the classes, from one power law split
+/// into classes by the class size ranges, or from an absolute population (classed the same
+/// way by their share of the radius); each thins out across the model's resolution.
+fn draws(cfg: &BouldersConfig, bounds: &Bounds, absolute: Option<&Absolute>, rng: &mut Rng) -> Vec<(SizeClass, f32)> {
+    let radius_km = bounds.radius_km;
     let mut out = Vec::new();
     let classes = [(SizeClass::Large, &cfg.large), (SizeClass::Medium, &cfg.medium), (SizeClass::Small, &cfg.small)];
-    if cfg.distribution == "power-law" {
+    let class_of = |s: f64| {
+        if s >= cfg.large.size[0] {
+            SizeClass::Large
+        } else if s >= cfg.medium.size[0] {
+            SizeClass::Medium
+        } else {
+            SizeClass::Small
+        }
+    };
+    if let Some(a) = absolute {
+        let [lo, hi] = a.drawn;
+        for _ in 0..a.count {
+            let s = truncated_power_law(rng, lo, hi, cfg.power_law_slope);
+            out.push((class_of(s / f64::from(radius_km)), s as f32));
+        }
+        out.sort_by(|a, b| b.1.total_cmp(&a.1));
+    } else if cfg.distribution == "power-law" {
         let [lo, hi] = cfg.power_law_size;
         for _ in 0..cfg.power_law_count {
             let s = truncated_power_law(rng, lo, hi, cfg.power_law_slope);
-            let class = if s >= cfg.large.size[0] {
-                SizeClass::Large
-            } else if s >= cfg.medium.size[0] {
-                SizeClass::Medium
-            } else {
-                SizeClass::Small
-            };
-            out.push((class, s as f32 * radius_km));
+            out.push((class_of(s), s as f32 * radius_km));
         }
         // Largest first: they claim their room before the small ones fill around them.
         out.sort_by(|a, b| b.1.total_cmp(&a.1));
@@ -92,15 +104,11 @@ fn draws(cfg: &BouldersConfig, radius_km: f32, rng: &mut Rng) -> Vec<(SizeClass,
             }
         }
     }
-    out
-}
-
-fn truncated_power_law(rng: &mut Rng, lo: f64, hi: f64, slope: f64) -> f64 {
-    if hi <= lo {
-        return lo;
+    if let Some(cut) = bounds.cut {
+        let stream = rng.next_u64();
+        out = out.into_iter().enumerate().filter(|(k, d)| cut.keeps(d.1, stream, *k as u64)).map(|(_, d)| d).collect();
     }
-    let (a0, a1) = (lo.powf(-slope), hi.powf(-slope));
-    (a0 - rng.unit() * (a0 - a1)).powf(-1.0 / slope)
+    out
 }
 
 /// Extent of a rotated prototype along `up`: (lowest, highest), prototype units.
@@ -145,18 +153,21 @@ fn seat(body: &MeshBvh, points: &[Vec3], rotation: Quat, size: f32, base: Vec3, 
 
 /// Places the boulders of `cfg` on `body` (its final surface and tree). `rocks` is the rock
 /// library (prototype frame, longest extent 1); boulders smaller than `coarse_below_km` take
-/// their rock's coarse version. Deterministic for a seed, whatever the threads.
+/// their rock's coarse version; `bounds` scale the counted classes (the radius) and bound an
+/// `absolute` population. Deterministic for a seed, whatever the threads.
+#[allow(clippy::too_many_arguments)]
 pub fn place(
     body: &Mesh,
     tree: &MeshBvh,
     rocks: &RockLibrary,
     coarse_below_km: f32,
     cfg: &BouldersConfig,
-    radius_km: f32,
+    bounds: &Bounds,
+    absolute: Option<&Absolute>,
     seed: u64,
 ) -> Vec<Boulder> {
     let mut rng = Rng::new(seed);
-    let draws = draws(cfg, radius_km, &mut rng);
+    let draws = draws(cfg, bounds, absolute, &mut rng);
     let sampler = SurfaceSampler::new(body);
     let points: Vec<Vec<Vec3>> = rocks.meshes.iter().map(distinct_points).collect();
     let place_one = |k: usize, class: SizeClass, size: f32, attempt: u64| -> Boulder {
@@ -220,7 +231,7 @@ mod tests {
             ..BouldersConfig::default()
         };
         // Boulders under 0.006 km take the coarse rocks.
-        let b = place(&body, &tree, &rocks, 0.006, &cfg, 1.0, seed);
+        let b = place(&body, &tree, &rocks, 0.006, &cfg, &Bounds::new(&body, None, None), None, seed);
         (body, b, rocks.meshes)
     }
 

@@ -1,16 +1,26 @@
 //! The `[body]` table of a scenario: refinement, relief, craters, boulders, and the family
-//! presets (`rocky`, `comet`, `none`) that fill it. Sizes are fractions of the body's
-//! bounding radius (the PoliMi generator inscribes every model in a unit sphere, so its
-//! settings carry over), counts are per body.
+//! presets that fill it. Two ways to state a population: the PoliMi recipe (`rocky`, `comet`),
+//! counts per body and sizes as fractions of the bounding radius (the PoliMi generator
+//! inscribes every model in a unit sphere, so its settings carry over); and absolute
+//! populations (the body presets `bennu`, `ryugu`, `eros`, `67p`, from the literature), a
+//! cumulative density N(>D) per km^2 at a reference size, a cumulative slope and a size range
+//! in m. The presets themselves are in `families.rs`.
 
 use serde::{Deserialize, Serialize};
+
+use super::families::FAMILIES;
 
 /// Everything the procedural body does. `family` names the preset under the user's keys.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct BodyConfig {
-    /// `none` (the model as it is), `rocky` (Bennu-like) or `comet` (67P-like).
+    /// `none` (the model as it is), `rocky` (Bennu-like), `comet` (67P-like), or a body preset
+    /// (`bennu`, `ryugu`, `eros`, `67p`).
     pub family: String,
+    /// The shape model's resolution, m: the families add relief, craters and boulders only
+    /// below it. 0: the median edge of a model file as loaded (before subdivision); a
+    /// generated shape has none (no cut).
+    pub model_resolution_m: f64,
     /// Models with fewer vertices than this are subdivided `subdivision_levels` times (Loop).
     pub subdivide_below_vertices: usize,
     pub subdivision_levels: u32,
@@ -48,13 +58,22 @@ pub struct CratersConfig {
     pub small: CraterPopulation,
 }
 
-/// One crater population: a power-law size-frequency distribution between two diameters.
+/// One crater population: a power-law size-frequency distribution between two diameters,
+/// either `count` craters within `diameter` (fractions of the radius) or, when `density_km2`
+/// is above 0, N(>D) = density_km2 (D / reference_diameter_m)^-slope per km^2 within
+/// `diameter_m`, those too small for the camera folded into the photometry.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct CraterPopulation {
     pub count: u32,
     /// Smallest and largest diameter, fractions of the bounding radius.
     pub diameter: [f64; 2],
+    /// Cumulative density N(>reference_diameter_m) per km^2; above 0 it replaces `count`.
+    pub density_km2: f64,
+    /// Diameter at which `density_km2` is stated, m.
+    pub reference_diameter_m: f64,
+    /// Smallest and largest diameter of the absolute population, m.
+    pub diameter_m: [f64; 2],
     /// Cumulative slope b of N(>D) ~ D^-b (about 2 for small bodies).
     pub slope: f64,
     /// Bowl depth below the surrounding surface over diameter (about 0.2 for fresh craters).
@@ -65,11 +84,12 @@ pub struct CraterPopulation {
     pub irregularity: f64,
 }
 
-/// Boulders in three size classes (the PoliMi counts) or one power-law population.
+/// Boulders in three size classes (the PoliMi counts), one power-law population (a count), or
+/// one absolute population (`density`: N(>d) per km^2).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct BouldersConfig {
-    /// `classes` or `power-law`.
+    /// `classes`, `power-law` or `density`.
     pub distribution: String,
     /// Procedural rock shapes in the library (each also kept coarse: prototypes/ holds twice as many).
     pub prototypes: u32,
@@ -81,6 +101,13 @@ pub struct BouldersConfig {
     pub power_law_count: u32,
     pub power_law_size: [f64; 2],
     pub power_law_slope: f64,
+    /// `density`: N(>reference_size_m) per km^2 (the cumulative slope is `power_law_slope`)
+    /// within `size_m`, m; boulders under `min_px` pixels at the trajectory's closest range
+    /// are folded into the photometry instead of drawn.
+    pub density_km2: f64,
+    pub reference_size_m: f64,
+    pub size_m: [f64; 2],
+    pub min_px: f64,
     /// Share of a boulder's height below the ground, drawn uniformly in this range.
     pub sink: [f64; 2],
     /// Boulders spanning fewer pixels than this at the trajectory's closest range use the
@@ -114,6 +141,7 @@ impl Default for BodyConfig {
     fn default() -> Self {
         BodyConfig {
             family: "none".into(),
+            model_resolution_m: 0.0,
             subdivide_below_vertices: 10_000,
             subdivision_levels: 0,
             roughness: RoughnessConfig::default(),
@@ -152,6 +180,9 @@ impl Default for CraterPopulation {
         CraterPopulation {
             count: 0,
             diameter: [0.02, 0.1],
+            density_km2: 0.0,
+            reference_diameter_m: 10.0,
+            diameter_m: [1.0, 1000.0],
             slope: 2.0,
             depth_ratio: 0.2,
             rim_ratio: 0.04,
@@ -171,6 +202,10 @@ impl Default for BouldersConfig {
             power_law_count: 0,
             power_law_size: [0.0015, 0.06],
             power_law_slope: 2.5,
+            density_km2: 0.0,
+            reference_size_m: 10.0,
+            size_m: [1.0, 100.0],
+            min_px: 1.0,
             sink: [0.15, 0.4],
             coarse_below_px: 8.0,
         }
@@ -183,65 +218,11 @@ impl Default for RefineConfig {
     }
 }
 
-/// Family names, for error messages.
-pub const FAMILIES: &[&str] = &["none", "rocky", "comet"];
-
-/// The preset of a family as a `[body]` TOML table (None for an unknown name). The scenario
-/// layers put it under the user's keys, so any key can be overridden.
-pub fn family_table(name: &str) -> Option<toml::Table> {
-    let text = match name {
-        "none" => "",
-        // Bennu-like (PoliMi "rocky"): noise roughness, small and large craters, boulders
-        // 300,000 / 800 / 1-8.
-        "rocky" => {
-            r#"
-            subdivision_levels = 2
-            [roughness]
-            amplitude = 0.006
-            wavelength = 0.08
-            octaves = 9
-            style = "fbm"
-            [craters.large]
-            count = 40
-            diameter = [0.08, 0.35]
-            [craters.small]
-            count = 1500
-            diameter = [0.01, 0.06]
-            [boulders]
-            small = { count = [300000, 300000] }
-            medium = { count = [800, 800] }
-            large = { count = [1, 8] }
-            "#
-        }
-        // 67P-like (PoliMi "comet"): ridged multifractal times noise (rough and smooth regions
-        // alternate), small craters only, boulders 1,000 / 100 / 0-1.
-        "comet" => {
-            r#"
-            subdivision_levels = 2
-            [roughness]
-            amplitude = 0.02
-            wavelength = 0.12
-            octaves = 9
-            style = "ridged"
-            region_wavelength = 0.4
-            [craters.small]
-            count = 800
-            diameter = [0.008, 0.04]
-            [boulders]
-            small = { count = [1000, 1000] }
-            medium = { count = [100, 100] }
-            large = { count = [0, 1] }
-            "#
-        }
-        _ => return None,
-    };
-    Some(toml::from_str(text).expect("family presets are valid TOML"))
-}
-
 impl BodyConfig {
     /// Range checks; Err((dotted key, message)).
     pub fn check(&self) -> Result<(), (String, String)> {
         let bad = |k: &str, m: String| Err((format!("body.{k}"), m));
+        let metres = |r: [f64; 2]| r[0] > 0.0 && r[0] <= r[1] && r[1] <= 1e6;
         if !FAMILIES.contains(&self.family.as_str()) {
             return bad(
                 "family",
@@ -254,8 +235,14 @@ impl BodyConfig {
                 format!("expected 0 to 4 (each level quadruples the faces), got {}", self.subdivision_levels),
             );
         }
-        let r = &self.roughness;
         let frac = |x: f64| x.is_finite() && x >= 0.0;
+        if !(frac(self.model_resolution_m) && self.model_resolution_m <= 1e6) {
+            return bad(
+                "model_resolution_m",
+                format!("expected 0 (from the model) or a resolution in m up to 1e6, got {}", self.model_resolution_m),
+            );
+        }
+        let r = &self.roughness;
         if !frac(r.amplitude) || r.amplitude > 0.2 {
             return bad("roughness.amplitude", format!("expected 0 to 0.2 of the radius, got {}", r.amplitude));
         }
@@ -294,10 +281,43 @@ impl BodyConfig {
             if !(frac(p.irregularity) && p.irregularity <= 0.3) {
                 return bad(&key("irregularity"), format!("expected 0 to 0.3, got {}", p.irregularity));
             }
+            if !(frac(p.density_km2) && p.density_km2 <= 1e9) {
+                return bad(&key("density_km2"), format!("expected 0 (off) to 1e9 per km^2, got {}", p.density_km2));
+            }
+            if p.density_km2 > 0.0 && p.count > 0 {
+                return bad(
+                    &key("count"),
+                    format!(
+                        "expected 0 beside density_km2 = {} (an absolute population replaces the count), got {}",
+                        p.density_km2, p.count
+                    ),
+                );
+            }
+            if !(p.reference_diameter_m > 0.0 && p.reference_diameter_m <= 1e6) {
+                return bad(&key("reference_diameter_m"), format!("expected (0, 1e6] m, got {}", p.reference_diameter_m));
+            }
+            if !metres(p.diameter_m) {
+                return bad(&key("diameter_m"), format!("expected 0 < min <= max <= 1e6 m, got {:?}", p.diameter_m));
+            }
         }
         let b = &self.boulders;
-        if !["classes", "power-law"].contains(&b.distribution.as_str()) {
-            return bad("boulders.distribution", format!("expected classes or power-law, got `{}`", b.distribution));
+        if !["classes", "power-law", "density"].contains(&b.distribution.as_str()) {
+            return bad(
+                "boulders.distribution",
+                format!("expected classes, power-law or density, got `{}`", b.distribution),
+            );
+        }
+        if !(frac(b.density_km2) && b.density_km2 <= 1e9) {
+            return bad("boulders.density_km2", format!("expected 0 (none) to 1e9 per km^2, got {}", b.density_km2));
+        }
+        if !(b.reference_size_m > 0.0 && b.reference_size_m <= 1e6) {
+            return bad("boulders.reference_size_m", format!("expected (0, 1e6] m, got {}", b.reference_size_m));
+        }
+        if !metres(b.size_m) {
+            return bad("boulders.size_m", format!("expected 0 < min <= max <= 1e6 m, got {:?}", b.size_m));
+        }
+        if !(frac(b.min_px) && b.min_px <= 1e4) {
+            return bad("boulders.min_px", format!("expected 0 (draw all) to 10000 pixels, got {}", b.min_px));
         }
         if b.prototypes == 0 || b.prototypes > 1000 {
             return bad("boulders.prototypes", format!("expected 1 to 1000, got {}", b.prototypes));
@@ -354,14 +374,16 @@ impl BodyConfig {
     pub fn is_plain(&self) -> bool {
         let b = &self.boulders;
         let boulders = match b.distribution.as_str() {
-            "power-law" => b.power_law_count,
-            _ => b.small.count[1] + b.medium.count[1] + b.large.count[1],
+            "power-law" => b.power_law_count > 0,
+            "density" => b.density_km2 > 0.0,
+            _ => b.small.count[1] + b.medium.count[1] + b.large.count[1] > 0,
         };
+        let craters = |p: &CraterPopulation| p.count > 0 || p.density_km2 > 0.0;
         self.subdivision_levels == 0
             && self.roughness.amplitude == 0.0
-            && self.craters.large.count == 0
-            && self.craters.small.count == 0
-            && boulders == 0
+            && !craters(&self.craters.large)
+            && !craters(&self.craters.small)
+            && !boulders
     }
 }
 

@@ -12,6 +12,7 @@
 use glam::Vec3;
 
 use super::config::{CraterPopulation, CratersConfig};
+use super::population::{Absolute, Bounds, Cumulative, truncated_power_law};
 use crate::geometry::mesh::{FastMap, Mesh};
 use crate::hash::{GOLDEN_GAMMA, Rng};
 
@@ -62,16 +63,44 @@ impl Crater {
         let wobble: f32 =
             self.wobble.iter().enumerate().map(|(k, (a, ph))| a * ((k as f32 + 2.0) * theta + ph).cos()).sum();
         let rho = r / (r0 * (1.0 + wobble));
-        if rho < 1.0 {
-            -self.depth_km + (self.depth_km + self.rim_km) * rho * rho
-        } else if rho < REACH {
-            let s = ((rho - 2.0) / (REACH - 2.0)).clamp(0.0, 1.0);
-            let taper = 1.0 - s * s * (3.0 - 2.0 * s);
-            self.rim_km / (rho * rho * rho) * taper
-        } else {
-            0.0
-        }
+        profile(rho, self.depth_km, self.rim_km)
     }
+}
+
+/// The radial profile: height over the pre-crater surface at `rho` rim radii, for a floor
+/// `depth` under it and a rim `rim` over it.
+#[inline]
+fn profile(rho: f32, depth: f32, rim: f32) -> f32 {
+    if rho < 1.0 {
+        -depth + (depth + rim) * rho * rho
+    } else if rho < REACH {
+        let s = ((rho - 2.0) / (REACH - 2.0)).clamp(0.0, 1.0);
+        let taper = 1.0 - s * s * (3.0 - 2.0 * s);
+        rim / (rho * rho * rho) * taper
+    } else {
+        0.0
+    }
+}
+
+/// The integral of tan^2(slope) over the area a crater of diameter 1 changes (bowl, rim and
+/// ejecta; a round outline), for `depth_ratio` and `rim_ratio`: a crater of diameter D adds
+/// this times D^2 to the plane's sum of tan^2, which the photometric fold of craters too small
+/// to draw takes (`body::unresolved`). In rim radii (R = 1/2, so tan = 2 dh/drho and dA = pi/2
+/// rho drho): 2 pi times the integral of (dh/drho)^2 rho drho. The bowl alone gives
+/// 2 pi (depth + rim)^2.
+pub fn squared_slope_area(depth_ratio: f64, rim_ratio: f64) -> f64 {
+    let steps = 30_000;
+    let d = f64::from(REACH) / steps as f64;
+    let h = |rho: f64| f64::from(profile(rho as f32, depth_ratio as f32, rim_ratio as f32));
+    (0..steps)
+        .map(|k| {
+            let rho = (k as f64 + 0.5) * d;
+            let slope = (h(rho + 0.25 * d) - h(rho - 0.25 * d)) / (0.5 * d);
+            slope * slope * rho * d
+        })
+        .sum::<f64>()
+        * 2.0
+        * std::f64::consts::PI
 }
 
 /// Area-weighted random points on a mesh: the face CDF.
@@ -118,24 +147,54 @@ impl SurfaceSampler {
     }
 }
 
-/// Diameter from a power law N(>D) ~ D^-b truncated to [d0, d1], by inverting its CDF.
-fn power_law(rng: &mut Rng, d0: f64, d1: f64, b: f64) -> f64 {
-    let (a0, a1) = (d0.powf(-b), d1.powf(-b));
-    (a0 - rng.unit() * (a0 - a1)).powf(-1.0 / b)
-}
-
 /// The craters of both populations, largest population first, on the `base` surface (before
-/// any displacement). Sizes are fractions of `radius_km` in the config.
-pub fn generate(base: &Mesh, cfg: &CratersConfig, radius_km: f32, seed: u64) -> Vec<Crater> {
+/// any displacement): a counted population's sizes are fractions of the bounding radius, an
+/// absolute one's follow from its density on the body's area, between its smallest size (or
+/// the camera's floor, `refine.crater_min_px` pixels) and its largest (or the model's
+/// resolution). Either thins out across the model's resolution (`body::scale`).
+pub fn generate(base: &Mesh, cfg: &CratersConfig, bounds: &Bounds, min_px: f64, seed: u64) -> Vec<Crater> {
     let sampler = SurfaceSampler::new(base);
     let mut out = Vec::new();
     for (name, pop, salt) in [("large", &cfg.large, 1u64), ("small", &cfg.small, 2u64)] {
-        let mut rng = Rng::new(seed ^ salt.wrapping_mul(GOLDEN_GAMMA));
-        for _ in 0..pop.count {
-            out.push(one(base, &sampler, &mut rng, name, pop, radius_km, out.len() as u32));
+        let stream = seed ^ salt.wrapping_mul(GOLDEN_GAMMA);
+        let mut rng = Rng::new(stream);
+        let (count, sizes) = match absolute(pop, bounds, min_px) {
+            Some(a) => (a.count, Sizes::Absolute(a.drawn)),
+            None => (pop.count, Sizes::Fractions(pop.diameter[0], pop.diameter[1], bounds.radius_km)),
+        };
+        for k in 0..count {
+            let d = match sizes {
+                Sizes::Fractions(lo, hi, r) => truncated_power_law(&mut rng, lo, hi, pop.slope) as f32 * r,
+                Sizes::Absolute([lo, hi]) => truncated_power_law(&mut rng, lo, hi, pop.slope) as f32,
+            };
+            let crater = one(base, &sampler, &mut rng, name, pop, d, out.len() as u32);
+            if bounds.cut.is_none_or(|c| c.keeps(d, stream, u64::from(k))) {
+                out.push(crater);
+            }
         }
     }
     out
+}
+
+/// Where a population's diameters come from: fractions of the radius (lo, hi, radius km), or
+/// the absolute range drawn, km.
+#[derive(Clone, Copy)]
+enum Sizes {
+    Fractions(f64, f64, f32),
+    Absolute([f64; 2]),
+}
+
+/// Most craters an absolute population draws: past it the camera's floor rises (and the
+/// craters under it fold into the photometry).
+pub const MAX_DRAWN_CRATERS: f64 = 200_000.0;
+
+/// The absolute population of `pop` on the body (None for a counted one): craters under
+/// `min_px` pixels at the closest range are not drawn.
+pub fn absolute(pop: &CraterPopulation, bounds: &Bounds, min_px: f64) -> Option<Absolute> {
+    (pop.density_km2 > 0.0).then(|| {
+        let law = Cumulative { density_km2: pop.density_km2, reference_km: pop.reference_diameter_m * 1e-3, slope: pop.slope };
+        Absolute::new(law, pop.diameter_m.map(|m| m * 1e-3), bounds, min_px, MAX_DRAWN_CRATERS)
+    })
 }
 
 fn one(
@@ -144,10 +203,9 @@ fn one(
     rng: &mut Rng,
     name: &'static str,
     pop: &CraterPopulation,
-    radius_km: f32,
+    d: f32,
     id: u32,
 ) -> Crater {
-    let d = power_law(rng, pop.diameter[0], pop.diameter[1], pop.slope) as f32 * radius_km;
     let (centre, normal) = s.sample(base, rng);
     let (t1, t2) = normal.any_orthonormal_pair();
     let wobble = std::array::from_fn(|k| {
@@ -275,9 +333,18 @@ mod tests {
     }
 
     #[test]
+    fn the_squared_slope_of_a_crater_is_its_bowls_and_a_little_ejecta() {
+        let (q, e) = (0.2, 0.04);
+        let bowl = 2.0 * std::f64::consts::PI * (q + e) * (q + e);
+        let all = squared_slope_area(q, e);
+        println!("crater squared slope area per D^2: {all:.4} (bowl {bowl:.4})");
+        assert!(all > bowl && all < 1.1 * bowl, "{all} vs {bowl}");
+    }
+
+    #[test]
     fn sizes_follow_the_power_law() {
         let mut rng = Rng::new(11);
-        let d: Vec<f64> = (0..100_000).map(|_| power_law(&mut rng, 1.0, 100.0, 2.0)).collect();
+        let d: Vec<f64> = (0..100_000).map(|_| truncated_power_law(&mut rng, 1.0, 100.0, 2.0)).collect();
         assert!(d.iter().all(|&x| (1.0..=100.0).contains(&x)));
         // N(>2) / N(>1) = 2^-2 for b = 2 (truncation at 100 changes it by 1e-4).
         let n = |t: f64| d.iter().filter(|&&x| x > t).count() as f64;
@@ -292,10 +359,11 @@ mod tests {
             large: CraterPopulation { count: 20, diameter: [0.2, 0.5], ..Default::default() },
             small: CraterPopulation { count: 300, diameter: [0.02, 0.05], ..Default::default() },
         };
-        let craters = generate(&base, &cfg, 1.0, 5);
+        let bounds = Bounds::new(&base, None, None);
+        let craters = generate(&base, &cfg, &bounds, 6.0, 5);
         assert_eq!(craters.len(), 320);
-        assert_eq!(craters, generate(&base, &cfg, 1.0, 5));
-        assert_ne!(craters, generate(&base, &cfg, 1.0, 6));
+        assert_eq!(craters, generate(&base, &cfg, &bounds, 6.0, 5));
+        assert_ne!(craters, generate(&base, &cfg, &bounds, 6.0, 6));
         let field = CraterField::new(craters.clone());
         for p in base.positions.iter().step_by(7) {
             let brute: f32 = craters.iter().map(|c| c.height(*p)).sum();

@@ -3,20 +3,28 @@
 //! geometry: subdivision, relief, craters (with the mesh refined under them where the camera
 //! will resolve them), and boulders placed as instances of a rock library.
 //!
-//! Order: load -> subdivide (models under `subdivide_below_vertices`) -> craters drawn on that
-//! surface -> local refinement -> displacement by relief and craters along the normals ->
-//! normals -> boulders on the final surface. Every random choice derives from the scenario
-//! seed, so the same seed gives the same body bit for bit.
+//! Order: load (and measure the model's resolution) -> subdivide (models under
+//! `subdivide_below_vertices`) -> craters drawn on that surface -> local refinement ->
+//! displacement by relief and craters along the normals -> normals -> boulders on the final
+//! surface -> what absolute populations leave to the photometry. A family adds detail only
+//! below a model file's resolution (`scale`); absolute populations draw as geometry only what
+//! the camera resolves at the trajectory's closest approach and fold the rest into a roughness
+//! (`unresolved`). Every random choice derives from the scenario seed, so the same seed gives
+//! the same body bit for bit.
 
 pub mod boulders;
 pub mod catalogue;
 pub mod config;
 pub mod craters;
+pub mod families;
 pub mod noise;
+pub mod population;
 pub mod refine;
 pub mod relief;
 pub mod rocks;
+pub mod scale;
 pub mod subdivide;
+pub mod unresolved;
 
 use std::path::Path;
 
@@ -33,7 +41,10 @@ use crate::hash::{GOLDEN_GAMMA, mix64, sha256_hex};
 use boulders::Boulder;
 use config::BodyConfig;
 use craters::{Crater, CraterField};
+use population::Bounds;
 use relief::Relief;
+use scale::ScaleCut;
+use unresolved::Unresolved;
 
 /// The scenario's `model` table: the shape model, a file (OBJ or PLY, km, body frame) or a body the program generates.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -95,6 +106,15 @@ pub struct BodyInfo {
     pub boulders: usize,
     /// Relief octaves carried by the shading normal rather than the mesh.
     pub bump_octaves: u32,
+    /// The shape model's resolution the families stay under, m (none for a generated shape).
+    pub model_resolution_m: Option<f64>,
+    /// A pixel's footprint on the surface at the trajectory's closest approach, m.
+    pub ground_sample_m: Option<f64>,
+    /// Hapke mean slope of the craters and boulders too small to draw, folded into the
+    /// photometry, deg (0: none).
+    pub unresolved_theta_bar_deg: f64,
+    /// Share of the ground the folded boulders cover.
+    pub unresolved_boulder_cover: f64,
 }
 
 /// The shape model as loaded (and subdivided), before any procedural feature.
@@ -102,6 +122,9 @@ pub struct BaseBody {
     /// Body frame, km.
     pub mesh: Mesh,
     pub info: BodyInfo,
+    /// The resolution the families stay under (None: a generated shape without
+    /// `body.model_resolution_m`).
+    pub cut: Option<ScaleCut>,
 }
 
 /// The finished body.
@@ -117,6 +140,8 @@ pub struct Body {
     pub prototypes: Vec<Mesh>,
     /// The surface's tree, when boulder placement needed it (the scene reuses it).
     pub tree: Option<MeshBvh>,
+    /// The detail too small to draw, for the photometry ([`Unresolved::theta_bar`]).
+    pub unresolved: Unresolved,
 }
 
 impl Body {
@@ -145,6 +170,13 @@ pub fn load(m: &ModelConfig, cfg: &BodyConfig, seed: u64) -> Result<BaseBody> {
         let (mesh, report) = load_mesh(path)?;
         (mesh, report, m.file.clone(), Some(sha256_hex(&bytes)))
     };
+    // The model's resolution, before subdivision adds faces without information; a generated
+    // shape is exact.
+    let resolution_km = if cfg.model_resolution_m > 0.0 {
+        Some(cfg.model_resolution_m as f32 * 1e-3)
+    } else {
+        (!m.file.is_empty()).then(|| scale::median_edge_km(&mesh)).filter(|e| *e > 0.0)
+    };
     let mut subdivided = 0;
     if mesh.vertex_count() < cfg.subdivide_below_vertices && cfg.subdivision_levels > 0 {
         mesh = subdivide::subdivide(&mesh, cfg.subdivision_levels);
@@ -162,9 +194,10 @@ pub fn load(m: &ModelConfig, cfg: &BodyConfig, seed: u64) -> Result<BaseBody> {
         closed: report.closed,
         family: cfg.family.clone(),
         subdivision_levels: subdivided,
+        model_resolution_m: resolution_km.map(|r| f64::from(r) * 1e3),
         ..BodyInfo::default()
     };
-    Ok(BaseBody { mesh, info })
+    Ok(BaseBody { mesh, info, cut: resolution_km.map(|resolution_km| ScaleCut { resolution_km }) })
 }
 
 fn generate(m: &ModelConfig, seed: u64) -> Mesh {
@@ -192,14 +225,16 @@ fn mean_edge_km(mesh: &Mesh) -> f32 {
 }
 
 /// Adds the procedural features of `cfg` to `base`. `pixel_km` is the footprint of one pixel
-/// on the surface at the trajectory's closest approach (None: no local refinement).
+/// on the surface at the trajectory's closest approach (None: no local refinement, and
+/// absolute populations drawn down to their smallest size).
 pub fn refine(base: BaseBody, cfg: &BodyConfig, seed: u64, pixel_km: Option<f32>) -> Body {
-    let BaseBody { mut mesh, mut info } = base;
+    let BaseBody { mut mesh, mut info, cut } = base;
     let radius = mesh.bounding_radius();
     let seed_of = |salt: u64| mix64(seed ^ salt.wrapping_mul(GOLDEN_GAMMA));
     let finest = pixel_km.map_or(0.0, |px| 0.5 * px);
-    let relief = Relief::new(&cfg.roughness, radius, mean_edge_km(&mesh), finest, seed_of(11));
-    let craters = craters::generate(&mesh, &cfg.craters, radius, seed_of(12));
+    let bounds = Bounds::new(&mesh, cut, pixel_km);
+    let relief = Relief::new(&cfg.roughness, radius, mean_edge_km(&mesh), finest, seed_of(11), cut);
+    let craters = craters::generate(&mesh, &cfg.craters, &bounds, cfg.refine.crater_min_px, seed_of(12));
     let field = CraterField::new(craters.clone());
 
     if let Some(px) = pixel_km.filter(|_| !craters.is_empty()) {
@@ -226,28 +261,50 @@ pub fn refine(base: BaseBody, cfg: &BodyConfig, seed: u64, pixel_km: Option<f32>
         mesh.compute_normals();
     }
 
-    let (tree, prototypes, boulders) = if boulder_count(cfg) > 0 {
-        let tree = MeshBvh::build(&mesh);
-        let rocks = rocks::RockLibrary::new(seed_of(13), cfg.boulders.prototypes);
-        let coarse_below_km = pixel_km.map_or(0.0, |px| cfg.boulders.coarse_below_px as f32 * px);
-        let placed = boulders::place(&mesh, &tree, &rocks, coarse_below_km, &cfg.boulders, radius, seed_of(14));
-        (Some(tree), rocks.meshes, placed)
-    } else {
-        (None, Vec::new(), Vec::new())
+    let absolute_boulders = unresolved::boulders_absolute(cfg, &bounds);
+    let rocks = (boulder_count(cfg, absolute_boulders.as_ref()) > 0 || absolute_boulders.is_some())
+        .then(|| rocks::RockLibrary::new(seed_of(13), cfg.boulders.prototypes));
+    let (tree, boulders, placed_any) = match &rocks {
+        Some(rocks) if boulder_count(cfg, absolute_boulders.as_ref()) > 0 => {
+            let tree = MeshBvh::build(&mesh);
+            let coarse_below_km = pixel_km.map_or(0.0, |px| cfg.boulders.coarse_below_px as f32 * px);
+            let placed = boulders::place(
+                &mesh,
+                &tree,
+                rocks,
+                coarse_below_km,
+                &cfg.boulders,
+                &bounds,
+                absolute_boulders.as_ref(),
+                seed_of(14),
+            );
+            (Some(tree), placed, true)
+        }
+        _ => (None, Vec::new(), false),
     };
+    let exposed = rocks.as_ref().map_or(rocks::ExposedRock { footprint: 0.0, tan_area: 0.0 }, |r| {
+        r.exposed(cfg.boulders.sink, seed_of(15))
+    });
+    let unresolved = Unresolved::of(cfg, &bounds, &exposed);
     info.faces = mesh.face_count();
     info.vertices = mesh.vertex_count();
     info.bounding_radius_km = mesh.bounding_radius() as f64;
     info.craters = craters.len();
     info.boulders = boulders.len();
     info.bump_octaves = relief.as_ref().map_or(0, |r| r.octaves - r.split);
-    Body { mesh, info, relief: relief.filter(Relief::has_bump), craters, boulders, prototypes, tree }
+    info.ground_sample_m = pixel_km.map(|px| f64::from(px) * 1e3);
+    info.unresolved_theta_bar_deg = f64::from(unresolved.theta_bar()).to_degrees();
+    info.unresolved_boulder_cover = unresolved.boulder_cover;
+    let prototypes = if placed_any { rocks.map(|r| r.meshes).unwrap_or_default() } else { Vec::new() };
+    Body { mesh, info, relief: relief.filter(Relief::has_bump), craters, boulders, prototypes, tree, unresolved }
 }
 
-fn boulder_count(cfg: &BodyConfig) -> u32 {
+/// Boulders the config asks for (an absolute population: those it draws).
+fn boulder_count(cfg: &BodyConfig, absolute: Option<&population::Absolute>) -> u32 {
     let b = &cfg.boulders;
     match b.distribution.as_str() {
         "power-law" => b.power_law_count,
+        "density" => absolute.map_or(0, |a| a.count),
         _ => b.small.count[1] + b.medium.count[1] + b.large.count[1],
     }
 }

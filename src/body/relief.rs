@@ -3,6 +3,9 @@
 //! normal at every ray hit (a bump map evaluated exactly, not a texture), and the normals
 //! truth is that same shading normal, so the image and the truth agree.
 //!
+//! On a shape model the octaves fade out at the model's resolution (`body::scale`): the relief
+//! adds only what the model cannot hold, and the model's own surface stays where it is.
+//!
 //! `fbm` (rocky): fractional Brownian motion of gradient noise. `ridged` (comet): a ridged
 //! multifractal times a low-frequency mask, as the PoliMi comet family multiplies a musgrave
 //! texture by noise, so rough terrain and smooth terrain alternate.
@@ -11,7 +14,8 @@ use glam::{Vec3, Vec3A};
 
 use super::config::RoughnessConfig;
 use super::noise::{Fbm, RidgedMultifractal};
-use crate::hash::mix64;
+use super::scale::ScaleCut;
+use crate::hash::{Rng, mix64};
 
 /// Mean of the ridged multifractal with the settings below (measured: 0.353), taken off so
 /// the relief has no net lift.
@@ -29,6 +33,8 @@ pub struct Relief {
     field: Field,
     /// Displacement per unit of the normalised field, km.
     amplitude_km: f32,
+    /// Mean of the ridged field as tapered (RIDGED_MEAN without a cut), taken off.
+    ridged_mean: f32,
     /// Octaves 0..split are geometry, split..octaves the shading normal.
     pub split: u32,
     pub octaves: u32,
@@ -51,37 +57,54 @@ impl Relief {
     /// None when the amplitude is zero. `radius_km` scales the fractions of the config;
     /// `mesh_edge_km` (the typical edge length) decides which octaves are geometry;
     /// octaves finer than `finest_km` (half a pixel at the closest approach: they average out
-    /// within a pixel) are left out of the bump.
-    pub fn new(cfg: &RoughnessConfig, radius_km: f32, mesh_edge_km: f32, finest_km: f32, seed: u64) -> Option<Self> {
+    /// within a pixel) are left out of the bump; `cut` (a shape model's resolution) fades out
+    /// the octaves the model already holds.
+    pub fn new(
+        cfg: &RoughnessConfig,
+        radius_km: f32,
+        mesh_edge_km: f32,
+        finest_km: f32,
+        seed: u64,
+        cut: Option<ScaleCut>,
+    ) -> Option<Self> {
         if cfg.amplitude <= 0.0 {
             return None;
         }
         let freq = 1.0 / (cfg.wavelength as f32 * radius_km);
         let (lac, gain) = (cfg.lacunarity as f32, cfg.gain as f32);
+        let taper = |wavelength_km: f32| cut.map_or(1.0, |c| c.weight(wavelength_km));
         let field = match cfg.style.as_str() {
             "ridged" => Field::Ridged {
                 // H 1 (Musgrave's), offset 0.9 and gain 1.5: ridged plains and rough ridges then
                 // alternate strongly (local-variance contrast ~55, against ~2 for offset 1, gain 2).
-                ridged: RidgedMultifractal::new(mix64(seed ^ 1), freq, cfg.octaves, lac, 1.0, 0.9, 1.5),
+                ridged: RidgedMultifractal::tapered(mix64(seed ^ 1), freq, cfg.octaves, lac, 1.0, 0.9, 1.5, taper),
                 mask: Fbm::new(mix64(seed ^ 2), 1.0 / (cfg.region_wavelength as f32 * radius_km), 2, 2.0, 0.5),
             },
-            _ => Field::Fbm(Fbm::new(mix64(seed ^ 3), freq, cfg.octaves, lac, gain)),
+            _ => Field::Fbm(Fbm::tapered(mix64(seed ^ 3), freq, cfg.octaves, lac, gain, taper)),
         };
+        // The amplitude stays normalised to all octaves, untapered: leaving octaves out (fine
+        // ones under a pixel, coarse ones the model holds) does not rescale the others.
         let (split, kept, norm) = match &field {
-            Field::Fbm(f) => {
-                (f.octaves_coarser_than(4.0 * mesh_edge_km), f.octaves_coarser_than(finest_km), f.bound(0..cfg.octaves))
-            }
+            Field::Fbm(f) => (
+                f.octaves_coarser_than(4.0 * mesh_edge_km),
+                f.octaves_coarser_than(finest_km),
+                (0..cfg.octaves).map(|k| gain.powi(k as i32)).sum::<f32>(),
+            ),
             Field::Ridged { ridged, .. } => (
                 ridged.octaves_coarser_than(4.0 * mesh_edge_km),
                 ridged.octaves_coarser_than(finest_km),
                 1.0 - RIDGED_MEAN,
             ),
         };
-        // The amplitude stays normalised to all octaves: leaving fine ones out does not rescale.
+        let ridged_mean = match (&field, cut) {
+            (Field::Ridged { ridged, .. }, Some(_)) => sampled_mean(ridged, freq),
+            _ => RIDGED_MEAN,
+        };
         let octaves = kept.max(split).min(cfg.octaves);
         Some(Relief {
             field,
             amplitude_km: cfg.amplitude as f32 * radius_km / norm,
+            ridged_mean,
             split: split.min(octaves),
             octaves,
         })
@@ -97,7 +120,7 @@ impl Relief {
             }
             Field::Ridged { ridged, mask: m } => {
                 let (r, dr) = ridged.eval(p, range);
-                let r = if with_mean { r - RIDGED_MEAN } else { r };
+                let r = if with_mean { r - self.ridged_mean } else { r };
                 let (s, ds) = mask(m, p);
                 (self.amplitude_km * r * s, (dr * s + ds * r) * self.amplitude_km)
             }
@@ -129,6 +152,25 @@ impl Relief {
     }
 }
 
+/// Mean of a (tapered) ridged field over 20,000 fixed points spread over 16 coarsest
+/// wavelengths: without the coarse octaves a taper removes, its mean is not RIDGED_MEAN.
+fn sampled_mean(ridged: &RidgedMultifractal, frequency: f32) -> f32 {
+    let mut rng = Rng::new(0x51DE_6E0F);
+    let half = 8.0 / frequency as f64;
+    let n = 20_000;
+    let sum: f64 = (0..n)
+        .map(|_| {
+            let p = Vec3A::new(
+                rng.range(-half, half) as f32,
+                rng.range(-half, half) as f32,
+                rng.range(-half, half) as f32,
+            );
+            f64::from(ridged.eval(p, 0..ridged.octaves()).0)
+        })
+        .sum();
+    (sum / n as f64) as f32
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -145,13 +187,13 @@ mod tests {
 
     #[test]
     fn geometry_and_bump_split_the_octaves_at_four_edges() {
-        let r = Relief::new(&cfg("fbm"), 1.0, 0.004, 0.0, 9).unwrap();
+        let r = Relief::new(&cfg("fbm"), 1.0, 0.004, 0.0, 9, None).unwrap();
         // Octave wavelengths 0.1, 0.05, 0.025, 0.0125 km: three are at least four edges (0.016).
         assert_eq!(r.split, 3);
         assert!(r.has_bump());
         // Octaves finer than the cut are left out: wavelengths below 0.01 km here.
-        assert_eq!(Relief::new(&cfg("fbm"), 1.0, 0.004, 0.01, 9).unwrap().octaves, 4);
-        assert!(Relief::new(&RoughnessConfig { amplitude: 0.0, ..cfg("fbm") }, 1.0, 0.01, 0.0, 1).is_none());
+        assert_eq!(Relief::new(&cfg("fbm"), 1.0, 0.004, 0.01, 9, None).unwrap().octaves, 4);
+        assert!(Relief::new(&RoughnessConfig { amplitude: 0.0, ..cfg("fbm") }, 1.0, 0.01, 0.0, 1, None).is_none());
         // Heights stay within the amplitude.
         for k in 0..2000 {
             let p = Vec3::new((k as f32 * 0.37).sin(), (k as f32 * 0.11).cos(), k as f32 * 1e-3);
@@ -162,7 +204,7 @@ mod tests {
     #[test]
     fn the_bump_normal_tilts_along_the_slope_of_the_fine_octaves() {
         for style in ["fbm", "ridged"] {
-            let r = Relief::new(&cfg(style), 1.0, 0.004, 0.0, 2).unwrap();
+            let r = Relief::new(&cfg(style), 1.0, 0.004, 0.0, 2, None).unwrap();
             let n = Vec3::Z;
             let mut tilted = 0;
             for k in 0..500 {
@@ -186,7 +228,7 @@ mod tests {
 
     #[test]
     fn ridged_relief_alternates_rough_and_smooth_regions() {
-        let r = Relief::new(&cfg("ridged"), 1.0, 0.002, 0.0, 4).unwrap();
+        let r = Relief::new(&cfg("ridged"), 1.0, 0.002, 0.0, 4, None).unwrap();
         // Local roughness (spread of heights in small patches) over the unit sphere.
         let mut spreads: Vec<f32> = (0..400)
             .map(|k| {

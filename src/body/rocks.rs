@@ -59,6 +59,66 @@ impl RockLibrary {
     }
 }
 
+/// What a seated rock shows a camera looking down at the ground it sits in, per unit of its
+/// size (longest extent) squared: the ground it covers (`footprint`), and the sum over its
+/// exposed, upward-facing surface of area x sin(slope), i.e. its footprint times its mean
+/// tan(slope) (`tan_area`). Downward faces lie under overhangs, hidden from above.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ExposedRock {
+    pub footprint: f64,
+    pub tan_area: f64,
+}
+
+impl RockLibrary {
+    /// [`ExposedRock`] averaged over the full-detail rocks, each in 32 random orientations
+    /// (from `seed`) and sunk a share of its height drawn in `sink`, as boulders are placed.
+    pub fn exposed(&self, sink: [f64; 2], seed: u64) -> ExposedRock {
+        let mut rng = Rng::new(seed);
+        let (mut footprint, mut tan_area, mut n) = (0.0, 0.0, 0);
+        for mesh in &self.meshes[..self.shapes as usize] {
+            for _ in 0..32 {
+                let rotation = rng.rotation();
+                let sunk = rng.range(sink[0], sink[1]) as f32;
+                let p: Vec<Vec3> = mesh.positions.iter().map(|v| rotation * *v).collect();
+                let (lo, hi) = p.iter().fold((f32::MAX, f32::MIN), |(l, h), v| (l.min(v.z), h.max(v.z)));
+                let ground = lo + sunk * (hi - lo);
+                for t in &mesh.triangles {
+                    let [a, b, c] = t.map(|i| p[i as usize]);
+                    let normal = (b - a).cross(c - a).normalize_or_zero();
+                    if normal.z <= 0.0 {
+                        continue;
+                    }
+                    let exposed = area_above(a, b, c, ground);
+                    footprint += f64::from(exposed * normal.z);
+                    tan_area += f64::from(exposed * (1.0 - normal.z * normal.z).max(0.0).sqrt());
+                }
+                n += 1;
+            }
+        }
+        let n = f64::from(n.max(1));
+        ExposedRock { footprint: footprint / n, tan_area: tan_area / n }
+    }
+}
+
+/// Area of the part of triangle abc above the plane z = `ground` (the triangle clipped to it).
+fn area_above(a: Vec3, b: Vec3, c: Vec3, ground: f32) -> f32 {
+    let corners = [a, b, c];
+    let mut clipped: Vec<Vec3> = Vec::with_capacity(4);
+    for k in 0..3 {
+        let (p, q) = (corners[k], corners[(k + 1) % 3]);
+        let (dp, dq) = (p.z - ground, q.z - ground);
+        if dp >= 0.0 {
+            clipped.push(p);
+        }
+        if (dp >= 0.0) != (dq >= 0.0) {
+            clipped.push(p + (q - p) * (dp / (dp - dq)));
+        }
+    }
+    (1..clipped.len().saturating_sub(1))
+        .map(|k| 0.5 * (clipped[k] - clipped[0]).cross(clipped[k + 1] - clipped[0]).length())
+        .sum()
+}
+
 /// One rock (prototype frame, longest extent 1). The shape is drawn once on the full
 /// icosphere; a coarse rock puts the coarse icosphere's vertices through the same stretch,
 /// lumps, cuts and framing, so they are full-rock vertices and it is the same rock, inscribed.
@@ -205,6 +265,20 @@ mod tests {
         assert_eq!(lib.meshes.len(), 8);
         assert_eq!(lib.meshes[lib.prototype(2, Detail::Coarse) as usize], rock_of(7, 2, Detail::Coarse));
         assert_eq!(lib.meshes[lib.prototype(2, Detail::Full) as usize], rock_of(7, 2, Detail::Full));
+    }
+
+    #[test]
+    fn a_seated_rock_covers_a_share_of_its_size_squared_with_steep_sides() {
+        let lib = RockLibrary::new(7, 50);
+        let e = lib.exposed([0.15, 0.4], 3);
+        // A sphere of diameter 1 half buried covers pi / 4 and has footprint x mean tan = pi^2 / 8.
+        println!("seated rock per size^2: footprint {:.3}, tan area {:.3} (mean tan {:.2})", e.footprint, e.tan_area, e.tan_area / e.footprint);
+        assert!(e.footprint > 0.2 && e.footprint < 0.785, "{e:?}");
+        assert!(e.tan_area / e.footprint > 0.5 && e.tan_area / e.footprint < 3.0, "{e:?}");
+        assert!((area_above(Vec3::ZERO, Vec3::X, Vec3::Y, -1.0) - 0.5).abs() < 1e-6);
+        // Clipped at half its height, a triangle keeps 1 - 1/4 of its area (1.5 in all).
+        let clipped = area_above(Vec3::new(0.0, 0.0, -1.0), Vec3::new(1.0, 0.0, 1.0), Vec3::new(0.0, 1.0, 1.0), 0.0);
+        assert!((clipped - 1.125).abs() < 1e-5, "{clipped}");
     }
 
     fn rock_of(seed: u64, k: u32, detail: Detail) -> Mesh {

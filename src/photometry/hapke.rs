@@ -3,9 +3,9 @@
 //! in the module doc ([`super`]): `r` in 1/sr, `mu0 = cos i`, `mu = cos e`, `cos_g` the phase
 //! angle's cosine; angles in radians.
 
-use std::f32::consts::{FRAC_1_PI, PI};
+use std::f32::consts::PI;
 
-use super::MU_MIN;
+use super::roughness::{MacroRoughness, tan_half};
 
 /// The parameters of a [`Hapke`] law, as a user states them.
 ///
@@ -91,13 +91,8 @@ pub struct Hapke {
     w_back: f32,
     w_fwd: f32,
     r0: f32,
-    tan_theta: f32,
-    /// chi(theta_bar) = 1 / sqrt(1 + pi tan^2 theta_bar).
-    chi: f32,
-    /// E1(x) = exp(-e1_k cot x), e1_k = 2 / (pi tan theta_bar).
-    e1_k: f32,
-    /// E2(x) = exp(-e2_k cot^2 x), e2_k = 1 / (pi tan^2 theta_bar).
-    e2_k: f32,
+    /// The Hapke (1984) macroscopic roughness of `theta_bar`.
+    roughness: MacroRoughness,
 }
 
 impl Hapke {
@@ -119,19 +114,12 @@ impl Hapke {
             porosity_k: params.porosity_k.max(1.0),
         };
         let gamma = (1.0 - p.w).sqrt();
-        let tan_theta = p.theta_bar.tan();
-        // Only used when tan_theta > 0 (the smooth case skips the roughness correction).
-        let (e1_k, e2_k) =
-            if tan_theta > 0.0 { (2.0 / (PI * tan_theta), 1.0 / (PI * tan_theta * tan_theta)) } else { (0.0, 0.0) };
         Hapke {
             params: p,
             w_back: 0.5 * (1.0 + p.hg_c),
             w_fwd: 0.5 * (1.0 - p.hg_c),
             r0: (1.0 - gamma) / (1.0 + gamma),
-            tan_theta,
-            chi: 1.0 / (1.0 + PI * tan_theta * tan_theta).sqrt(),
-            e1_k,
-            e2_k,
+            roughness: MacroRoughness::new(p.theta_bar),
         }
     }
 
@@ -167,57 +155,13 @@ impl Hapke {
     /// Hapke (1984) roughness: the effective cosines `(mu0e, mue)` and the shadowing `S`.
     #[inline]
     fn roughness(&self, mu0: f32, mu: f32, cos_g: f32) -> (f32, f32, f32) {
-        // Exactly the smooth form; also avoids 0 * inf in E1, E2 when theta_bar = 0.
-        if self.tan_theta == 0.0 {
-            return (mu0, mu, 1.0);
-        }
-        let (chi, tan_t) = (self.chi, self.tan_theta);
-        let sin_i = (1.0 - mu0 * mu0).max(0.0).sqrt();
-        let sin_e = (1.0 - mu * mu).max(0.0).sqrt();
-        // Azimuth between the planes of incidence and emission, from cos g = mu0 mu + sin i
-        // sin e cos psi; arbitrary (and irrelevant: S = 1 there) when i or e is 0.
-        let cos_psi = ((cos_g - mu0 * mu) / (sin_i * sin_e).max(1e-12)).clamp(-1.0, 1.0);
-        let psi = cos_psi.acos();
-        let sin2_half_psi = 0.5 * (1.0 - cos_psi);
-        // Fraction of the illumination shadow hidden in the visibility shadow.
-        let f = (-2.0 * tan_half(cos_psi)).exp();
-        let (e1_i, e2_i) = self.e12(mu0, sin_i);
-        let (e1_e, e2_e) = self.e12(mu, sin_e);
-        let eta_i = eta(chi, tan_t, mu0, sin_i, e1_i, e2_i);
-        let eta_e = eta(chi, tan_t, mu, sin_e, e1_e, e2_e);
-        // The two branches of Hapke (1984) are one formula in the smaller (s) and larger (l)
-        // of the two angles; i <= e means the incidence angle is the smaller one.
-        let i_smaller = mu0 >= mu;
-        let (c_s, s_s, e1_s, e2_s, eta_s) =
-            if i_smaller { (mu0, sin_i, e1_i, e2_i, eta_i) } else { (mu, sin_e, e1_e, e2_e, eta_e) };
-        let (c_l, s_l, e1_l, e2_l) = if i_smaller { (mu, sin_e, e1_e, e2_e) } else { (mu0, sin_i, e1_i, e2_i) };
-        // Vanishes only when both angles graze and psi = pi, where r -> 0 anyway.
-        let den = (2.0 - e1_l - psi * FRAC_1_PI * e1_s).max(1e-6);
-        let mu_s = chi * (c_s + s_s * tan_t * (cos_psi * e2_l + sin2_half_psi * e2_s) / den);
-        let mu_l = chi * (c_l + s_l * tan_t * (e2_l - sin2_half_psi * e2_s) / den);
-        let (mu0e, mue) = if i_smaller { (mu_s, mu_l) } else { (mu_l, mu_s) };
-        let (mu0e, mue) = (mu0e.max(MU_MIN), mue.max(MU_MIN));
-        let s = (mue / eta_e) * (mu0 / eta_i) * chi / (1.0 - f + f * chi * (c_s / eta_s));
-        (mu0e, mue, s)
-    }
-
-    /// Hapke's E1(x), E2(x) from cos x and sin x (both 0 at x = 0, both 1 at x = pi/2).
-    #[inline]
-    fn e12(&self, cos_x: f32, sin_x: f32) -> (f32, f32) {
-        let cot = cos_x / sin_x.max(1e-30);
-        ((-self.e1_k * cot).exp(), (-self.e2_k * cot * cot).exp())
+        self.roughness.effective(mu0, mu, cos_g)
     }
 }
 
 /// `x` clamped to [lo, hi]; NaN becomes `lo`.
 fn clamp_or_low(x: f32, lo: f32, hi: f32) -> f32 {
     if x.is_nan() { lo } else { x.clamp(lo, hi) }
-}
-
-/// Hapke (1984) eta(x): the effective cosine at psi = 0, the normaliser of S.
-#[inline]
-fn eta(chi: f32, tan_t: f32, cos_x: f32, sin_x: f32, e1: f32, e2: f32) -> f32 {
-    chi * (cos_x + sin_x * tan_t * e2 / (2.0 - e1))
 }
 
 /// Hapke (2002) approximation of Chandrasekhar's H function for isotropic scatterers,
@@ -244,12 +188,6 @@ fn coherent_backscatter(b0: f32, h: f32, t: f32) -> f32 {
     let onemexp_over_x = -(-x).exp_m1() / x;
     let opx = 1.0 + x;
     b0 * (1.0 + onemexp_over_x) / (2.0 * opx * opx)
-}
-
-/// `tan(x / 2)` from `cos x`, finite at `x = pi` (where it is about 1.4e15).
-#[inline]
-fn tan_half(cos_x: f32) -> f32 {
-    ((1.0 - cos_x) / (1.0 + cos_x).max(1e-30)).sqrt()
 }
 
 #[cfg(test)]

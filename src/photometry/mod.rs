@@ -22,26 +22,29 @@
 //! checked once and turned into a [`Photometry`] by [`PhotometryConfig::resolve`].
 //!
 //! Files: this one holds the enum and its dispatch; `empirical` the Lambert, Lommel-Seeliger
-//! and McEwen laws and their phase function; `hapke` Hapke's law; `config` the `[photometry]`
-//! table and its mission presets; `energy` the cap that keeps interreflection from creating
-//! light.
+//! and McEwen laws and their phase function; `hapke` Hapke's law; `roughness` Hapke's (1984)
+//! macroscopic roughness, which Hapke's law carries and whose shadowing function
+//! [`Photometry::Shadowed`] puts on any law; `config` the `[photometry]` table and its mission
+//! presets; `energy` the cap that keeps interreflection from creating light.
 
 mod config;
 mod empirical;
 mod energy;
 mod hapke;
+mod roughness;
 
 pub use config::PhotometryConfig;
 pub use empirical::ExpPhase;
 pub use energy::BounceScale;
 pub use hapke::{Hapke, HapkeParams};
+pub use roughness::MacroRoughness;
 
 /// Smallest `mu0`, `mu` used once a geometry is known to be lit and visible: keeps every
 /// quotient finite at grazing angles while changing `r` there by less than `1e-6 A`.
 const MU_MIN: f32 = 1e-6;
 
 /// The photometric law of a surface.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub enum Photometry {
     /// `r = A mu0 / pi` (A = Lambert albedo, which here is also the normal albedo;
     /// `I/F = A mu0`).
@@ -56,6 +59,11 @@ pub enum Photometry {
     McEwen { albedo: f32, phase: ExpPhase },
     /// Hapke (2012) with Hapke (1984) macroscopic roughness; see [`Hapke`].
     Hapke(Hapke),
+    /// A law shadowed by relief the geometry leaves out: `law` times Hapke's (1984) shadowing
+    /// function S of the relief's mean slope ([`MacroRoughness`]); the law keeps its own
+    /// cosines (it describes the ground between the features, its own roughness included).
+    /// Built by [`Photometry::with_shadowing`], never named in a scenario.
+    Shadowed { law: Box<Photometry>, shadowing: MacroRoughness },
 }
 
 impl Photometry {
@@ -75,10 +83,31 @@ impl Photometry {
             Photometry::LommelSeeliger { albedo, phase } => empirical::lommel_seeliger(*albedo, phase, mu0, mu, cos_g),
             Photometry::McEwen { albedo, phase } => empirical::mcewen(*albedo, phase, mu0, mu, cos_g),
             Photometry::Hapke(h) => h.eval(mu0, mu, cos_g),
+            Photometry::Shadowed { law, shadowing } => {
+                let (_, _, s) = shadowing.effective(mu0, mu, cos_g);
+                law.reflectance(mu0, mu, cos_g) * s
+            }
         };
         // A parameter set built by hand with a negative albedo must not emit negative light;
         // `max` also maps a NaN to 0.
         r.max(0.0)
+    }
+
+    /// This law shadowed by unresolved relief of mean slope `theta_bar` (radians): a second
+    /// shadowing combines with an earlier one ([`roughness::combined_theta_bar`]). 0 (or NaN)
+    /// leaves the law as it is.
+    pub fn with_shadowing(self, theta_bar: f32) -> Photometry {
+        if !(theta_bar > 0.0) {
+            return self;
+        }
+        let limit = 89.9_f32.to_radians();
+        match self {
+            Photometry::Shadowed { law, shadowing } => {
+                let theta = roughness::combined_theta_bar(shadowing.theta_bar(), theta_bar).min(limit);
+                Photometry::Shadowed { law, shadowing: MacroRoughness::new(theta) }
+            }
+            law => Photometry::Shadowed { law: Box::new(law), shadowing: MacroRoughness::new(theta_bar.min(limit)) },
+        }
     }
 
     /// `r / mu0`, the BRDF (1/sr); 0 when `mu0 <= 0` or `mu <= 0`.

@@ -9,7 +9,7 @@ use serde::Deserialize;
 use toml::{Table, Value};
 
 use super::{Resolved, Scenario};
-use crate::body::config::{FAMILIES, family_table};
+use crate::body::families::{FAMILIES, family_photometry, family_table};
 use crate::detector::DetectorConfig;
 use crate::error::{Error, Result};
 use crate::photometry::PhotometryConfig;
@@ -84,10 +84,16 @@ const DEFAULT_BODY_PHOTOMETRY: &str = r#"
 preset = "bennu"
 "#;
 
+/// Whether the user's layers (whose keys `user_keys` holds) set `prefix` or a key under it.
+fn touches(user_keys: &BTreeMap<String, String>, prefix: &str) -> bool {
+    user_keys.keys().any(|k| k == prefix || k.starts_with(&format!("{prefix}.")))
+}
+
 /// The parts of the built-in default body the user's layers (whose keys `user_keys` holds,
-/// with the layer that set each) leave alone, as one layer.
-fn default_body_layer(user_keys: &BTreeMap<String, String>) -> Table {
-    let touches = |prefix: &str| user_keys.keys().any(|k| k == prefix || k.starts_with(&format!("{prefix}.")));
+/// with the layer that set each) leave alone, as one layer; `family_photometry`: the user's
+/// family names the photometry instead.
+fn default_body_layer(user_keys: &BTreeMap<String, String>, family_photometry: bool) -> Table {
+    let touches = |prefix: &str| touches(user_keys, prefix);
     let own_model = touches("model.file") || touches("model.shape");
     let mut layer = Table::new();
     let mut add = |text: &str| {
@@ -97,7 +103,7 @@ fn default_body_layer(user_keys: &BTreeMap<String, String>) -> Table {
     if !own_model && !touches("body.family") {
         add(DEFAULT_BODY_REFINEMENT);
     }
-    if !own_model && !touches("photometry") {
+    if !own_model && !touches("photometry") && !family_photometry {
         add(DEFAULT_BODY_PHOTOMETRY);
     }
     layer
@@ -119,9 +125,20 @@ pub fn resolve(file: Option<&Path>, overrides: &[Override]) -> Result<Resolved> 
         user_layers.push(o.label.clone());
         merge(&mut user, table, &o.label, "", &mut provenance);
     }
-    let default_body = default_body_layer(&provenance);
-    // Preset names come from the user's layers, over the default body's.
+    // A body preset names its body's photometric preset, where the user's layers set no
+    // photometry key.
+    let family = lookup(&user, "body.family").and_then(Value::as_str).unwrap_or("").to_string();
+    let family_layer = family_photometry(&family).filter(|_| !touches(&provenance, "photometry")).map(|name| {
+        let mut t = Table::new();
+        t.insert("preset".into(), Value::String(name.into()));
+        section("photometry", t)
+    });
+    let default_body = default_body_layer(&provenance, family_layer.is_some());
+    // Preset names come from the user's layers, over the default body's and the family's.
     let mut named = default_body.clone();
+    if let Some(layer) = &family_layer {
+        merge(&mut named, layer.clone(), "", "", &mut BTreeMap::new());
+    }
     merge(&mut named, user.clone(), "", "", &mut BTreeMap::new());
 
     let mut merged = Table::try_from(Scenario::default()).expect("defaults serialise");
@@ -154,6 +171,9 @@ pub fn resolve(file: Option<&Path>, overrides: &[Override]) -> Result<Resolved> 
     }
     let mut default_prov = BTreeMap::new();
     merge(&mut merged, default_body, DEFAULT_BODY, "", &mut default_prov);
+    if let Some(layer) = family_layer {
+        merge(&mut merged, layer, &format!("preset `{family}` of body.family"), "", &mut default_prov);
+    }
     for (k, v) in default_prov {
         provenance.entry(k).or_insert(v);
     }
@@ -315,6 +335,7 @@ fn lookup_mut<'a>(table: &'a mut Table, key: &str) -> Option<&'a mut Value> {
 mod tests {
     use super::*;
     use crate::body::config::BodyConfig;
+    use crate::body::families::family_photometry;
 
     fn family(name: &str) -> BodyConfig {
         resolve(None, &[Override::parse_set(&format!("body.family={name}")).unwrap()]).unwrap().scenario.body
@@ -339,6 +360,28 @@ mod tests {
         assert_eq!((comet.boulders.medium.count, comet.boulders.large.count), ([100, 100], [0, 1]));
         assert_eq!(comet.boulders.small.count, [1000, 1000]);
         assert!(family_table("asteroid").is_none());
+    }
+
+    #[test]
+    fn a_body_preset_names_its_photometry_unless_the_user_sets_one() {
+        for name in ["bennu", "ryugu", "eros", "67p"] {
+            let r = resolve(None, &[Override::parse_set(&format!("body.family={name}")).unwrap()]).unwrap();
+            assert_eq!(r.scenario.photometry.preset, family_photometry(name).unwrap(), "{name}");
+            assert!(r.provenance["photometry.preset"].contains("body.family"), "{:?}", r.provenance.get("photometry.preset"));
+            let law = PhotometryConfig::preset_table(family_photometry(name).unwrap()).unwrap()["law"].clone();
+            assert_eq!(Value::String(r.scenario.photometry.law.clone()), law);
+            // The default body keeps its own photometry; a user's key drops the family's.
+            let own = [
+                Override::parse_set(&format!("body.family={name}")).unwrap(),
+                Override::parse_set("photometry.law=lambert").unwrap(),
+            ];
+            let r = resolve(None, &own).unwrap();
+            assert_eq!((r.scenario.photometry.preset.as_str(), r.scenario.photometry.law.as_str()), ("", "lambert"));
+        }
+        let rocky = resolve(None, &[Override::parse_set("body.family=rocky").unwrap()]).unwrap();
+        assert_eq!(rocky.scenario.photometry.preset, "bennu");
+        let e = resolve(None, &[Override::parse_set("body.family=vesta").unwrap()]).unwrap_err();
+        assert!(e.to_string().contains("67p") && e.exit_code() == 2, "{e}");
     }
 
     fn write(name: &str, text: &str) -> std::path::PathBuf {

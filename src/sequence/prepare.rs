@@ -82,7 +82,9 @@ pub fn prepare(resolved: &Resolved) -> Result<Prepared> {
     let pixel_km = closest_pixel_km(&trajectory, base.info.bounding_radius_km, &intrinsics);
     let built = body::refine(base, &s.body, s.seed, Some(pixel_km));
     let field = built.instance_field();
-    let Body { mesh, info, relief, craters, boulders, prototypes, tree } = built;
+    let Body { mesh, info, relief, craters, boulders, prototypes, tree, unresolved } = built;
+    // What the geometry leaves out still shadows what it stands on.
+    let photometry = photometry.with_shadowing(unresolved.theta_bar());
     let landmarks = if s.truth.features { landmarks::generate(&mesh, s.truth.landmarks, s.seed) } else { Vec::new() };
     let scene = Scene::with_tree(mesh, tree, field, photometry).with_relief(relief);
     let samples =

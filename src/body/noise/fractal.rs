@@ -111,8 +111,25 @@ impl Fbm {
     /// `frequency` of octave 0 in 1/km (> 0), `octaves` <= 32, `lacunarity` > 1 (frequency ratio
     /// of successive octaves, usually ~2), `gain` >= 0 (amplitude ratio, usually 0.5: 1/f noise).
     pub fn new(seed: u64, frequency: f32, octaves: u32, lacunarity: f32, gain: f32) -> Self {
+        Self::tapered(seed, frequency, octaves, lacunarity, gain, |_| 1.0)
+    }
+
+    /// [`Self::new`] with octave k's amplitude times `taper(wavelength_k)` (km): a smooth cut of
+    /// the spectrum (`body::scale`). The octaves' streams are those of the untapered sum.
+    pub fn tapered(
+        seed: u64,
+        frequency: f32,
+        octaves: u32,
+        lacunarity: f32,
+        gain: f32,
+        taper: impl Fn(f32) -> f32,
+    ) -> Self {
         assert!(gain >= 0.0 && gain.is_finite(), "fBm gain must be non-negative, got {gain}");
-        Fbm { gain, ladder: Ladder::new(seed, FBM_TAG, frequency, octaves, lacunarity, |k| gain.powi(k as i32)) }
+        let amp = |k: u32| {
+            let w = taper(1.0 / Ladder::scale(frequency, lacunarity, k));
+            if w == 1.0 { gain.powi(k as i32) } else { gain.powi(k as i32) * w }
+        };
+        Fbm { gain, ladder: Ladder::new(seed, FBM_TAG, frequency, octaves, lacunarity, amp) }
     }
 
     /// Value and gradient (1/km) at `p` (km, body frame) of the octaves in `range` (e.g. 0..m for
@@ -207,6 +224,24 @@ impl RidgedMultifractal {
     /// offset^2), `gain` >= 0 (weight = gain * previous signal). Musgrave's choice: lacunarity 2,
     /// h 1, offset 1, gain 2.
     pub fn new(seed: u64, frequency: f32, octaves: u32, lacunarity: f32, h: f32, offset: f32, gain: f32) -> Self {
+        Self::tapered(seed, frequency, octaves, lacunarity, h, offset, gain, |_| 1.0)
+    }
+
+    /// [`Self::new`] with octave k's contribution times `taper(wavelength_k)` (km); the weights
+    /// that make the field multifractal still run through every octave, so the coarse octaves
+    /// a taper removes still decide where the fine ones are rough. `norm` stays that of the
+    /// untapered sum.
+    #[allow(clippy::too_many_arguments)]
+    pub fn tapered(
+        seed: u64,
+        frequency: f32,
+        octaves: u32,
+        lacunarity: f32,
+        h: f32,
+        offset: f32,
+        gain: f32,
+        taper: impl Fn(f32) -> f32,
+    ) -> Self {
         assert!(h >= 0.0 && h.is_finite(), "ridged H must be non-negative, got {h}");
         assert!(offset >= 0.0 && offset.is_finite(), "ridged offset must be non-negative, got {offset}");
         assert!(gain >= 0.0 && gain.is_finite(), "ridged gain must be non-negative, got {gain}");
@@ -220,7 +255,10 @@ impl RidgedMultifractal {
             offset,
             gain,
             peak,
-            ladder: Ladder::new(seed, RIDGED_TAG, frequency, octaves, lacunarity, |k| weight(k) / norm),
+            ladder: Ladder::new(seed, RIDGED_TAG, frequency, octaves, lacunarity, |k| {
+                let w = taper(1.0 / Ladder::scale(frequency, lacunarity, k));
+                if w == 1.0 { weight(k) / norm } else { weight(k) / norm * w }
+            }),
         }
     }
 
