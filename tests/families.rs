@@ -183,16 +183,19 @@ fn absolute_populations_are_drawn_at_their_density_and_slope() {
     let area = regolith::body::scale::area_km2(&regolith::geometry::shapes::icosphere(0.2495, 6));
     let pixel_km = p.body.ground_sample_m.unwrap() * 1e-3;
     assert!((0.75..0.8).contains(&area) && pixel_km < 1e-3, "{area} km^2, {pixel_km} km per px");
-    // Boulders: N(>20 m) = 25 km^-2, slope 2.9, drawn from 1 m (the pixel is under it) to 100 m.
+    // Boulders: N(>20 m) = 25 km^-2, slope 2.9, drawn from 2 px (boulders.min_px; 1.6 m) to
+    // 100 m.
+    let floor = 2.0 * pixel_km;
     let sizes: Vec<f64> = p.boulders.iter().map(|b| f64::from(b.size_km)).collect();
+    assert!(sizes.iter().all(|&s| s >= floor * 0.999 && s <= 0.1));
     let expect = |d: f64| area * 25.0 * (d / 0.02f64).powf(-2.9);
-    for d in [0.001, 0.002, 0.005, 0.02] {
+    for d in [floor, 0.002, 0.005, 0.02] {
         let n = sizes.iter().filter(|&&s| s > d).count() as f64;
         let e = expect(d) - expect(0.1);
         eprintln!("boulders > {} m: {n} drawn, {e:.1} expected", d * 1e3);
         assert!((n - e).abs() < 3.0 * e.sqrt() + 1.0, "N(>{d} km) = {n}, expected {e}");
     }
-    let b = fitted_slope(&sizes, 0.001, 0.1);
+    let b = fitted_slope(&sizes, floor, 0.1);
     let sigma = 2.9 / (sizes.len() as f64).sqrt();
     eprintln!("boulder slope fitted {b:.4} over {} boulders (2.9 +- {sigma:.4})", sizes.len());
     assert!((b - 2.9).abs() < 3.0 * sigma);
@@ -206,14 +209,15 @@ fn absolute_populations_are_drawn_at_their_density_and_slope() {
     eprintln!("craters: {} drawn from {:.2} m, {e:.1} expected; slope fitted {b:.3} (2 +- {sigma:.3})", d.len(), lo * 1e3);
     assert!((d.len() as f64 - e).abs() < 3.0 * e.sqrt(), "{} craters, expected {e}", d.len());
     assert!((b - 2.0).abs() < 3.0 * sigma, "{b}");
-    assert_eq!(p.body.unresolved_boulder_cover, 0.0);
+    // The boulders from 1 m to the floor are folded.
+    assert!(p.body.unresolved_boulder_cover > 0.0 && p.body.unresolved_theta_bar_deg > 0.0);
 
-    // From 50 km (32 m per pixel) the boulders under a pixel and the craters under 6 fold into
-    // the photometry: fewer drawn, a shadowing term instead.
+    // From 50 km (39 m per pixel) the boulders under 2 pixels and the craters under 6 fold
+    // into the photometry: fewer drawn, a shadowing term instead.
     let far = bennu_sphere(&dir, 50.0, &[]);
-    let floor = far.body.ground_sample_m.unwrap() * 1e-3;
-    assert!(far.boulders.iter().all(|b| f64::from(b.size_km) >= floor * 0.999));
-    assert!(far.craters.iter().all(|c| f64::from(c.diameter_km) >= 6.0 * floor * 0.999));
+    let pixel = far.body.ground_sample_m.unwrap() * 1e-3;
+    assert!(far.boulders.iter().all(|b| f64::from(b.size_km) >= 2.0 * pixel * 0.999));
+    assert!(far.craters.iter().all(|c| f64::from(c.diameter_km) >= 6.0 * pixel * 0.999));
     assert!(far.body.unresolved_theta_bar_deg > 5.0 && far.body.unresolved_boulder_cover > 0.1, "{:?}", far.body);
     assert!(matches!(far.scene.photometry, regolith::photometry::Photometry::Shadowed { .. }));
     eprintln!(

@@ -103,7 +103,8 @@ pub struct BouldersConfig {
     pub power_law_slope: f64,
     /// `density`: N(>reference_size_m) per km^2 (the cumulative slope is `power_law_slope`)
     /// within `size_m`, m; boulders under `min_px` pixels at the trajectory's closest range
-    /// are folded into the photometry instead of drawn.
+    /// are folded into the photometry instead of drawn (2: a boulder is resolved from two
+    /// pixels across, Nyquist's rate).
     pub density_km2: f64,
     pub reference_size_m: f64,
     pub size_m: [f64; 2],
@@ -205,7 +206,7 @@ impl Default for BouldersConfig {
             density_km2: 0.0,
             reference_size_m: 10.0,
             size_m: [1.0, 100.0],
-            min_px: 1.0,
+            min_px: 2.0,
             sink: [0.15, 0.4],
             coarse_below_px: 8.0,
         }

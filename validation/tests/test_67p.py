@@ -2,8 +2,8 @@
 frames, 192 x 192, 32 spp, Hapke preset 67p, the comet-like procedural family, fixed seeds):
 the suite runs end to end, writes well-formed outputs, and measures what the README's 67P table
 states, within a factor of 2 (README, "Validation"; docs/67p-validation-summary.md is this
-test's summary). The truth surface carries the comet family; the rendered correction renders
-the plain model, so a residual of about a pixel remains.
+test's summary). The truth surface carries the comet family, under the model's 34 m facets;
+the rendered correction renders the plain model, so a residual of a tenth of a pixel remains.
 
 REGOLITH_67P_FAMILY overrides the family (`none`: the plain model) and REGOLITH_67P_MODEL the
 model; the README's figures are then not asserted (they belong to the default scene).
@@ -23,12 +23,12 @@ FAMILY = os.environ.get("REGOLITH_67P_FAMILY", "comet")
 FRAMES = 8
 # README "Validation", the 67P table: mean / median / max centroid errors (px) over the frames,
 # and the pooled lit-limb figures.
-README = {"cob_mean_px": 24.9, "cob_median_px": 28.7, "cob_max_px": 41.3,
-          "table_mean_px": 21.9, "table_median_px": 21.3, "table_max_px": 43.0,
-          "rendered_mean_px": 1.20, "rendered_median_px": 0.43, "rendered_max_px": 5.62,
-          "ellipse_mean_px": 26.4, "ellipse_median_px": 33.7, "ellipse_max_px": 41.3,
-          "limb_bias_px": -0.032, "limb_sigma_px": 0.161, "terminator_rate": 0.099,
-          "matched_fraction": 533 / 541, "ellipse_frames": 7}
+README = {"cob_mean_px": 24.5, "cob_median_px": 28.4, "cob_max_px": 41.0,
+          "table_mean_px": 22.5, "table_median_px": 21.2, "table_max_px": 43.1,
+          "rendered_mean_px": 0.14, "rendered_median_px": 0.023, "rendered_max_px": 0.78,
+          "ellipse_mean_px": 29.0, "ellipse_median_px": 35.1, "ellipse_max_px": 44.5,
+          "limb_bias_px": -0.002, "limb_sigma_px": 0.123, "terminator_rate": 0.018,
+          "matched_fraction": 591 / 593, "ellipse_frames": 8}
 
 
 def test_67p_orbit_is_scored_end_to_end(render_seq, score_dir):

@@ -1,6 +1,6 @@
 """Floors on the real frames: `regolith import` of each shipped product, `regolith render` of its
-view from the body's shape model, plain and with the procedural family, and `compare` of the
-real frame against each render (registered, translation). The IoU, NCC, SSIM and shadow IoU
+view from the body's shape model, plain, with the PoliMi family and with the body preset, and
+`compare` of the real frame against each render (registered, translation). The IoU, NCC, SSIM and shadow IoU
 measured here (docs/real-*.md) are held as floors a little under them: a regression in the
 importers, the camera presets, the photometry or the comparison fails. For Bennu, Terrasaur's
 own render of the same view is held to its measured agreement with regolith's render.
@@ -18,20 +18,26 @@ REAL = ROOT / "data" / "real"
 MODELS = ROOT / "models"
 
 # name: (files, model, bin, sensor setting, {family: floors}). Measured (16 spp, this test):
-# NavCam plain IoU 0.878, NCC 0.846, SSIM 0.657, shadow IoU 0.907; comet 0.654, 0.676, 0.598, 0.845;
-# MapCam plain 0.988, 0.654, 0.288, 0.438; rocky 0.989, 0.625, 0.273, 0.195;
-# MSI plain 0.728, 0.974, 0.645, 0.870; rocky 0.695, 0.743, 0.262, 0.572.
+# NavCam plain IoU 0.878, NCC 0.846, SSIM 0.657, shadow IoU 0.907; comet 0.879, 0.841, 0.654, 0.906
+# (0.654, 0.676, 0.598, 0.845 before the families stayed under the model's resolution); 67p 0.888,
+# 0.844, 0.660, 0.898;
+# MapCam plain 0.988, 0.654, 0.288, 0.438; rocky 0.989, 0.659, 0.281, 0.244; bennu 0.989, 0.663,
+# 0.286, 0.379;
+# MSI plain 0.728, 0.974, 0.645, 0.870; rocky 0.745, 0.947, 0.434, 0.631; eros 0.713, 0.964, 0.582, 0.869.
 PRODUCTS = {
     "navcam-67p": (["ROS_CAM1_20141024T113435F.FIT"], "67p.ply", 4, "sensor.noise=false",
                    {"none": {"iou": 0.85, "ncc": 0.82, "ssim": 0.63, "shadow_iou": 0.88},
-                    "comet": {"iou": 0.62, "ncc": 0.65, "ssim": 0.57, "shadow_iou": 0.82}}),
+                    "comet": {"iou": 0.85, "ncc": 0.81, "ssim": 0.62, "shadow_iou": 0.88},
+                    "67p": {"iou": 0.86, "ncc": 0.81, "ssim": 0.63, "shadow_iou": 0.87}}),
     "mapcam-bennu": (["ocams20190314t190123s972_map_iofl2pan_77236.png", "M605862153F5.SUM"], "bennu.ply", 4,
                      "sensor.model=ideal",
                      {"none": {"iou": 0.97, "ncc": 0.62, "ssim": 0.26, "shadow_iou": 0.40},
-                      "rocky": {"iou": 0.97, "ncc": 0.59, "ssim": 0.25, "shadow_iou": 0.16}}),
+                      "rocky": {"iou": 0.97, "ncc": 0.63, "ssim": 0.25, "shadow_iou": 0.21},
+                      "bennu": {"iou": 0.97, "ncc": 0.63, "ssim": 0.26, "shadow_iou": 0.35}}),
     "msi-eros": (["m0126865998f4_2p_iof.lbl"], "eros.ply", 2, "sensor.model=ideal",
                  {"none": {"iou": 0.70, "ncc": 0.95, "ssim": 0.62, "shadow_iou": 0.84},
-                  "rocky": {"iou": 0.67, "ncc": 0.71, "ssim": 0.24, "shadow_iou": 0.54}}),
+                  "rocky": {"iou": 0.71, "ncc": 0.92, "ssim": 0.40, "shadow_iou": 0.60},
+                  "eros": {"iou": 0.68, "ncc": 0.94, "ssim": 0.55, "shadow_iou": 0.84}}),
 }
 # Terrasaur's render (12.57 m model) against regolith's plain render and against the real frame.
 # Measured: IoU 0.982, NCC 0.617 against the render; 0.974, 0.523 against the real frame.
