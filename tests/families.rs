@@ -99,7 +99,10 @@ fn on_bennu_the_rocky_family_leaves_the_models_facets_where_they_are() {
     // model's resolution, and without (a resolution far above every size).
     let dir = scratch("families-bennu");
     let model = shipped_model("bennu.ply");
-    let plain = prepared(&[format!("model.file=\"{}\"", model.display()), format!("trajectory.file=\"{}\"", one_row(&dir, 1.0))]);
+    let plain = prepared(&[
+        format!("model.file=\"{}\"", model.display()),
+        format!("trajectory.file=\"{}\"", one_row(&dir, 1.0)),
+    ]);
     let family = |extra: &[&str]| {
         let mut sets = vec![
             format!("model.file=\"{}\"", model.display()),
@@ -206,7 +209,11 @@ fn absolute_populations_are_drawn_at_their_density_and_slope() {
     let e = area * 138.0 * ((lo / 0.01).powi(-2) - (0.25f64 / 0.01).powi(-2));
     let b = fitted_slope(&d, lo, 0.25);
     let sigma = 2.0 / (d.len() as f64).sqrt();
-    eprintln!("craters: {} drawn from {:.2} m, {e:.1} expected; slope fitted {b:.3} (2 +- {sigma:.3})", d.len(), lo * 1e3);
+    eprintln!(
+        "craters: {} drawn from {:.2} m, {e:.1} expected; slope fitted {b:.3} (2 +- {sigma:.3})",
+        d.len(),
+        lo * 1e3
+    );
     assert!((d.len() as f64 - e).abs() < 3.0 * e.sqrt(), "{} craters, expected {e}", d.len());
     assert!((b - 2.0).abs() < 3.0 * sigma, "{b}");
     // The boulders from 1 m to the floor are folded.

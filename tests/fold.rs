@@ -74,7 +74,11 @@ fn boulders_far_below_a_pixel_fold_into_the_photometry_as_their_geometry_shades(
             b[k] / g[k],
             curve
         );
-        worst = (worst.0.max((f[k] / g[k] - 1.0).abs()), worst.1.max((curve - 1.0).abs()), worst.2.max((b[k] / g[k] - 1.0).abs()));
+        worst = (
+            worst.0.max((f[k] / g[k] - 1.0).abs()),
+            worst.1.max((curve - 1.0).abs()),
+            worst.2.max((b[k] / g[k] - 1.0).abs()),
+        );
     }
     eprintln!(
         "worst: folded vs drawn {:.1} %, its phase curve {:.1} %; no fold {:.1} %",

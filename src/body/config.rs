@@ -295,7 +295,10 @@ impl BodyConfig {
                 );
             }
             if !(p.reference_diameter_m > 0.0 && p.reference_diameter_m <= 1e6) {
-                return bad(&key("reference_diameter_m"), format!("expected (0, 1e6] m, got {}", p.reference_diameter_m));
+                return bad(
+                    &key("reference_diameter_m"),
+                    format!("expected (0, 1e6] m, got {}", p.reference_diameter_m),
+                );
             }
             if !metres(p.diameter_m) {
                 return bad(&key("diameter_m"), format!("expected 0 < min <= max <= 1e6 m, got {:?}", p.diameter_m));

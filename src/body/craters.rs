@@ -192,7 +192,11 @@ pub const MAX_DRAWN_CRATERS: f64 = 200_000.0;
 /// `min_px` pixels at the closest range are not drawn.
 pub fn absolute(pop: &CraterPopulation, bounds: &Bounds, min_px: f64) -> Option<Absolute> {
     (pop.density_km2 > 0.0).then(|| {
-        let law = Cumulative { density_km2: pop.density_km2, reference_km: pop.reference_diameter_m * 1e-3, slope: pop.slope };
+        let law = Cumulative {
+            density_km2: pop.density_km2,
+            reference_km: pop.reference_diameter_m * 1e-3,
+            slope: pop.slope,
+        };
         Absolute::new(law, pop.diameter_m.map(|m| m * 1e-3), bounds, min_px, MAX_DRAWN_CRATERS)
     })
 }

@@ -30,7 +30,7 @@ density_km2 = 25.0
 reference_size_m = 20.0
 # boulders >= 8 m: cumulative slope -2.9 +- 0.3 (DellaGiustina et al. 2019, Nat. Astron. 3, 341)
 power_law_slope = 2.9
-# assumed: the >= 8 m law extended down to 1 m (it then covers ~40 % of the ground) and up to 100 m
+# assumed: the >= 8 m law extended down to 1 m (seated rocks then cover ~20 % of the ground) and up to 100 m
 size_m = [1.0, 100.0]
 "#;
 
@@ -53,7 +53,7 @@ density_km2 = 1630.0
 reference_size_m = 5.0
 # cumulative slope -2.65 +- 0.05 (Michikami et al. 2019)
 power_law_slope = 2.65
-# assumed floor of 1 m (the law then covers ~37 % of the ground); Otohime Saxum, the largest, ~160 m (Sugita et al. 2019)
+# assumed floor of 1 m (seated rocks then cover ~20 % of the ground); Otohime Saxum, the largest, ~160 m (Sugita et al. 2019)
 size_m = [1.0, 160.0]
 "#;
 
@@ -77,7 +77,7 @@ density_km2 = 6.0
 reference_size_m = 15.0
 # cumulative slope ~ -3.2 (Thomas et al. 2001); -3.25 +- 0.14 remeasured (Michikami & Hagermann 2021, Icarus 357, 114282)
 power_law_slope = 3.2
-# assumed floor of 1 m (the law then covers ~7 % of the ground); boulders up to ~100 m in Shoemaker Regio (Robinson et al. 2001, Nature 413, 396)
+# assumed floor of 1 m (seated rocks then cover ~4 % of the ground); boulders up to ~100 m in Shoemaker Regio (Robinson et al. 2001, Nature 413, 396)
 size_m = [1.0, 100.0]
 "#;
 
@@ -92,7 +92,7 @@ density_km2 = 108.0
 reference_size_m = 7.0
 # cumulative slope -3.6 +0.2/-0.3 (Pajola et al. 2015)
 power_law_slope = 3.6
-# assumed floor of 1 m (the law then covers ~21 % of the ground); Cheops, the largest, ~45 m (Pajola et al. 2015)
+# assumed floor of 1 m (seated rocks then cover ~12 % of the ground); Cheops, the largest, ~45 m (Pajola et al. 2015)
 size_m = [1.0, 50.0]
 "#;
 

@@ -282,9 +282,9 @@ pub fn refine(base: BaseBody, cfg: &BodyConfig, seed: u64, pixel_km: Option<f32>
         }
         _ => (None, Vec::new(), false),
     };
-    let exposed = rocks.as_ref().map_or(rocks::ExposedRock { footprint: 0.0, tan_area: 0.0 }, |r| {
-        r.exposed(cfg.boulders.sink, seed_of(15))
-    });
+    let exposed = rocks
+        .as_ref()
+        .map_or(rocks::ExposedRock { footprint: 0.0, tan_area: 0.0 }, |r| r.exposed(cfg.boulders.sink, seed_of(15)));
     let unresolved = Unresolved::of(cfg, &bounds, &exposed);
     info.faces = mesh.face_count();
     info.vertices = mesh.vertex_count();

@@ -160,11 +160,8 @@ fn sampled_mean(ridged: &RidgedMultifractal, frequency: f32) -> f32 {
     let n = 20_000;
     let sum: f64 = (0..n)
         .map(|_| {
-            let p = Vec3A::new(
-                rng.range(-half, half) as f32,
-                rng.range(-half, half) as f32,
-                rng.range(-half, half) as f32,
-            );
+            let p =
+                Vec3A::new(rng.range(-half, half) as f32, rng.range(-half, half) as f32, rng.range(-half, half) as f32);
             f64::from(ridged.eval(p, 0..ridged.octaves()).0)
         })
         .sum();

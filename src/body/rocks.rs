@@ -272,7 +272,12 @@ mod tests {
         let lib = RockLibrary::new(7, 50);
         let e = lib.exposed([0.15, 0.4], 3);
         // A sphere of diameter 1 half buried covers pi / 4 and has footprint x mean tan = pi^2 / 8.
-        println!("seated rock per size^2: footprint {:.3}, tan area {:.3} (mean tan {:.2})", e.footprint, e.tan_area, e.tan_area / e.footprint);
+        println!(
+            "seated rock per size^2: footprint {:.3}, tan area {:.3} (mean tan {:.2})",
+            e.footprint,
+            e.tan_area,
+            e.tan_area / e.footprint
+        );
         assert!(e.footprint > 0.2 && e.footprint < 0.785, "{e:?}");
         assert!(e.tan_area / e.footprint > 0.5 && e.tan_area / e.footprint < 3.0, "{e:?}");
         assert!((area_above(Vec3::ZERO, Vec3::X, Vec3::Y, -1.0) - 0.5).abs() < 1e-6);

@@ -51,7 +51,8 @@ impl Unresolved {
         for pop in [&cfg.craters.large, &cfg.craters.small] {
             if let Some(a) = craters::absolute(pop, bounds, cfg.refine.crater_min_px) {
                 let [lo, hi] = a.folded;
-                mean_square_tan += craters::squared_slope_area(pop.depth_ratio, pop.rim_ratio) * a.law.second_moment(lo, hi);
+                mean_square_tan +=
+                    craters::squared_slope_area(pop.depth_ratio, pop.rim_ratio) * a.law.second_moment(lo, hi);
             }
         }
         let mut boulder_cover = 0.0;
@@ -75,7 +76,11 @@ impl Unresolved {
 pub fn boulders_absolute(cfg: &BodyConfig, bounds: &Bounds) -> Option<Absolute> {
     let b = &cfg.boulders;
     (b.distribution == "density" && b.density_km2 > 0.0).then(|| {
-        let law = Cumulative { density_km2: b.density_km2, reference_km: b.reference_size_m * 1e-3, slope: b.power_law_slope };
+        let law = Cumulative {
+            density_km2: b.density_km2,
+            reference_km: b.reference_size_m * 1e-3,
+            slope: b.power_law_slope,
+        };
         Absolute::new(law, b.size_m.map(|m| m * 1e-3), bounds, b.min_px, MAX_DRAWN_BOULDERS)
     })
 }
@@ -92,11 +97,20 @@ mod tests {
         let cfg = BodyConfig::deserialize(family_table("bennu").unwrap()).unwrap();
         let rock = ExposedRock { footprint: 0.5, tan_area: 0.6 };
         let at = |pixel_km: f32| {
-            let bounds = Bounds { radius_km: 0.29, area_km2: 0.782, cut: Some(ScaleCut { resolution_km: 0.05 }), pixel_km: Some(pixel_km) };
+            let bounds = Bounds {
+                radius_km: 0.29,
+                area_km2: 0.782,
+                cut: Some(ScaleCut { resolution_km: 0.05 }),
+                pixel_km: Some(pixel_km),
+            };
             Unresolved::of(&cfg, &bounds, &rock)
         };
         let (near, far) = (at(0.0005), at(0.01));
-        println!("Bennu preset folded: at 0.5 m/px {near:?}, {:.1} deg; at 10 m/px {far:?}, {:.1} deg", near.theta_bar().to_degrees(), far.theta_bar().to_degrees());
+        println!(
+            "Bennu preset folded: at 0.5 m/px {near:?}, {:.1} deg; at 10 m/px {far:?}, {:.1} deg",
+            near.theta_bar().to_degrees(),
+            far.theta_bar().to_degrees()
+        );
         assert!(near.mean_square_tan < far.mean_square_tan && far.boulder_cover < 1.0 && far.boulder_cover > 0.1);
         // Nothing folds when every size is drawn.
         let all = Bounds { radius_km: 0.29, area_km2: 0.782, cut: None, pixel_km: None };
@@ -104,6 +118,9 @@ mod tests {
         let mut denser = cfg.clone();
         denser.boulders.density_km2 *= 2.0;
         let bounds = Bounds { radius_km: 0.29, area_km2: 0.782, cut: None, pixel_km: Some(0.01) };
-        assert!(Unresolved::of(&denser, &bounds, &rock).mean_square_tan > Unresolved::of(&cfg, &bounds, &rock).mean_square_tan);
+        assert!(
+            Unresolved::of(&denser, &bounds, &rock).mean_square_tan
+                > Unresolved::of(&cfg, &bounds, &rock).mean_square_tan
+        );
     }
 }

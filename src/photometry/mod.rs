@@ -97,7 +97,7 @@ impl Photometry {
     /// shadowing combines with an earlier one ([`roughness::combined_theta_bar`]). 0 (or NaN)
     /// leaves the law as it is.
     pub fn with_shadowing(self, theta_bar: f32) -> Photometry {
-        if !(theta_bar > 0.0) {
+        if theta_bar.is_nan() || theta_bar <= 0.0 {
             return self;
         }
         let limit = 89.9_f32.to_radians();
@@ -196,6 +196,8 @@ mod tests {
             hapke(extreme),
             hapke(HapkeParams { w: 1e-6, theta_bar: 60_f32.to_radians(), hg_c: -1.0, hg_b: 0.9, ..extreme }),
             hapke(HapkeParams { w: 1.0, ..HapkeParams::default() }),
+            Photometry::Lambert { albedo: 0.18 }.with_shadowing(60_f32.to_radians()),
+            preset_67p().with_shadowing(89.9_f32.to_radians()),
         ];
         let mus = [-1.0, -0.0, 0.0, 1e-30, 1e-6, 1e-3, 0.01, 0.1, 0.3, 0.5, 0.7, 0.9, 0.999, 1.0, 1.000_001, f32::NAN];
         let mut cgs: Vec<f32> = (0..=80).map(|k| -1.0 + k as f32 / 40.0).collect();
@@ -230,5 +232,29 @@ mod tests {
             }
         }
         eprintln!("{n} evaluations, all finite and >= 0");
+    }
+
+    #[test]
+    fn shadowing_darkens_a_law_and_leaves_it_where_nothing_is_hidden() {
+        let law = merged("bennu", "").resolve().unwrap();
+        let shadowed = law.clone().with_shadowing(25_f32.to_radians());
+        assert_eq!(law.clone().with_shadowing(0.0), law);
+        // Nothing hidden at opposition (i = e, psi = 0): S = 1; elsewhere S < 1, most at
+        // grazing light and large phase.
+        let (mu0, mu, cg) = geom(50.0, 50.0, 0.0);
+        assert!(rel(f64::from(shadowed.reflectance(mu0, mu, cg)), f64::from(law.reflectance(mu0, mu, cg))) < 1e-5);
+        let mut last = 1.0;
+        for i in [0.0, 30.0, 60.0, 80.0] {
+            let (mu0, mu, cg) = geom(i, 0.0, 0.0);
+            let ratio = shadowed.reflectance(mu0, mu, cg) / law.reflectance(mu0, mu, cg);
+            eprintln!("theta_bar 25 deg, e = 0, i = {i} deg: shadowed / bare = {ratio:.4}");
+            assert!(ratio <= last + 1e-6 && ratio <= 1.0 + 1e-6, "{ratio}");
+            last = ratio;
+        }
+        assert!(last < 0.9);
+        // A second fold combines with the first in quadrature of the tangents.
+        let twice = shadowed.with_shadowing(25_f32.to_radians());
+        let Photometry::Shadowed { shadowing, .. } = &twice else { panic!("{twice:?}") };
+        assert!((shadowing.theta_bar().tan() - 2f32.sqrt() * 25_f32.to_radians().tan()).abs() < 1e-5);
     }
 }

@@ -367,7 +367,11 @@ mod tests {
         for name in ["bennu", "ryugu", "eros", "67p"] {
             let r = resolve(None, &[Override::parse_set(&format!("body.family={name}")).unwrap()]).unwrap();
             assert_eq!(r.scenario.photometry.preset, family_photometry(name).unwrap(), "{name}");
-            assert!(r.provenance["photometry.preset"].contains("body.family"), "{:?}", r.provenance.get("photometry.preset"));
+            assert!(
+                r.provenance["photometry.preset"].contains("body.family"),
+                "{:?}",
+                r.provenance.get("photometry.preset")
+            );
             let law = PhotometryConfig::preset_table(family_photometry(name).unwrap()).unwrap()["law"].clone();
             assert_eq!(Value::String(r.scenario.photometry.law.clone()), law);
             // The default body keeps its own photometry; a user's key drops the family's.
