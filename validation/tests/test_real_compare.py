@@ -1,9 +1,10 @@
 """Floors on the real frames: `regolith import` of each shipped product, `regolith render` of its
 view from the body's shape model, plain, with the PoliMi family and with the body preset, and
-`compare` of the real frame against each render (registered, translation). The IoU, NCC, SSIM and shadow IoU
-measured here (docs/real-*.md) are held as floors a little under them: a regression in the
-importers, the camera presets, the photometry or the comparison fails. For Bennu, Terrasaur's
-own render of the same view is held to its measured agreement with regolith's render.
+`compare` of the real frame against each render (registered, translation). The IoU, NCC, SSIM
+and shadow IoU measured here (docs/real-*.md) are held as floors a little under them: a
+regression in the importers, the camera presets, the photometry, the families or the comparison
+fails. For Bennu, Terrasaur's own render of the same view is held to its measured agreement with
+regolith's render.
 
 Small renders to stay cheap: binned 4 x 4 (256 x 256) for NavCam and MapCam, MSI at 268 x 122
 (binned 2 x 2), 16 spp."""
