@@ -295,8 +295,10 @@ fn per_pixel_culling_finds_exactly_the_hits_of_a_full_traversal() {
 #[test]
 fn per_pixel_culling_finds_exactly_the_boulder_hits_of_a_full_traversal() {
     // The rocky family on 67P: refined craters and 60,000 boulders, so that pixels gather
-    // boulder placements and boulders cast shadows.
-    let sets = ["body.family=\"rocky\"", "body.boulders.small.count=[60000,60000]"].map(String::from);
+    // boulder placements and boulders cast shadows (all of the recipe: a resolution far over the
+    // model's 34 m facets, which would cut its large craters and boulders).
+    let sets = ["body.family=\"rocky\"", "body.boulders.small.count=[60000,60000]", "body.model_resolution_m=1e5"]
+        .map(String::from);
     culling_changes_nothing("culling-boulders", &sets, 500);
 }
 
