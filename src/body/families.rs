@@ -167,18 +167,17 @@ pub fn family_photometry(name: &str) -> Option<&'static str> {
 mod tests {
     use super::*;
     use crate::body::config::BodyConfig;
-    use crate::photometry::PhotometryConfig;
     use serde::Deserialize;
 
+    /// That the photometric presets named exist is checked above, in scenario::layers.
     #[test]
-    fn every_preset_parses_and_names_a_photometric_preset_that_exists() {
+    fn every_body_preset_parses_and_passes_its_checks() {
         // The body presets state whole tables (rocky and comet are checked layered, in
         // scenario::layers).
         for name in FAMILIES.iter().filter(|n| family_photometry(n).is_some()) {
             let mut c = BodyConfig::deserialize(family_table(name).unwrap()).unwrap();
             c.family = name.to_string();
             c.check().unwrap();
-            assert!(PhotometryConfig::preset_table(family_photometry(name).unwrap()).is_some(), "{name}");
             assert_eq!(c.boulders.distribution, "density", "{name}");
             assert!(!c.is_plain());
         }
