@@ -22,26 +22,29 @@
 //! checked once and turned into a [`Photometry`] by [`PhotometryConfig::resolve`].
 //!
 //! Files: this one holds the enum and its dispatch; `empirical` the Lambert, Lommel-Seeliger
-//! and McEwen laws and their phase function; `hapke` Hapke's law; `config` the `[photometry]`
-//! table and its mission presets; `energy` the cap that keeps interreflection from creating
-//! light.
+//! and McEwen laws and their phase function; `hapke` Hapke's law; `roughness` Hapke's (1984)
+//! macroscopic roughness, which Hapke's law carries and whose shadowing function
+//! [`Photometry::Shadowed`] puts on any law; `config` the `[photometry]` table and its mission
+//! presets; `energy` the cap that keeps interreflection from creating light.
 
 mod config;
 mod empirical;
 mod energy;
 mod hapke;
+mod roughness;
 
 pub use config::PhotometryConfig;
 pub use empirical::ExpPhase;
 pub use energy::BounceScale;
 pub use hapke::{Hapke, HapkeParams};
+pub use roughness::MacroRoughness;
 
 /// Smallest `mu0`, `mu` used once a geometry is known to be lit and visible: keeps every
 /// quotient finite at grazing angles while changing `r` there by less than `1e-6 A`.
 const MU_MIN: f32 = 1e-6;
 
 /// The photometric law of a surface.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub enum Photometry {
     /// `r = A mu0 / pi` (A = Lambert albedo, which here is also the normal albedo;
     /// `I/F = A mu0`).
@@ -56,6 +59,11 @@ pub enum Photometry {
     McEwen { albedo: f32, phase: ExpPhase },
     /// Hapke (2012) with Hapke (1984) macroscopic roughness; see [`Hapke`].
     Hapke(Hapke),
+    /// A law shadowed by relief the geometry leaves out: `law` times Hapke's (1984) shadowing
+    /// function S of the relief's mean slope ([`MacroRoughness`]); the law keeps its own
+    /// cosines (it describes the ground between the features, its own roughness included).
+    /// Built by [`Photometry::with_shadowing`], never named in a scenario.
+    Shadowed { law: Box<Photometry>, shadowing: MacroRoughness },
 }
 
 impl Photometry {
@@ -80,6 +88,16 @@ impl Photometry {
             | Photometry::LommelSeeliger { albedo, .. }
             | Photometry::McEwen { albedo, .. } => *albedo,
             Photometry::Hapke(h) => h.params().w,
+            Photometry::Shadowed { law, .. } => law.albedo(),
+        }
+    }
+
+    /// The law without the shadowing of unresolved relief ([`Photometry::Shadowed`]).
+    #[inline]
+    pub fn unshadowed(&self) -> &Photometry {
+        match self {
+            Photometry::Shadowed { law, .. } => law.unshadowed(),
+            law => law,
         }
     }
 
@@ -94,7 +112,7 @@ impl Photometry {
             return own;
         }
         let factor = factor.max(0.0);
-        match self {
+        match self.unshadowed() {
             Photometry::Hapke(_) => {
                 let odds = own * factor;
                 let w = odds / (1.0 - own + odds);
@@ -120,10 +138,31 @@ impl Photometry {
             Photometry::LommelSeeliger { phase, .. } => empirical::lommel_seeliger(albedo, phase, mu0, mu, cos_g),
             Photometry::McEwen { phase, .. } => empirical::mcewen(albedo, phase, mu0, mu, cos_g),
             Photometry::Hapke(h) => h.eval_with_w(albedo, mu0, mu, cos_g),
+            Photometry::Shadowed { law, shadowing } => {
+                let (_, _, s) = shadowing.effective(mu0, mu, cos_g);
+                law.reflectance_with(albedo, mu0, mu, cos_g) * s
+            }
         };
         // A parameter set built by hand with a negative albedo must not emit negative light;
         // `max` also maps a NaN to 0.
         r.max(0.0)
+    }
+
+    /// This law shadowed by unresolved relief of mean slope `theta_bar` (radians): a second
+    /// shadowing combines with an earlier one ([`roughness::combined_theta_bar`]). 0 (or NaN)
+    /// leaves the law as it is.
+    pub fn with_shadowing(self, theta_bar: f32) -> Photometry {
+        if theta_bar.is_nan() || theta_bar <= 0.0 {
+            return self;
+        }
+        let limit = 89.9_f32.to_radians();
+        match self {
+            Photometry::Shadowed { law, shadowing } => {
+                let theta = roughness::combined_theta_bar(shadowing.theta_bar(), theta_bar).min(limit);
+                Photometry::Shadowed { law, shadowing: MacroRoughness::new(theta) }
+            }
+            law => Photometry::Shadowed { law: Box::new(law), shadowing: MacroRoughness::new(theta_bar.min(limit)) },
+        }
     }
 
     /// [`Self::brdf`] with the albedo parameter `albedo` (see [`Self::reflectance_with`]).
@@ -138,11 +177,14 @@ impl Photometry {
     /// The law with its albedo parameter set to `albedo` (a [`Self::albedo_at`] value): what
     /// [`Self::reflectance_with`] evaluates, as a law of its own (for the energy tables).
     pub fn with_albedo(&self, albedo: f32) -> Photometry {
-        match *self {
+        match self {
             Photometry::Lambert { .. } => Photometry::Lambert { albedo },
-            Photometry::LommelSeeliger { phase, .. } => Photometry::LommelSeeliger { albedo, phase },
-            Photometry::McEwen { phase, .. } => Photometry::McEwen { albedo, phase },
+            Photometry::LommelSeeliger { phase, .. } => Photometry::LommelSeeliger { albedo, phase: *phase },
+            Photometry::McEwen { phase, .. } => Photometry::McEwen { albedo, phase: *phase },
             Photometry::Hapke(h) => Photometry::Hapke(Hapke::new(HapkeParams { w: albedo, ..*h.params() })),
+            Photometry::Shadowed { law, shadowing } => {
+                Photometry::Shadowed { law: Box::new(law.with_albedo(albedo)), shadowing: shadowing.clone() }
+            }
         }
     }
 }
@@ -268,6 +310,8 @@ mod tests {
             hapke(extreme),
             hapke(HapkeParams { w: 1e-6, theta_bar: 60_f32.to_radians(), hg_c: -1.0, hg_b: 0.9, ..extreme }),
             hapke(HapkeParams { w: 1.0, ..HapkeParams::default() }),
+            Photometry::Lambert { albedo: 0.18 }.with_shadowing(60_f32.to_radians()),
+            preset_67p().with_shadowing(89.9_f32.to_radians()),
         ];
         let mus = [-1.0, -0.0, 0.0, 1e-30, 1e-6, 1e-3, 0.01, 0.1, 0.3, 0.5, 0.7, 0.9, 0.999, 1.0, 1.000_001, f32::NAN];
         let mut cgs: Vec<f32> = (0..=80).map(|k| -1.0 + k as f32 / 40.0).collect();
@@ -302,5 +346,29 @@ mod tests {
             }
         }
         eprintln!("{n} evaluations, all finite and >= 0");
+    }
+
+    #[test]
+    fn shadowing_darkens_a_law_and_leaves_it_where_nothing_is_hidden() {
+        let law = merged("bennu", "").resolve().unwrap();
+        let shadowed = law.clone().with_shadowing(25_f32.to_radians());
+        assert_eq!(law.clone().with_shadowing(0.0), law);
+        // Nothing hidden at opposition (i = e, psi = 0): S = 1; elsewhere S < 1, most at
+        // grazing light and large phase.
+        let (mu0, mu, cg) = geom(50.0, 50.0, 0.0);
+        assert!(rel(f64::from(shadowed.reflectance(mu0, mu, cg)), f64::from(law.reflectance(mu0, mu, cg))) < 1e-5);
+        let mut last = 1.0;
+        for i in [0.0, 30.0, 60.0, 80.0] {
+            let (mu0, mu, cg) = geom(i, 0.0, 0.0);
+            let ratio = shadowed.reflectance(mu0, mu, cg) / law.reflectance(mu0, mu, cg);
+            eprintln!("theta_bar 25 deg, e = 0, i = {i} deg: shadowed / bare = {ratio:.4}");
+            assert!(ratio <= last + 1e-6 && ratio <= 1.0 + 1e-6, "{ratio}");
+            last = ratio;
+        }
+        assert!(last < 0.9);
+        // A second fold combines with the first in quadrature of the tangents.
+        let twice = shadowed.with_shadowing(25_f32.to_radians());
+        let Photometry::Shadowed { shadowing, .. } = &twice else { panic!("{twice:?}") };
+        assert!((shadowing.theta_bar().tan() - 2f32.sqrt() * 25_f32.to_radians().tan()).abs() < 1e-5);
     }
 }
