@@ -183,7 +183,7 @@ impl Photometry {
             Photometry::McEwen { phase, .. } => Photometry::McEwen { albedo, phase: *phase },
             Photometry::Hapke(h) => Photometry::Hapke(Hapke::new(HapkeParams { w: albedo, ..*h.params() })),
             Photometry::Shadowed { law, shadowing } => {
-                Photometry::Shadowed { law: Box::new(law.with_albedo(albedo)), shadowing: shadowing.clone() }
+                Photometry::Shadowed { law: Box::new(law.with_albedo(albedo)), shadowing: *shadowing }
             }
         }
     }

@@ -14,6 +14,9 @@ misfit is measured against (docs/real-images.md, "Calibrate"):
     shadow fraction            render - real, in units of 0.03 (the segmentation rule's dark
                                pixels of the body on both images)
     keypoint density (ORB)     log(render / real) in units of log 1.25
+    boulder counts             RMS over the bins the real frame resolves of log(render / real)
+                               count density, in units of log 1.5 (boulders.py; not a goal of
+                               its own: Poisson counts of 5 to 50 pieces scatter by 15-45 %)
 
 The loss is the mean over the fitted parts of the sum of those squared, plus a guard: NCC more
 than 0.01 below the starting scenario's costs as much as a missed goal per 0.01. The search is
@@ -46,7 +49,7 @@ import pandas as pd
 
 from ..render_folder import Render
 from ..renderer import find_binary, resolve_model, run_render, trajectory_row
-from . import reader, similarity
+from . import boulders, reader, similarity
 from .compare import CompareOptions, compare_frame, pairs_of
 from .trial import RenderFailed
 
@@ -56,6 +59,7 @@ GOALS = {  # statistic: (how the misfit is measured, its unit)
     "hist_w1_sigma": ("value", 0.2),
     "shadow_fraction": ("difference", 0.03),
     "keypoint_density": ("log_ratio", math.log(1.25)),
+    "boulder_density": ("log_ratio", math.log(1.5)),
 }
 NCC_GUARD = 0.01
 
@@ -100,6 +104,45 @@ class Parameter:
         if self.log:
             return min(max(math.log(max(value, 1e-300) / self.low) / math.log(self.high / self.low), 0.0), 1.0)
         return min(max((value - self.low) / (self.high - self.low), 0.0), 1.0)
+
+
+def default_parameters(scenario: dict) -> list[Parameter]:
+    """The parameters fitted when no --param is given: the family's detail and the law's
+    roughness, most influential first (the coordinate search takes them in this order).
+
+    - boulders (distribution "density"): `density_km2` over a tenth to ten times the preset's
+      (the literature's global counts vary by that much between regions), `power_law_slope` 2-4;
+    - `albedo.sigma` 0.02-0.6 (ln-factor spread: from near uniform to Bennu's 0.4-ish mottling)
+      and `albedo.correlation_length` 0.003-0.3 of the bounding radius;
+    - `roughness.amplitude` 0.0005-0.02 of the bounding radius (the relief under the model's
+      resolution);
+    - craters with an absolute population: `density_km2` over a tenth to ten times;
+    - Hapke: `theta_bar_deg` 5-45 (the law's unresolved roughness). Lommel-Seeliger and Lambert
+      have no shape parameter that the brightness fit does not absorb.
+    A family "none" has no detail to fit: CalibrationError.
+    """
+    body = scenario.get("body", {})
+    family = body.get("family", "none")
+    if family in ("", "none"):
+        raise CalibrationError("no parameter to fit: DIR was rendered with no family (body.family = \"none\"): "
+                               "render it with --family, or give --param KEY=LOW:HIGH[:log]")
+    params = []
+    boulders_cfg = body.get("boulders", {})
+    density = boulders_cfg.get("density_km2") or 0.0
+    if boulders_cfg.get("distribution") == "density" and density > 0:
+        params.append(Parameter("body.boulders.density_km2", density / 10, density * 10, log=True))
+    params.append(Parameter("body.albedo.sigma", 0.02, 0.6, log=True))
+    params.append(Parameter("body.roughness.amplitude", 0.0005, 0.02, log=True))
+    if scenario.get("photometry", {}).get("law") == "hapke":
+        params.append(Parameter("photometry.theta_bar_deg", 5.0, 45.0))
+    params.append(Parameter("body.albedo.correlation_length", 0.003, 0.3, log=True))
+    if boulders_cfg.get("distribution") == "density" and density > 0:
+        params.append(Parameter("body.boulders.power_law_slope", 2.0, 4.0))
+    for population in ("small", "large"):
+        d = (body.get("craters", {}).get(population, {}) or {}).get("density_km2") or 0.0
+        if d > 0:
+            params.append(Parameter(f"body.craters.{population}.density_km2", d / 10, d * 10, log=True))
+    return params
 
 
 def get_key(scenario: dict, key: str):
@@ -148,7 +191,9 @@ def part_statistics(comparison, part: np.ndarray) -> dict:
         "keypoint_density_real": tex.get("keypoint_density_real"),
         "keypoint_density_render": tex.get("keypoint_density_render"),
         "ncc": ev.ncc, "shift_px": float(np.hypot(ev.registration.shift_u_px, ev.registration.shift_v_px)),
+        "body_px": float(n),
     }
+    stats.update(boulders.densities(ev.real_dark, ev.render_dark, body))
     return {k: (float(v) if v is not None else float("nan")) for k, v in stats.items()}
 
 
@@ -163,16 +208,20 @@ def misfits(stats: dict) -> dict:
         "shadow_fraction": (stats["shadow_fraction_render"] - stats["shadow_fraction_real"]) / GOALS["shadow_fraction"][1],
         "keypoint_density": log_ratio(stats["keypoint_density_render"] + 0.1, stats["keypoint_density_real"] + 0.1)
         / GOALS["keypoint_density"][1],
+        # None: the real frame resolves no boulders (nothing to fit, not a miss).
+        "boulder_density": (None if not math.isfinite(b := boulders.misfit(stats, GOALS["boulder_density"][1]))
+                            else b),
     }
 
 
 def loss(parts: list[dict], ncc_floor: list[float]) -> float:
     """Mean over the parts of the squared misfits (a missing statistic counts as a missed goal,
-    4), plus the NCC guard."""
+    4; one that does not apply, None, counts nothing), plus the NCC guard."""
     total = 0.0
     for stats, floor in zip(parts, ncc_floor):
         for m in misfits(stats).values():
-            total += m * m if math.isfinite(m) else 4.0
+            if m is not None:
+                total += m * m if math.isfinite(m) else 4.0
         shortfall = floor - stats["ncc"]
         if shortfall > 0:
             total += (shortfall / NCC_GUARD) ** 2
@@ -298,7 +347,8 @@ def run(real_paths: list[Path], render: Render, frames: list[int] | None, params
         fit_frames: int | None = None, sweeps: int = 2, max_renders: int = 80, spp: int | None = None,
         threads: int | None = None, log=print, argv=None) -> pd.DataFrame:
     if not params:
-        raise CalibrationError("no parameter to fit: give --param KEY=LOW:HIGH[:log] (or a family with defaults)")
+        params = default_parameters(render.scenario)
+        log("calibrate: no --param: fitting " + ", ".join(p.key for p in params))
     for p in params:
         if get_key(render.scenario, p.key) is None:
             raise CalibrationError(f"--param {p.key}: not a key of {render.path}/manifest.json's scenario")
@@ -351,6 +401,12 @@ def write(out: Path, cal: Calibration, start: dict, fitted: dict, before: dict, 
                     rows.append({"frame": frame, "part": role, "region": part, "statistic": stat,
                                  "real": 1.0 if stat == "hf_power_ratio" else float("nan"),
                                  "before": b[stat], "after": a[stat]})
+            for lo, hi in boulders.BINS_PX:  # the bins the real frame resolves
+                name = boulders.bin_name(lo, hi)
+                if b.get(f"{name}_resolved") == 1.0:
+                    rows.append({"frame": frame, "part": role, "region": part, "statistic": name,
+                                 "real": b[f"{name}_real"], "before": b[f"{name}_render"],
+                                 "after": a[f"{name}_render"]})
     report = pd.DataFrame(rows)
     report.to_csv(out / "report.csv", index=False, float_format="%.6g")
     pd.DataFrame([{"key": p.key, "low": p.low, "high": p.high, "log": p.log, "start": start[p.key],

@@ -47,7 +47,8 @@ REAL as for compare.
 
 
 CALIBRATE_DESCRIPTION = """\
-Fit a body's procedural detail and photometry (the scenario keys given with --param) to the
+Fit a body's procedural detail and photometry (the scenario keys given with --param; without
+one, the family's defaults: calibrate.default_parameters) to the
 texture statistics of real frames seen from DIR's view(s): PSD slope, high-frequency power,
 histogram W1, shadow fraction and ORB keypoint density (compare's, with the render's noise matched
 to the real frame's), searched coordinate by coordinate by rendering DIR's rows with regolith.

@@ -28,7 +28,9 @@ pixel grid, (u, v) = (column, row) px:
      (`noise_sigma_real`, `noise_sigma_render` before, `noise_added`; `--no-noise-match`
      keeps the render as it is): `hist_w1_sigma`, `std_ratio`, `psd_slope_real`, `psd_slope_render`,
      `hf_power_ratio`, `keypoint_density_real`, `keypoint_density_render` (ORB detections per
-     10^4 body px) and the same for SIFT (similarity.texture).
+     10^4 body px) and the same for SIFT (similarity.texture);
+   - boulder counts: `boulder_density_<lo>_<hi>px_real|render` (shadow pieces per 10^4 body px
+     by size, the same rule on both images) and `..._resolved` (boulders.py).
 3. Figures: real | render | difference, a blink GIF, an overlay of the outlines, histograms
    and power spectra (compare_plots.py).
 """
@@ -45,7 +47,7 @@ from ..render_folder import Render
 from ..truthscore import limb as limb_mod
 from ..truthscore.outline import Outline
 from ..truthscore.score import score_limb
-from . import reader, register as reg_mod, similarity
+from . import boulders, reader, register as reg_mod, similarity
 from .evaluate import Evaluation, EvaluationOptions, RenderImages, evaluate
 
 
@@ -137,6 +139,7 @@ def compare_frame(real: reader.RealFrame, render: Render, frame: int, opts: Comp
     tex = similarity.texture(real_image, ev.fitted, ev.region & ev.seg_real.silhouette, opts.match_noise)
     psd = tex.pop("_psd")
     row.update(tex)
+    row.update(boulders.densities(ev.real_dark, ev.render_dark, ev.body))
     comparison = FrameComparison(row, real_image, ev, psd=psd, notes=notes)
     _limb(comparison, render, frame, opts)
     return comparison
@@ -184,7 +187,9 @@ COLUMNS = ["frame", "real", "shift_u_px", "shift_v_px", "shift_px", "shift_u_deg
            "rule_silhouette_iou_render", "rule_shadow_iou_render", "hist_w1_sigma", "std_ratio",
            "psd_slope_real", "psd_slope_render", "hf_power_ratio", "noise_sigma_real", "noise_sigma_render",
            "noise_added", "keypoint_density_real",
-           "keypoint_density_render", "keypoint_density_sift_real", "keypoint_density_sift_render"]
+           "keypoint_density_render", "keypoint_density_sift_real", "keypoint_density_sift_render"] + [
+               f"{boulders.bin_name(lo, hi)}_{side}" for lo, hi in boulders.BINS_PX
+               for side in ("real", "render", "resolved")]
 
 
 def ordered(df: pd.DataFrame) -> pd.DataFrame:
