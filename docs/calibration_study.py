@@ -2,7 +2,7 @@
 the body's preset family and the preset calibrated against the frame, scored where the fit did
 not look.
 
-    python3 docs/calibration_study.py OUT [--max-renders N] [--spp N]
+    python3 docs/calibration_study.py OUT [--max-renders N] [--sweeps N] [--spp N] [--only NAME]
 
 From the repository root, with regolith built (REGOLITH_BIN or target/release/regolith). OUT is a
 scratch folder. Per frame (FRAMES): `regolith import` the product (view and real image), render
@@ -145,7 +145,8 @@ def write_page(df: pd.DataFrame, fitted: dict[str, pd.DataFrame]) -> None:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("out")
-    ap.add_argument("--max-renders", type=int, default=48)
+    ap.add_argument("--max-renders", type=int, default=90)
+    ap.add_argument("--sweeps", type=int, default=2)
     ap.add_argument("--spp", type=int, default=16)
     ap.add_argument("--only", action="append", help="a frame name (repeatable; default all)")
     args = ap.parse_args(argv)
@@ -159,7 +160,7 @@ def main(argv=None) -> int:
         folders[frame.name] = prepare(frame, out, binary, args.spp)
         real = out / f"{frame.name}-real" / "000000.exr"
         cal_out = folders[frame.name]["preset"] / "calibrate"
-        run(sys.executable, "-m", "validation", "calibrate", real, folders[frame.name]["preset"], "--sweeps", "1",
+        run(sys.executable, "-m", "validation", "calibrate", real, folders[frame.name]["preset"], "--sweeps", args.sweeps,
             "--max-renders", args.max_renders, "--spp", args.spp, "--out", cal_out, "-q", cwd=ROOT)
         p = pd.read_csv(cal_out / "params.csv")
         fitted[frame.name] = p

@@ -11,8 +11,11 @@ Image [v, u], any linear unit (DN or I/F); masks are bool [v, u].
 2. Sky: the pixels at most b + max(5 s, 1 % of (99th percentile - b)) that connect to the image
    border (8-connected). Silhouette: the rest, without specks smaller than max(20 px, 0.5 % of
    the largest piece) (stars, hot pixels, cosmic rays). A body that fills the frame has no sky:
-   its whole frame is silhouette. A shadow at the sky's level that reaches the border cannot be
-   told from sky in one frame: it counts as sky (on both images alike).
+   its whole frame is silhouette. So does a border whose noise s is surface texture, not a sky's
+   (5 s at least 25 % of the 99th percentile - b: a real sky's noise is a few DN of thousands);
+   its b is then the frame's 0.5th percentile, the shadow floor. Otherwise a shadow at the sky's
+   level that reaches the border cannot be told from sky in one frame: it counts as sky (on both
+   images alike).
 3. Shadow (dark): pixels fainter than b + f (95th percentile of the silhouette - b), with
    f = `shadow_fraction` (0.05 by default). A fraction of the bright end rather than Otsu on a
    log stretch: Otsu needs two modes, and a mostly lit frame has one (it would split the lit
@@ -32,6 +35,7 @@ import cv2
 import numpy as np
 
 BORDER_PX = 4
+TEXTURED_BORDER = 0.25   # 5 s at least this share of the range: the border is surface (step 2)
 
 
 @dataclass
@@ -103,6 +107,15 @@ def segment(image: np.ndarray, shadow_fraction: float = 0.05, valid: np.ndarray 
     filled = np.where(valid, img, b)
     p99 = float(np.percentile(filled[valid], 99)) if valid.any() else b
     sky_thr = b + max(5 * s, 0.01 * max(p99 - b, 0.0))
+    if 5 * s >= TEXTURED_BORDER * max(p99 - b, 0.0) and s > 0:
+        # The border's pixel-to-pixel spread is surface texture, not a sky's noise: the body
+        # fills the frame, and its dark level is the shadow floor.
+        b = float(np.percentile(filled[valid], 0.5)) if valid.any() else b
+        sky_thr = b
+        p95 = float(np.percentile(filled[valid], 95)) if valid.any() else b
+        shadow_thr = b + shadow_fraction * max(p95 - b, 0.0)
+        shadow = valid & (filled < shadow_thr)
+        return Segmentation(b, s, sky_thr, shadow_thr, valid.copy(), valid & ~shadow, shadow, False)
     dark = (filled <= sky_thr) & valid
     n, lab = cv2.connectedComponents(dark.astype(np.uint8), connectivity=8)
     touching = np.unique(np.concatenate([lab[:BORDER_PX].ravel(), lab[-BORDER_PX:].ravel(),

@@ -18,7 +18,10 @@ overlap: inside both frames and inside either silhouette).
 - Noise: the white-noise sigma of an image over a region, from its flattest 8 x 8 blocks
   (`noise_sigma`: each block's residual after a fitted plane, its sigma corrected for the three
   fitted parameters; the 10th percentile over the blocks, scaled by the ratio a Gaussian's
-  sample sigmas have at that percentile), so texture and edges do not pass for noise.
+  sample sigmas have at that percentile), so texture and edges do not pass for noise; or, if
+  lower, the spread of neighbouring-pixel differences among the region's darkest 5 % (shadow,
+  where no texture is lit: `shadow_noise_sigma`), for a surface textured everywhere (TAGCAMS's
+  gravel at 1.3 m per pixel has no flat 8 x 8 block).
 - Noise matching (`matched_noise`): white Gaussian noise (seeded) added to the fitted render so
   that its noise sigma is the real frame's, before the texture statistics, so that the high
   frequencies compare like with like.
@@ -158,7 +161,25 @@ def noise_sigma(image: np.ndarray, region: np.ndarray) -> float:
     # of freedom: the 10th percentile of the block sigmas is sigma sqrt(chi2_61(0.1) / 61).
     from scipy.stats import chi2
     dof = BLOCK_PX * BLOCK_PX - 3
-    return float(np.percentile(sigmas, 10) / np.sqrt(chi2.ppf(0.1, dof) / dof))
+    blocks_sigma = float(np.percentile(sigmas, 10) / np.sqrt(chi2.ppf(0.1, dof) / dof))
+    return min(blocks_sigma, shadow_noise_sigma(image, region))
+
+
+def shadow_noise_sigma(image: np.ndarray, region: np.ndarray, share: float = 5.0) -> float:
+    """The noise sigma from neighbouring-pixel differences among the darkest `share` % of the
+    region (shadow, where no texture is lit): 1.4826 MAD / sqrt 2; inf with under 50 pairs."""
+    import cv2
+    if region.sum() < 100:
+        return float("inf")
+    # Chosen on a 5 x 5 mean, not on the pixels themselves: the darkest pixels of a noisy image
+    # are the noise's own low draws, whose differences are too small.
+    smooth = cv2.blur(np.nan_to_num(image.astype(np.float64)), (5, 5))
+    dark = region & (smooth <= np.percentile(smooth[region], share))
+    d = np.concatenate([(image[:, 1:] - image[:, :-1])[dark[:, 1:] & dark[:, :-1]],
+                        (image[1:, :] - image[:-1, :])[dark[1:, :] & dark[:-1, :]]])
+    if d.size < 50:
+        return float("inf")
+    return float(1.4826 * np.median(np.abs(d - np.median(d))) / np.sqrt(2))
 
 
 def matched_noise(real: np.ndarray, fitted: np.ndarray, region: np.ndarray, seed: int = 0) -> tuple[np.ndarray, dict]:
