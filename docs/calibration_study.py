@@ -85,13 +85,15 @@ def prepare(frame: Frame, out: Path, binary: str, spp: int) -> dict[str, Path]:
     return folders
 
 
-def scores(folder: Path, real: Path, values: dict, spp: int) -> dict:
-    """calibrate's statistics of `folder`'s scenario with `values` set, per region."""
+def scores(folder: Path, real: Path, values: dict, spp: int, pixels: dict | None = None) -> tuple[dict, dict]:
+    """calibrate's statistics of `folder`'s scenario with `values` set, per region, on the real
+    pixels `pixels` (calibrate.RealPixels per pair; None: this render's own), and those pixels."""
     scratch = Path(tempfile.mkdtemp(prefix="regolith-calstudy-"))
     try:
         render = Render(folder)
-        cal = calibrate.Calibration(render, [(reader.read(real), render.frame_ids()[0])], [], scratch, spp)
-        return cal.evaluate(values)
+        cal = calibrate.Calibration(render, [(reader.read(real), render.frame_ids()[0])], [], scratch, spp,
+                                    pixels=dict(pixels or {}))
+        return cal.evaluate(values), cal.pixels
     finally:
         shutil.rmtree(scratch, ignore_errors=True)
 
@@ -165,9 +167,10 @@ def main(argv=None) -> int:
         p = pd.read_csv(cal_out / "params.csv")
         fitted[frame.name] = p
         values = {r.key: r.fitted for r in p.itertuples()}
-        plain = scores(folders[frame.name]["plain"], real, {}, args.spp)
-        preset = scores(folders[frame.name]["preset"], real, {}, args.spp)
-        calibrated = scores(folders[frame.name]["preset"], real, values, args.spp)
+        # Every row on the real pixels the calibration fixed (its start: the preset's render).
+        preset, pixels = scores(folders[frame.name]["preset"], real, {}, args.spp)
+        plain, _ = scores(folders[frame.name]["plain"], real, {}, args.spp, pixels)
+        calibrated, _ = scores(folders[frame.name]["preset"], real, values, args.spp, pixels)
         for body, s in (("plain", plain), (f"{frame.family} preset", preset), (f"{frame.family} calibrated", calibrated)):
             rows.append(row(frame, body, "right half (held out)", s[(0, "right")], plain[(0, "right")]))
         if not args.only:
@@ -177,8 +180,9 @@ def main(argv=None) -> int:
             frame = next(f for f in frames if f.name == score_on)
             real = out / f"{score_on}-real" / "000000.exr"
             values = {r.key: r.fitted for r in fitted[fit_on].itertuples()}
-            plain = scores(folders[score_on]["plain"], real, {}, args.spp)[(0, "all")]
-            s = scores(folders[score_on]["preset"], real, values, args.spp)[(0, "all")]
+            _, pixels = scores(folders[score_on]["preset"], real, {}, args.spp)
+            plain = scores(folders[score_on]["plain"], real, {}, args.spp, pixels)[0][(0, "all")]
+            s = scores(folders[score_on]["preset"], real, values, args.spp, pixels)[0][(0, "all")]
             rows.append(row(frame, f"{frame.family} calibrated on {fit_on}", "whole body (another frame)", s, plain))
     df = pd.DataFrame(rows)
     df.to_csv(out / "calibration-study.csv", index=False)

@@ -175,25 +175,56 @@ def start_value(scenario: dict, key: str) -> float:
 
 
 # --- the statistics of one candidate ------------------------------------------------------------
-def part_statistics(comparison, part: np.ndarray) -> dict:
-    """The calibrated statistics (and NCC) of one comparison over `part` of its body region."""
+@dataclass
+class RealPixels:
+    """The real frame's side of a pair, fixed once (from the starting candidate's evaluation) so
+    that every candidate is measured against the same real pixels: the texture region (the real
+    rule's silhouette within the overlap), the body (the registered true silhouette) and the real
+    frame's dark pixels in it, and the column splitting the body into its halves. Without this
+    the target would move with each candidate's registration (the rule's silhouette follows the
+    overlap's edge where shadows reach it)."""
+    region: np.ndarray
+    body: np.ndarray
+    real_dark: np.ndarray
+    middle: int
+
+    @classmethod
+    def of(cls, comparison) -> "RealPixels":
+        ev = comparison.evaluation
+        cols = np.nonzero(ev.body.any(axis=0))[0]
+        middle = int((cols.min() + cols.max()) // 2) if cols.size else ev.body.shape[1] // 2
+        return cls(ev.region & ev.seg_real.silhouette, ev.body.copy(), ev.real_dark.copy(), middle)
+
+    def part(self, name: str) -> np.ndarray:
+        u = np.arange(self.body.shape[1])[None, :]
+        mask = {"all": np.ones(self.body.shape[1], bool)[None, :], "left": u <= self.middle,
+                "right": u > self.middle}[name]
+        return np.broadcast_to(mask, self.body.shape)
+
+
+def part_statistics(comparison, pixels: RealPixels, part: str) -> dict:
+    """The calibrated statistics (and NCC) of one comparison over `part` ("all", "left",
+    "right") of the fixed real pixels, cut to this candidate's overlap."""
     ev = comparison.evaluation
-    region = ev.region & ev.seg_real.silhouette & part
+    half = pixels.part(part)
+    region = pixels.region & ev.valid & half
     tex = similarity.texture(comparison.real, ev.fitted, region)
-    body = ev.body & part
+    body = pixels.body & ev.valid & half
     n = max(int(body.sum()), 1)
+    real_dark = pixels.real_dark & body
+    # The rule on both images: a real frame has no shadow truth, so like with like.
+    render_dark = body & (ev.render_warped < ev.seg_render.shadow_threshold)
     stats = {
         "psd_slope_real": tex.get("psd_slope_real"), "psd_slope_render": tex.get("psd_slope_render"),
         "hf_power_ratio": tex.get("hf_power_ratio"), "hist_w1_sigma": tex.get("hist_w1_sigma"),
-        "shadow_fraction_real": float((ev.real_dark & body).sum() / n),
-        # The rule on both images: a real frame has no shadow truth, so like with like.
-        "shadow_fraction_render": float((ev.render_dark & body).sum() / n),
+        "shadow_fraction_real": float(real_dark.sum() / n), "shadow_fraction_render": float(render_dark.sum() / n),
         "keypoint_density_real": tex.get("keypoint_density_real"),
         "keypoint_density_render": tex.get("keypoint_density_render"),
-        "ncc": ev.ncc, "shift_px": float(np.hypot(ev.registration.shift_u_px, ev.registration.shift_v_px)),
+        "ncc": similarity.ncc(comparison.real, ev.render_warped, pixels.region & ev.valid),
+        "shift_px": float(np.hypot(ev.registration.shift_u_px, ev.registration.shift_v_px)),
         "body_px": float(n),
     }
-    stats.update(boulders.densities(ev.real_dark, ev.render_dark, body))
+    stats.update(boulders.densities(real_dark, render_dark, body))
     return {k: (float(v) if v is not None else float("nan")) for k, v in stats.items()}
 
 
@@ -240,6 +271,7 @@ class Calibration:
     fit_parts: list[tuple[int, str]] = field(default_factory=list)     # (pair index, "all"|"left"|"right")
     score_parts: list[tuple[int, str]] = field(default_factory=list)
     trials: list[dict] = field(default_factory=list)
+    pixels: dict = field(default_factory=dict)   # pair index: RealPixels (given, or set by the first candidate)
     _cache: dict = field(default_factory=dict)
 
     def __post_init__(self):
@@ -283,14 +315,10 @@ class Calibration:
         result = {}
         for i, (real, f) in enumerate(self.reals):
             comparison = compare_frame(real, folder, f, opts)
-            body = comparison.evaluation.body
-            cols = np.nonzero(body.any(axis=0))[0]
-            middle = int((cols.min() + cols.max()) // 2) if cols.size else body.shape[1] // 2
-            u = np.arange(body.shape[1])[None, :]
-            masks = {"all": np.ones_like(body), "left": np.broadcast_to(u <= middle, body.shape),
-                     "right": np.broadcast_to(u > middle, body.shape)}
-            for name, mask in masks.items():
-                result[(i, name)] = part_statistics(comparison, mask)
+            if i not in self.pixels:  # the first candidate (the start) fixes the real pixels
+                self.pixels[i] = RealPixels.of(comparison)
+            for name in ("all", "left", "right"):
+                result[(i, name)] = part_statistics(comparison, self.pixels[i], name)
         self._cache[key] = result
         return result
 
