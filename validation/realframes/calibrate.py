@@ -24,6 +24,11 @@ coordinate-wise over each parameter's range (in log where the parameter is a sca
 five values, then golden-section steps about the best, for `--sweeps` sweeps, within
 `--max-renders`. Renders are deterministic (the scenario's seed), so the loss is too.
 
+The real side of every statistic is measured on pixels fixed once, by the starting scenario's
+evaluation (RealPixels: the real rule's silhouette within the overlap, the registered true
+silhouette and the real frame's dark pixels in it, the column splitting the body in halves), so
+that the target does not move with a candidate's registration.
+
 Cross-validation: the fit uses some parts of the data and is scored on the others. With several
 pairs, the first `--fit-frames` pairs (default all but the last) are fitted and the rest scored;
 with one pair, the body's left half (columns left of its centre) is fitted and its right half

@@ -55,3 +55,25 @@ def test_calibrate_refuses_bad_parameters(body, tmp_path):
                 "body.roughness.amplitude"):
         assert main(["calibrate", png, str(body), "--param", bad, "--out", str(tmp_path / "c"), "-q"]) == 2, bad
     assert not (tmp_path / "c" / "report.csv").exists()
+
+
+def test_every_candidate_is_measured_on_the_same_real_pixels(render_seq, tmp_path):
+    """The real side of the statistics does not move with the candidate (calibrate.RealPixels):
+    two candidates far apart in relief give the same real PSD slope, keypoint density and
+    shadow fraction on every part, and different render ones."""
+    import tempfile
+    from pathlib import Path
+    from validation.realframes import calibrate, reader
+    rows = [row_of(POTATO_CAM, look_at_cam_from_w(POTATO_CAM), sun_at_phase(POTATO_CAM, 60, 30))]
+    truth = render_seq("cal-truth", rows, *VIEW, "--set", "body.roughness.amplitude=0.012")
+    start = render_seq("cal-start", rows, *VIEW, "--set", "body.roughness.amplitude=0.002")
+    real = tmp_path / "real.tif"
+    cv2.imwrite(str(real), Render(truth).i_over_f(0).astype(np.float32))
+    cal = calibrate.Calibration(Render(start), [(reader.read(real), 0)], [], Path(tempfile.mkdtemp()))
+    a = cal.evaluate({"body.roughness.amplitude": 0.001})
+    b = cal.evaluate({"body.roughness.amplitude": 0.04})
+    for part in ("all", "left", "right"):
+        for stat in ("psd_slope_real", "keypoint_density_real", "shadow_fraction_real", "body_px"):
+            assert a[(0, part)][stat] == b[(0, part)][stat], (part, stat)
+        assert a[(0, part)]["psd_slope_render"] != b[(0, part)]["psd_slope_render"]
+    assert a[(0, "left")]["body_px"] + a[(0, "right")]["body_px"] == a[(0, "all")]["body_px"]
