@@ -137,10 +137,10 @@ def write_page(df: pd.DataFrame, fitted: dict[str, pd.DataFrame]) -> None:
     page = ROOT / "docs" / "real-calibration.md"
     text = page.read_text()
     for marker, body in (("CALIBRATION TABLE", table(df)), ("CALIBRATION PARAMS", params_table(fitted))):
-        pattern = re.compile(rf"(<!-- {marker} -->\n).*?(\n<!-- /{marker} -->)", re.S)
+        pattern = re.compile(rf"(<!-- {marker} -->\n)(.*?)(<!-- /{marker} -->)", re.S)
         if not pattern.search(text):
             raise SystemExit(f"calibration_study: {page}: no <!-- {marker} --> ... <!-- /{marker} --> markers")
-        text = pattern.sub(lambda m: m.group(1) + body + m.group(2), text)
+        text = pattern.sub(lambda m: m.group(1) + body + "\n" + m.group(3), text)
     page.write_text(text)
 
 

@@ -81,6 +81,9 @@ class Parameter:
     high: float
     log: bool = False
     integer: bool = False
+    # (key, value): a parameter with no effect while `key` is 0 (the albedo field's correlation
+    # length while its sigma is 0) is searched with `key` at `value` in that case.
+    needs: tuple[str, float] | None = None
 
     @classmethod
     def parse(cls, text: str) -> "Parameter":
@@ -112,8 +115,10 @@ class Parameter:
 
 
 def default_parameters(scenario: dict) -> list[Parameter]:
-    """The parameters fitted when no --param is given: the family's detail and the law's
-    roughness, most influential first (the coordinate search takes them in this order).
+    """The parameters fitted when no --param is given: the family's detail, the law's roughness
+    and the camera's blur, most influential first (the coordinate search takes them in this
+    order: boulder density, PSF, albedo sigma, relief, Hapke roughness, albedo correlation
+    length, boulder slope, craters).
 
     - boulders (distribution "density"): `density_km2` over a tenth to ten times the preset's
       (the literature's global counts vary by that much between regions), `power_law_slope` 2-4;
@@ -123,7 +128,11 @@ def default_parameters(scenario: dict) -> list[Parameter]:
       resolution);
     - craters with an absolute population: `density_km2` over a tenth to ten times;
     - Hapke: `theta_bar_deg` 5-45 (the law's unresolved roughness). Lommel-Seeliger and Lambert
-      have no shape parameter that the brightness fit does not absorb.
+      have no shape parameter that the brightness fit does not absorb;
+    - `optics.psf_sigma_px` 0.25-2 px: a real camera's blur, which a render without a PSF lacks
+      (its high frequencies would otherwise be fitted by the body's detail).
+    The correlation length is searched with the albedo sigma at 0.2 while that is 0 (else it
+    has no effect, and a coordinate search would never leave sigma 0).
     A family "none" has no detail to fit: CalibrationError.
     """
     body = scenario.get("body", {})
@@ -136,11 +145,13 @@ def default_parameters(scenario: dict) -> list[Parameter]:
     density = boulders_cfg.get("density_km2") or 0.0
     if boulders_cfg.get("distribution") == "density" and density > 0:
         params.append(Parameter("body.boulders.density_km2", density / 10, density * 10, log=True))
+    params.append(Parameter("optics.psf_sigma_px", 0.25, 2.0, log=True))
     params.append(Parameter("body.albedo.sigma", 0.02, 0.6, log=True))
     params.append(Parameter("body.roughness.amplitude", 0.0005, 0.02, log=True))
     if scenario.get("photometry", {}).get("law") == "hapke":
         params.append(Parameter("photometry.theta_bar_deg", 5.0, 45.0))
-    params.append(Parameter("body.albedo.correlation_length", 0.003, 0.3, log=True))
+    params.append(Parameter("body.albedo.correlation_length", 0.003, 0.3, log=True,
+                            needs=("body.albedo.sigma", 0.2)))
     if boulders_cfg.get("distribution") == "density" and density > 0:
         params.append(Parameter("body.boulders.power_law_slope", 2.0, 4.0))
     for population in ("small", "large"):
@@ -346,9 +357,10 @@ def search(cal: Calibration, start: dict[str, float], floor: dict, sweeps: int, 
                 return best
             here = p.position(best[p.key])
             grid = sorted(set([0.0, 0.25, 0.5, 0.75, 1.0, here]))
+            enable = {p.needs[0]: p.needs[1]} if p.needs and best.get(p.needs[0]) == 0 else {}
             scored = []
             for t in grid:
-                trial = {**best, p.key: p.value(t)}
+                trial = {**best, **enable, p.key: p.value(t)}
                 scored.append((cal.loss_of(trial, cal.fit_parts, floor), t))
             scored.sort()
             loss_t, t_best = scored[0]
@@ -359,8 +371,8 @@ def search(cal: Calibration, start: dict[str, float], floor: dict, sweeps: int, 
                 if len(cal._cache) >= max_renders or b - a < 0.02:
                     break
                 c, d = b - golden * (b - a), a + golden * (b - a)
-                lc = cal.loss_of({**best, p.key: p.value(c)}, cal.fit_parts, floor)
-                ld = cal.loss_of({**best, p.key: p.value(d)}, cal.fit_parts, floor)
+                lc = cal.loss_of({**best, **enable, p.key: p.value(c)}, cal.fit_parts, floor)
+                ld = cal.loss_of({**best, **enable, p.key: p.value(d)}, cal.fit_parts, floor)
                 if lc < ld:
                     b = d
                     if lc < loss_t:
@@ -370,7 +382,7 @@ def search(cal: Calibration, start: dict[str, float], floor: dict, sweeps: int, 
                     if ld < loss_t:
                         loss_t, t_best = ld, d
             if loss_t < best_loss:
-                best, best_loss = {**best, p.key: p.value(t_best)}, loss_t
+                best, best_loss = {**best, **enable, p.key: p.value(t_best)}, loss_t
             log(f"  sweep {sweep + 1}, {p.key} = {best[p.key]:.6g}: loss {best_loss:.4f} ({len(cal._cache)} renders)")
     return best
 

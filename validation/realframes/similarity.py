@@ -18,10 +18,11 @@ overlap: inside both frames and inside either silhouette).
 - Noise: the white-noise sigma of an image over a region, from its flattest 8 x 8 blocks
   (`noise_sigma`: each block's residual after a fitted plane, its sigma corrected for the three
   fitted parameters; the 10th percentile over the blocks, scaled by the ratio a Gaussian's
-  sample sigmas have at that percentile), so texture and edges do not pass for noise; or, if
-  lower, the spread of neighbouring-pixel differences among the region's darkest 5 % (shadow,
-  where no texture is lit: `shadow_noise_sigma`), for a surface textured everywhere (TAGCAMS's
-  gravel at 1.3 m per pixel has no flat 8 x 8 block).
+  sample sigmas have at that percentile), so texture and edges do not pass for noise; or, when
+  that is over twice it, the spread of neighbouring-pixel differences among the region's
+  darkest 5 % (shadow, where no texture is lit: `shadow_noise_sigma`), for a surface textured
+  everywhere (TAGCAMS's gravel at 1.3 m per pixel has no flat 8 x 8 block). Within a factor 2
+  the blocks win: shot noise makes lit pixels noisier than shadow (67P NavCam: 1.4 x).
 - Noise matching (`matched_noise`): white Gaussian noise (seeded) added to the fitted render so
   that its noise sigma is the real frame's, before the texture statistics, so that the high
   frequencies compare like with like.
@@ -162,7 +163,13 @@ def noise_sigma(image: np.ndarray, region: np.ndarray) -> float:
     from scipy.stats import chi2
     dof = BLOCK_PX * BLOCK_PX - 3
     blocks_sigma = float(np.percentile(sigmas, 10) / np.sqrt(chi2.ppf(0.1, dof) / dof))
-    return min(blocks_sigma, shadow_noise_sigma(image, region))
+    shadows = shadow_noise_sigma(image, region)
+    # Shot noise makes lit blocks noisier than shadow by a factor of 1-2 on these frames (67P
+    # NavCam: 1.4); beyond TEXTURED_BLOCKS the flattest blocks are texture, not noise.
+    return shadows if blocks_sigma > TEXTURED_BLOCKS * shadows else blocks_sigma
+
+
+TEXTURED_BLOCKS = 2.0
 
 
 def shadow_noise_sigma(image: np.ndarray, region: np.ndarray, share: float = 5.0) -> float:

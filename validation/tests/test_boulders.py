@@ -66,6 +66,9 @@ def test_default_parameters_follow_the_family():
     assert keys["body.boulders.density_km2"].low == 2.5 and keys["body.boulders.density_km2"].high == 250.0
     assert "body.craters.small.density_km2" in keys and "body.craters.large.density_km2" not in keys
     assert "photometry.theta_bar_deg" not in keys              # Lommel-Seeliger: none to fit
+    # The correlation length is searched with a sigma that makes it matter.
+    assert keys["body.albedo.correlation_length"].needs == ("body.albedo.sigma", 0.2)
+    assert "optics.psf_sigma_px" in keys
     eros = {"body": {"family": "eros", "boulders": {"distribution": "density", "density_km2": 6.0}},
             "photometry": {"law": "hapke"}}
     assert "photometry.theta_bar_deg" in {p.key for p in default_parameters(eros)}
