@@ -5,6 +5,7 @@ Commands, by pipeline:
     limbgrid             truthscore/limbgrid.py: the lit-limb bias over law x bit depth x radius x phase
     compare REAL... DIR  realframes/: real frames against a render folder
     refine REAL... DIR   realframes/: render-and-match pose refinement
+    acquire REAL...      realframes/acquire.py: lost-in-space pose from frames, times, a field and a model
     vbn DIR --method M   vbn/: a feature tracker scored against the vision-navigation truth
     vbn-baselines NAME OUT  vbn/baselines.py: a named scenario rendered and the four baselines scored
 
@@ -94,6 +95,9 @@ def main(argv=None) -> int:
         if args.command == "refine":
             from .realframes import command
             return command.run_refine(args, argv)
+        if args.command == "acquire":
+            from .realframes import command
+            return command.run_acquire(args, argv)
         if args.command == "calibrate":
             from .realframes import command
             return command.run_calibrate(args, argv)

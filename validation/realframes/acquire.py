@@ -42,6 +42,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 from scipy.optimize import minimize
 
 from ..geometry import AU_KM, Pose, attitude_difference_deg, axis_angle_matrix, binned_k, look_at_cam_from_w
@@ -55,6 +56,10 @@ AMBIGUITY_MARGIN = 0.02    # a runner-up within this of the best score is report
 COARSE_PX = 128            # the coarse search's grid
 COARSE_CELLS = 20          # decimation of the coarse search's mesh (cells across: ~3,000 faces)
 FIT_CELLS = 40             # decimation of the local fit's mesh (~11,000 faces)
+# W1 of src/mission/rotation.rs's presets, deg/day (the spin about body +z; W0 is not needed:
+# acquire fits the phase).
+SPIN_DEG_PER_DAY = {"67p": 696.5326540, "eros": 1639.38864745, "bennu": 2011.14645095,
+                    "ryugu": 360.0 * 24.0 / 7.63262, "itokawa": 712.143}
 SHADING_WEIGHT = 0.5       # score = (1 - IoU) + SHADING_WEIGHT (1 - NCC of the shading)
 
 
@@ -361,3 +366,69 @@ def search(mesh: Mesh, frames: list[Frame], cam: Camera, opts: AcquireOptions, l
     for s in out:
         s.poses, _ = scorer.poses(s.x)
     return out
+
+
+# --- the command --------------------------------------------------------------------------------
+def run(paths: list[Path], mesh_path: Path, opts: AcquireOptions, out: Path, times_text: list[str] | None,
+        rotation: str | None, render_px: int, argv: list[str], log) -> pd.DataFrame:
+    """Search, score the finalists with regolith, write CSV, CSV.toml, .report.csv, .summary.md.
+    Returns the report (one row per distinct solution, best first)."""
+    from . import acquire_output as output
+    from .. import markdown
+    from ..geometry.mesh import read_mesh
+    t0 = time_mod.time()
+    mesh = read_mesh(mesh_path)
+    frames, full, cam, _ = load_frames(paths, opts)
+    sols = search(mesh, frames, cam, opts, log)
+    # The finalists rendered on a grid of at most render_px.
+    rb = max(1, math.ceil(max(full.width, full.height) / render_px))
+    rcam = full.binned(rb)
+    reals = [binned(np.nan_to_num(reader.read(p, opts.orientation).image), rb) for p in paths]
+    best_poses = sols[0].poses
+    scores = None
+    if opts.render:
+        for i, s in enumerate(sols):
+            poses, table = output.rendered_scores(reals, s.poses, rcam.width, rcam.height, rcam.k, mesh_path,
+                                                  rotation, opts.spp, opts.threads, correct=(i == 0))
+            s.rendered = {"iou": float(table[table.stage == "acquired"].iou.mean()),
+                          "ncc": float(table[table.stage == "acquired"].ncc.mean())}
+            if i == 0:
+                best_poses, scores = poses, table
+                corr = table[table.stage == "corrected"]
+                s.rendered.update(iou_corrected=float(corr.iou.mean()), ncc_corrected=float(corr.ncc.mean()))
+            log(f"acquire: solution {i} rendered: IoU {s.rendered['iou']:.4f}, NCC {s.rendered['ncc']:.3f}")
+    report = pd.DataFrame([dict(rank=i, cam_lat_deg=s.lat_deg, cam_lon_deg=s.lon_deg, roll_deg=s.roll_deg,
+                                sun_phase_deg=s.phase_deg, sun_azimuth_deg=s.sun_azimuth_deg,
+                                range_km=float(np.linalg.norm(s.poses[0].cam_body_km)), score=s.score,
+                                iou_quick=s.iou, shading_ncc_quick=s.shading_ncc, profile_rms=s.profile_rms,
+                                iou_rendered=s.rendered.get("iou", np.nan), ncc_rendered=s.rendered.get("ncc", np.nan),
+                                attitude_from_best_deg=attitude_difference_deg(frame0_attitude(s),
+                                                                               frame0_attitude(sols[0])))
+                           for i, s in enumerate(sols)])
+    ambiguous = len(sols) > 1 and sols[1].score - sols[0].score < AMBIGUITY_MARGIN
+    if ambiguous:
+        log(f"acquire: warning: ambiguous: solution 1 ({report.attitude_from_best_deg[1]:.1f} deg away) scores "
+            f"{sols[1].score:.4f}, within {AMBIGUITY_MARGIN} of the best ({sols[0].score:.4f}): see the report")
+    sources = [Path(p).name for p in paths]
+    csv_header = (f"# written by python3 -m validation acquire: {' '.join(argv)}\n"
+                  "# W = the body-fixed frame of the shape model (no q_body columns)\n")
+    output.write_rows(out, output.rows(best_poses, times_text, sources, "acquire"), csv_header)
+    out.with_suffix(".toml").write_text(output.fragment(out.name, full.width, full.height, full.k, rotation,
+                                                        "python3 -m validation acquire " + " ".join(argv)))
+    report.to_csv(out.with_suffix(".report.csv"), index=False, float_format="%.6g")
+    if scores is not None:
+        scores.to_csv(out.with_suffix(".frames.csv"), index=False, float_format="%.6g")
+    elapsed = time_mod.time() - t0
+    lines = [f"# acquire: {len(paths)} frame(s), {mesh_path}", "",
+             f"Fitted on a {cam.width} x {cam.height} grid, rendered on {rcam.width} x {rcam.height}; "
+             f"{elapsed:.0f} s.", "",
+             "Solutions (distinct attitudes, best first; score = (1 - IoU) + 0.5 (1 - shading NCC), quick view):", "",
+             *markdown.table(list(report.columns), [[markdown.cell(v, 4) if not isinstance(v, str) else v for v in r] for r in report.itertuples(index=False)]), ""]
+    if ambiguous:
+        lines.append(f"**Ambiguous**: the runner-up is within {AMBIGUITY_MARGIN} of the best score.")
+    if scores is not None:
+        lines += ["", "The best solution per frame (regolith renders; `acquired`: at the acquired pose, "
+                  "`corrected`: after one registration step):", "",
+                  *markdown.table(list(scores.columns), [[markdown.cell(v, 4) if not isinstance(v, str) else v for v in r] for r in scores.itertuples(index=False)])]
+    out.with_suffix(".summary.md").write_text("\n".join(lines) + "\n")
+    return report

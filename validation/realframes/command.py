@@ -59,7 +59,46 @@ scenario.toml (DIR's scenario with the fitted keys, and trajectory.csv beside it
 """
 
 
+ACQUIRE_DESCRIPTION = """\
+Lost-in-space pose acquisition of frames that carry no geometry (a mission TIFF, an archive
+without its kernels): from the frames, their times, the camera's field and the shape model
+(body frame, +z the spin pole, spinning at the rate of --rotation or --period-h), a global search
+over the camera's direction in the body frame and its roll by the silhouette, and over the Sun
+(phase and image azimuth) by the lit side and the shading, with every frame tied by the spin
+(one camera direction in space, one roll, one Sun); then the finalists rendered with regolith
+($REGOLITH_BIN or target/release/regolith) and scored by compare's evaluation. Writes CSV (the
+body-frame trajectory rows, as `regolith import` writes them), CSV.toml (the scenario fragment:
+`regolith render CSV.toml --model PLY --out DIR` renders the fitted views), CSV.report.csv
+(every distinct solution with its scores: mirror and near-symmetric solutions are listed; a
+warning when the runner-up scores within 0.02 of the best), CSV.frames.csv (the best solution's
+rendered IoU and NCC per frame) and CSV.summary.md. The last line printed is a summary.
+"""
+
+
 def add_parsers(sub) -> None:
+    acquire = sub.add_parser("acquire", help="lost-in-space pose acquisition from frames, times, a field and "
+                             "a shape model (python3 -m validation acquire --help)",
+                             description=ACQUIRE_DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
+    acquire.add_argument("paths", nargs="+", metavar="REAL", help="the frames (PNG/TIFF/EXR), in time order")
+    acquire.add_argument("--model", required=True, metavar="PLY", help="the shape model (PLY or OBJ, km, body frame)")
+    acquire.add_argument("--fov-deg", type=float, required=True, help="the camera's full field across the width, deg")
+    acquire.add_argument("--times", required=True, metavar="T1,T2,...",
+                         help="each frame's time: ISO-8601 UTC (2018-07-10T06:05:08Z) or seconds")
+    acquire.add_argument("--rotation", default="ryugu", help="rotation preset of the spin rate (default ryugu; "
+                         "67p, eros, bennu, ryugu, itokawa)")
+    acquire.add_argument("--period-h", type=float, help="the spin period, h (instead of the preset's)")
+    acquire.add_argument("--range-km", type=float, help="the range (default: from the silhouette's size)")
+    acquire.add_argument("--work-px", type=int, default=128, help="the search's grid, larger side, px (128)")
+    acquire.add_argument("--render-px", type=int, default=256, help="the finalists' renders, larger side, px (256)")
+    acquire.add_argument("--directions", type=int, default=2000, help="camera directions of the coarse search (2000)")
+    acquire.add_argument("--candidates", type=int, default=4, help="distinct candidates fitted locally (4)")
+    acquire.add_argument("--spp", type=int, default=8, help="samples per pixel of the finalists' renders (8)")
+    acquire.add_argument("--no-render", action="store_true", help="quick scores only (no regolith render)")
+    acquire.add_argument("--orientation", choices=reader.ORIENTATIONS, default="auto", help="as for compare")
+    acquire.add_argument("--threads", type=int, help="renderer threads")
+    acquire.add_argument("-o", "--out", required=True, metavar="CSV", help="the trajectory CSV to write")
+    acquire.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors and the last line")
+
     compare = sub.add_parser("compare",
                              help="real frames against a render folder (python3 -m validation compare --help)",
                              description=COMPARE_DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -221,4 +260,78 @@ def run_calibrate(args, argv: list[str]) -> int:
     fit = report[report["part"] == "fit"]
     log(f"wrote {out}/scenario.toml, report.csv, params.csv and summary.md")
     print(f"calibrate: {len(fit['frame'].unique())} frame(s) fitted; wrote {out}/scenario.toml")
+    return 0
+
+
+def _times(text: str) -> tuple[list[float], list[str] | None]:
+    """--times: seconds past the first (and the ISO texts for the rows' time column, or None)."""
+    from datetime import datetime, timezone
+    parts = [p.strip() for p in text.split(",") if p.strip()]
+    try:
+        secs = [float(p) for p in parts]
+        return [s - secs[0] for s in secs], None
+    except ValueError:
+        pass
+    stamps = []
+    for p in parts:
+        try:
+            t = datetime.fromisoformat(p.replace("Z", "+00:00").replace("z", "+00:00"))
+        except ValueError:
+            raise ValueError(f"--times: {p!r} is neither an ISO-8601 UTC time (2018-07-10T06:05:08Z) nor seconds")
+        stamps.append(t if t.tzinfo else t.replace(tzinfo=timezone.utc))
+    iso = [t.astimezone(timezone.utc).strftime("%Y-%m-%dT%H:%M:%S.%fZ") for t in stamps]
+    return [(t - stamps[0]).total_seconds() for t in stamps], iso
+
+
+def run_acquire(args, argv: list[str]) -> int:
+    from . import acquire, acquire_output
+    from ..geometry.mesh import BadMesh
+    log = logger(args.quiet)
+    reals = reader.real_paths(args.paths)
+    if not reals:
+        return _error("acquire", "no frame given")
+    for p in reals:
+        reader.check_readable(p)
+    if not (0 < args.fov_deg < 180):
+        return _error("acquire", f"--fov-deg {args.fov_deg}: expected a field between 0 and 180 deg")
+    try:
+        times_s, iso = _times(args.times)
+    except ValueError as e:
+        return _error("acquire", str(e))
+    if len(times_s) != len(reals):
+        return _error("acquire", f"--times gives {len(times_s)} time(s) for {len(reals)} frame(s): one per frame")
+    if args.period_h is not None:
+        if not args.period_h > 0:
+            return _error("acquire", f"--period-h {args.period_h}: expected a period > 0 h")
+        rate = 360.0 / (args.period_h * 3600.0)
+    elif args.rotation.lower() in acquire.SPIN_DEG_PER_DAY:
+        rate = acquire.SPIN_DEG_PER_DAY[args.rotation.lower()] / 86400.0
+    else:
+        return _error("acquire", f"--rotation {args.rotation!r}: expected one of "
+                                 f"{', '.join(acquire.SPIN_DEG_PER_DAY)} (or --period-h)")
+    if args.range_km is not None and not args.range_km > 0:
+        return _error("acquire", f"--range-km {args.range_km}: expected a range > 0 km")
+    if min(args.work_px, args.render_px) < 32 or args.directions < 100 or args.candidates < 1 or args.spp < 1:
+        return _error("acquire", "--work-px and --render-px >= 32, --directions >= 100, --candidates >= 1, --spp >= 1")
+    model = Path(args.model)
+    if not model.is_file():
+        return _error("acquire", f"--model {model}: no such file")
+    opts = acquire.AcquireOptions(fov_deg=args.fov_deg, times_s=times_s, spin_deg_per_s=rate,
+                                  range_km=args.range_km, work_px=args.work_px, directions=args.directions,
+                                  candidates=args.candidates, render=not args.no_render, spp=args.spp,
+                                  threads=args.threads, orientation=args.orientation)
+    out = Path(args.out)
+    try:
+        report = acquire.run(reals, model, opts, out, iso, args.rotation.lower(), args.render_px, argv, log)
+    except BadMesh as e:
+        return _error("acquire", str(e))
+    except acquire_output.RenderFailed as e:
+        print(f"python3 -m validation acquire: error: {e}", file=sys.stderr)
+        return 1
+    b = report.iloc[0]
+    log(f"wrote {out}, {out.with_suffix('.toml')}, {out.with_suffix('.report.csv')} and {out.with_suffix('.summary.md')}")
+    print(f"acquire: {len(reals)} frame(s): camera lat {b.cam_lat_deg:+.2f} lon {b.cam_lon_deg:+.2f} deg, roll "
+          f"{b.roll_deg:+.2f} deg, range {b.range_km:.3f} km, Sun phase {b.sun_phase_deg:.1f} deg azimuth "
+          f"{b.sun_azimuth_deg:.1f} deg; IoU {b.iou_rendered:.4f} (quick {b.iou_quick:.4f}); "
+          f"{len(report)} distinct solution(s)")
     return 0
