@@ -410,11 +410,11 @@ def run(paths: list[Path], mesh_path: Path, opts: AcquireOptions, out: Path, tim
         log(f"acquire: warning: ambiguous: solution 1 ({report.attitude_from_best_deg[1]:.1f} deg away) scores "
             f"{sols[1].score:.4f}, within {AMBIGUITY_MARGIN} of the best ({sols[0].score:.4f}): see the report")
     sources = [Path(p).name for p in paths]
-    csv_header = (f"# written by python3 -m validation acquire: {' '.join(argv)}\n"
+    csv_header = (f"# written by python3 -m validation {' '.join(argv)}\n"
                   "# W = the body-fixed frame of the shape model (no q_body columns)\n")
     output.write_rows(out, output.rows(best_poses, times_text, sources, "acquire"), csv_header)
     out.with_suffix(".toml").write_text(output.fragment(out.name, full.width, full.height, full.k, rotation,
-                                                        "python3 -m validation acquire " + " ".join(argv)))
+                                                        "python3 -m validation " + " ".join(argv)))
     report.to_csv(out.with_suffix(".report.csv"), index=False, float_format="%.6g")
     if scores is not None:
         scores.to_csv(out.with_suffix(".frames.csv"), index=False, float_format="%.6g")

@@ -23,7 +23,8 @@ from ..geometry import Pose
 from ..render_folder import Render
 from ..renderer import find_binary, run_render, trajectory_row
 from .evaluate import EvaluationOptions, RenderImages, evaluate
-from .refine import attitude_from
+from ..geometry.moves import ranged, turned
+from . import segment
 
 PHOTOMETRY_PRESETS = ("67p", "bennu", "itokawa", "eros", "ryugu")  # src/photometry/config.rs PRESETS
 
@@ -84,12 +85,25 @@ def render_poses(poses: list[Pose], width: int, height: int, k: np.ndarray, mode
     return Render(out)
 
 
+def silhouette_matched(pose: Pose, ev, k: np.ndarray) -> Pose:
+    """The pose turned and ranged so that the render's rule silhouette takes the real one's
+    centroid and area (evaluate()'s segmentations, unregistered)."""
+    a, b = ev.seg_real.silhouette, ev.seg_render.silhouette
+    if a.sum() < 10 or b.sum() < 10:
+        return pose
+    ca, cb = np.argwhere(a)[:, ::-1].mean(0), np.argwhere(b)[:, ::-1].mean(0)
+    out = turned(pose, math.atan((ca[0] - cb[0]) / k[0, 0]), math.atan((ca[1] - cb[1]) / k[1, 1]))
+    return ranged(out, math.sqrt(b.sum() / a.sum()))
+
+
 def rendered_scores(reals: list[np.ndarray], poses: list[Pose], width: int, height: int, k: np.ndarray,
                     model: Path, rotation: str | None, spp: int, threads: int | None, correct: bool,
                     ) -> tuple[list[Pose], pd.DataFrame]:
-    """evaluate() of each frame against a regolith render of its pose (similarity registration);
-    with `correct`, each pose turned and ranged by its registration (refine's attitude_from)
-    and rendered and scored again. (poses, per-frame scores)."""
+    """evaluate() of each frame against a regolith render of its pose (at the pose, and after a
+    similarity registration); with `correct`, each pose turned and ranged so that the render's
+    silhouette (segment.py's rule) takes the real one's centroid and area, rendered and scored
+    again. The silhouette, not the registration, moves the pose: the NCC's registration follows
+    the shading the model gets wrong. (poses, per-frame scores)."""
     scratch = Path(tempfile.mkdtemp(prefix="regolith-acquire-"))
     try:
         passes = 2 if correct else 1
@@ -106,7 +120,7 @@ def rendered_scores(reals: list[np.ndarray], poses: list[Pose], width: int, heig
                                   iou_registered=ev.iou, ncc_registered=ev.ncc,
                                   shift_u_px=ev.registration.shift_u_px, shift_v_px=ev.registration.shift_v_px,
                                   rotation_deg=ev.registration.rotation_deg, scale=ev.registration.scale))
-                new.append(attitude_from(pose, ev.registration, k) if math.isfinite(ev.ncc) else pose)
+                new.append(silhouette_matched(pose, ev0, k))
             if n + 1 < passes:
                 poses = new
         return poses, pd.DataFrame(table)
