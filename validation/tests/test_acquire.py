@@ -1,0 +1,152 @@
+"""acquire: lost-in-space pose from frames, times, a field and a shape model.
+
+The synthetic case renders models/ryugu.ply with regolith from a known pose (two frames 448 s
+apart, the body spinning at the `ryugu` preset's rate) and asks acquire for the pose from
+nothing but the field and the times; the truth is built with the look-at and Sun helpers of
+validation/geometry, not with acquire's own pose code. The real case runs it on the four
+Hayabusa2 ONC-T frames of Ryugu (data/real/ryugu_onc/) and holds the silhouette IoU of the
+regolith render of the fitted pose against the frame's own segmentation.
+"""
+import math
+import re
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pandas as pd
+import pytest
+
+from scenes import AU, look_at_cam_from_w, rotated_camera, sun_at_phase
+from validation.cli import main
+from validation.geometry import angle_between_deg, attitude_difference_deg, axis_angle_matrix, quat_to_matrix
+from validation.realframes import acquire
+from validation.realframes.quickview import best_roll, radial_profile
+
+ROOT = Path(__file__).resolve().parents[2]
+MODEL = ROOT / "models" / "ryugu.ply"
+ONC = sorted((ROOT / "data" / "real" / "ryugu_onc").glob("hyb2_onc_*_tvf_l2a.tif"))
+ONC_TIMES = "2018-07-10T06:05:08Z,2018-07-10T06:12:36Z,2018-07-10T06:20:04Z,2018-07-10T06:27:32Z"
+SPIN_DEG_PER_S = 360.0 / (7.63262 * 3600.0)
+
+
+def test_roll_from_the_radial_profile_of_a_turned_ellipse():
+    """An ellipse with a notch, drawn at 0 and at 37 deg (from +u towards +v): the profiles'
+    circular correlation gives the turn (a sign error gives -37, a wrong bin scale another)."""
+    def drawn(angle):
+        m = np.zeros((200, 200), np.uint8)
+        cv2.ellipse(m, (100, 100), (70, 35), angle, 0, 360, 1, -1)
+        cv2.circle(m, (100 + int(70 * math.cos(math.radians(angle))), 100 + int(70 * math.sin(math.radians(angle)))),
+                   20, 0, -1)
+        return m > 0
+    roll, rms = best_roll([radial_profile(drawn(37))[0]], [radial_profile(drawn(0))[0]])
+    assert abs(roll - 37) < 1.5, roll
+    assert rms < 0.03
+
+
+def test_spin_rates_are_the_rust_presets():
+    """Regression test: acquire's spin table against the W1 of src/mission/rotation.rs."""
+    text = (ROOT / "src" / "mission" / "rotation.rs").read_text()
+    assert "360.0 * 24.0 / 7.63262" in text
+    for name, rate in acquire.SPIN_DEG_PER_DAY.items():
+        if name != "ryugu":
+            assert re.search(rf"\b{re.escape(repr(rate))}", text), name
+
+
+def _truth(lat, lon, roll, phase, az, range_km, t_s):
+    """Trajectory row and truth of the camera at (lat, lon) at t = 0 and spun for t_s."""
+    d0 = np.array([math.cos(math.radians(lat)) * math.cos(math.radians(lon)),
+                   math.cos(math.radians(lat)) * math.sin(math.radians(lon)), math.sin(math.radians(lat))])
+    cam0 = d0 * range_km
+    sun0 = sun_at_phase(cam0, phase, az, AU)
+    turn = axis_angle_matrix([0, 0, 1], -math.radians(SPIN_DEG_PER_S * t_s))
+    cam, sun = turn @ cam0, turn @ sun0
+    q = rotated_camera(cam, [0, 0, 1], roll)
+    return dict(cam_x=cam[0], cam_y=cam[1], cam_z=cam[2], sun_x=sun[0], sun_y=sun[1], sun_z=sun[2],
+                q_cam_w=q[0], q_cam_x=q[1], q_cam_y=q[2], q_cam_z=q[3])
+
+
+def _rows(path):
+    df = pd.read_csv(path, comment="#")
+    return df
+
+
+@pytest.fixture(scope="module")
+def synthetic(render_seq, tmp_path_factory):
+    truth = [dict(frame=i, **_truth(-20.0, 40.0, 25.0, 30.0, 200.0, 19.0, t)) for i, t in enumerate([0.0, 448.0])]
+    folder = render_seq("acq-syn", truth, "--model", MODEL, "--width", 256, "--height", 256, "--fov-deg", 6.27,
+                        "--spp", 4, "--set", "photometry.preset=ryugu", "--set", "sensor.noise=false",
+                        "--threads", 1)
+    out = tmp_path_factory.mktemp("acq-syn-out") / "view.csv"
+    frames = sorted((folder / "images").glob("*.png"))
+    rc = main(["acquire", *map(str, frames), "--model", str(MODEL), "--fov-deg", "6.27", "--times", "0,448",
+               "--work-px", "128", "--render-px", "128", "--directions", "800", "--candidates", "3", "--spp", "4",
+               "--threads", "1", "-o", str(out), "-q"])
+    assert rc == 0
+    return truth, out
+
+
+def test_synthetic_view_is_recovered(synthetic):
+    """Camera direction, attitude (roll) and Sun direction from nothing but the field and the
+    times. Measured: see the report; the tolerances are a few times the measured errors, and a
+    mirror solution (the opposite side) or a wrong roll sign is tens of degrees off."""
+    truth, out = synthetic
+    got = _rows(out)
+    for i, t in enumerate(truth):
+        g = got.iloc[i]
+        cam_t = np.array([t["cam_x"], t["cam_y"], t["cam_z"]])
+        cam_g = np.array([g.cam_x, g.cam_y, g.cam_z])
+        att_t = quat_to_matrix(t["q_cam_w"], t["q_cam_x"], t["q_cam_y"], t["q_cam_z"])
+        att_g = quat_to_matrix(g.q_cam_w, g.q_cam_x, g.q_cam_y, g.q_cam_z)
+        sun_t = np.array([t["sun_x"], t["sun_y"], t["sun_z"]])
+        sun_g = np.array([g.sun_x, g.sun_y, g.sun_z])
+        dir_err = angle_between_deg(cam_t, cam_g)
+        att_err = attitude_difference_deg(att_t, att_g)
+        sun_err = angle_between_deg(sun_t, sun_g)
+        range_err = abs(np.linalg.norm(cam_g) / np.linalg.norm(cam_t) - 1)
+        print(f"frame {i}: direction {dir_err:.2f} deg, attitude {att_err:.2f} deg, Sun {sun_err:.2f} deg, "
+              f"range {100 * range_err:.2f} %")
+        assert dir_err < 6.0
+        assert att_err < 6.0
+        assert sun_err < 8.0
+        assert range_err < 0.03
+
+
+def test_report_lists_distinct_solutions(synthetic):
+    _, out = synthetic
+    rep = pd.read_csv(out.with_suffix(".report.csv"))
+    assert rep["rank"].iloc[0] == 0 and (rep["score"].diff().dropna() >= 0).all()
+    assert (rep["attitude_from_best_deg"].iloc[1:] > acquire.DISTINCT_DEG).all()
+    assert out.with_suffix(".toml").read_text().count("[camera]") == 1
+
+
+@pytest.mark.parametrize("args, message", [
+    (["missing.png", "--times", "0"], "missing.png"),
+    ([str(ONC[0]), str(ONC[1]), "--times", "0"], "--times gives 1 time(s) for 2 frame(s)"),
+    ([str(ONC[0]), "--times", "0", "--fov-deg", "0"], "--fov-deg"),
+    ([str(ONC[0]), "--times", "yesterday"], "--times"),
+])
+def test_bad_input_exits_2(args, message, tmp_path, capsys):
+    if "--fov-deg" not in args:
+        args = args + ["--fov-deg", "6.27"]
+    rc = main(["acquire", *args, "--model", str(MODEL), "-o", str(tmp_path / "x.csv")])
+    assert rc == 2
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / "x.csv").exists()
+
+
+def test_onc_t_frames_of_ryugu(tmp_path):
+    """The four ONC-T frames, acquired on a 128 px grid, rendered at 256 px: the silhouette IoU
+    of each frame's render against the frame's own segmentation (the rule on both)."""
+    out = tmp_path / "ryugu.csv"
+    rc = main(["acquire", *map(str, ONC), "--model", str(MODEL), "--fov-deg", "6.27", "--times", ONC_TIMES,
+               "--directions", "600", "--candidates", "2", "--threads", "2", "-o", str(out), "-q"])
+    assert rc == 0
+    frames = pd.read_csv(out.with_suffix(".frames.csv"))
+    final = frames[frames.stage == "corrected"]
+    print(final.to_string())
+    assert len(final) == 4
+    assert (final.iou > 0.93).all(), final.iou.tolist()
+    rows = _rows(out)
+    assert len(rows) == 4 and rows.time.iloc[0].startswith("2018-07-10T06:05:08")
+    rng = np.linalg.norm(rows[["cam_x", "cam_y", "cam_z"]].to_numpy(), axis=1)
+    assert (abs(rng - 19.0) < 2.0).all(), rng  # "from about 20 km"
