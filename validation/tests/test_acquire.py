@@ -87,8 +87,9 @@ def synthetic(render_seq, tmp_path_factory):
 
 def test_synthetic_view_is_recovered(synthetic):
     """Camera direction, attitude (roll) and Sun direction from nothing but the field and the
-    times. Measured: see the report; the tolerances are a few times the measured errors, and a
-    mirror solution (the opposite side) or a wrong roll sign is tens of degrees off."""
+    times. Measured (128 px search and renders, 800 directions): camera direction 2.99 deg,
+    attitude 3.02 deg, Sun 3.18 deg, range 0.2 % in both frames; the tolerances are about twice
+    that, and a mirror solution (the opposite side) or a wrong roll sign is tens of degrees off."""
     truth, out = synthetic
     got = _rows(out)
     for i, t in enumerate(truth):
@@ -136,7 +137,9 @@ def test_bad_input_exits_2(args, message, tmp_path, capsys):
 
 def test_onc_t_frames_of_ryugu(tmp_path):
     """The four ONC-T frames, acquired on a 128 px grid, rendered at 256 px: the silhouette IoU
-    of each frame's render against the frame's own segmentation (the rule on both)."""
+    of each frame's render against the frame's own segmentation (the rule on both). Measured
+    0.946, 0.948, 0.946, 0.946 (600 directions, 2 candidates); with the defaults (2000, 4)
+    0.943, 0.951, 0.952, 0.953."""
     out = tmp_path / "ryugu.csv"
     rc = main(["acquire", *map(str, ONC), "--model", str(MODEL), "--fov-deg", "6.27", "--times", ONC_TIMES,
                "--directions", "600", "--candidates", "2", "--threads", "2", "-o", str(out), "-q"])
