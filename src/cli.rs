@@ -41,6 +41,15 @@ pub enum Command {
     /// Export a render folder as datasets other tools read: a COLMAP text model, EuRoC-style
     /// poses.csv, KITTI-style poses.txt.
     Export(ExportArgs),
+    /// Print a body rotation preset (pole, prime meridian, rate, source) as JSON, for tools
+    /// that need the numbers import uses.
+    Rotation(RotationArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct RotationArgs {
+    /// The preset: 67p, eros, bennu, ryugu or itokawa.
+    pub name: String,
 }
 
 #[derive(Args, Debug)]
@@ -345,6 +354,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Merge(args) => crate::merge::run(&args),
         Command::Bench(args) => crate::bench::run(&args),
         Command::Import(args) => args.run(),
+        Command::Rotation(args) => print_rotation(&args.name),
         Command::Export(args) => {
             let opts = crate::export::ExportOptions {
                 formats: crate::export::Format::parse_list(&args.format)?,
@@ -429,4 +439,19 @@ mod tests {
             assert!(parse_shard(bad).unwrap_err().to_string().contains("I/N"));
         }
     }
+}
+
+/// `regolith rotation NAME`: the preset's numbers as one JSON object on standard output.
+fn print_rotation(name: &str) -> Result<()> {
+    use crate::mission::rotation::{PRESETS, RotationModel};
+    let m = RotationModel::preset(name).ok_or_else(|| {
+        Error::input("rotation", format!("unknown preset {name:?}: expected one of {}", PRESETS.join(", ")))
+    })?;
+    let json = serde_json::json!({
+        "name": m.name, "pole_ra_deg": m.pole_ra_deg, "pole_dec_deg": m.pole_dec_deg,
+        "w0_deg": m.w0_deg, "w1_deg_per_day": m.w1_deg_per_day, "w2_deg_per_day2": m.w2_deg_per_day2,
+        "epoch_et_s": m.epoch_et_s, "source": m.source,
+    });
+    println!("{json}");
+    Ok(())
 }

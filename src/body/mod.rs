@@ -330,7 +330,17 @@ pub fn refine(base: BaseBody, cfg: &BodyConfig, seed: u64, pixel_km: Option<f32>
     info.unresolved_theta_bar_deg = f64::from(unresolved.theta_bar()).to_degrees();
     info.unresolved_boulder_cover = unresolved.boulder_cover;
     let prototypes = if placed_any { rocks.map(|r| r.meshes).unwrap_or_default() } else { Vec::new() };
-    Body { mesh, info, relief: relief.filter(Relief::has_bump), craters, boulders, prototypes, tree, unresolved, albedo }
+    Body {
+        mesh,
+        info,
+        relief: relief.filter(Relief::has_bump),
+        craters,
+        boulders,
+        prototypes,
+        tree,
+        unresolved,
+        albedo,
+    }
 }
 
 /// Boulders the config asks for (an absolute population: those it draws).

@@ -7,3 +7,4 @@ pub mod folder;
 pub mod frame_writer;
 pub mod frames_csv;
 pub mod manifest;
+pub mod npy;

@@ -1,4 +1,4 @@
-//! `regolith body`: the refined body alone, written to a folder (body.ply, the catalogues,
+//! `regolith body`: the refined body alone, written to a folder (body.ply and its .npy arrays, the catalogues,
 //! the rock library and body.json). Meshes in binary PLY, km: the body in the body frame, each
 //! prototype in its own frame.
 
@@ -13,7 +13,8 @@ use crate::scenario::Resolved;
 use crate::truth::landmarks;
 
 /// `regolith body`: the refined body alone. Writes body.ply (the displaced mesh without
-/// boulders, binary PLY, km, body frame), craters.csv, boulders.csv, the rock library as
+/// boulders, binary PLY, km, body frame) and the same as body_vertices_km.npy (f64, n x 3,
+/// km, body frame) and body_faces.npy (u32, m x 3, counter-clockwise from outside), craters.csv, boulders.csv, the rock library as
 /// prototypes/NN.ply (prototype frame, longest extent 1: p_body = q (size p) q* + t), and
 /// body.json (scenario, body summary, SHA-256 of every file).
 pub fn write_body(resolved: &Resolved, force: bool) -> Result<PathBuf> {
@@ -30,6 +31,11 @@ pub fn write_body(resolved: &Resolved, force: bool) -> Result<PathBuf> {
     let mut ply = Vec::new();
     crate::geometry::load::write_ply(&p.scene.body, &mut ply).map_err(|e| Error::other(e.to_string()))?;
     files.push(("body.ply".into(), ply));
+    // The same mesh for numpy (the Python tools read no model file themselves).
+    let body = &p.scene.body;
+    let vertices = body.positions.iter().map(|v| [f64::from(v.x), f64::from(v.y), f64::from(v.z)]);
+    files.push(("body_vertices_km.npy".into(), crate::output::npy::f64_rows3(vertices)));
+    files.push(("body_faces.npy".into(), crate::output::npy::u32_rows3(body.triangles.iter().copied())));
     files.push(("craters.csv".into(), body::catalogue::craters_csv(&p.craters)));
     files.push(("boulders.csv".into(), body::catalogue::boulders_csv(&p.boulders)));
     if !p.landmarks.is_empty() {

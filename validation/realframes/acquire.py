@@ -56,10 +56,22 @@ AMBIGUITY_MARGIN = 0.02    # a runner-up within this of the best score is report
 COARSE_PX = 128            # the coarse search's grid
 COARSE_CELLS = 20          # decimation of the coarse search's mesh (cells across: ~3,000 faces)
 FIT_CELLS = 40             # decimation of the local fit's mesh (~11,000 faces)
-# W1 of src/mission/rotation.rs's presets, deg/day (the spin about body +z; W0 is not needed:
-# acquire fits the phase).
-SPIN_DEG_PER_DAY = {"67p": 696.5326540, "eros": 1639.38864745, "bennu": 2011.14645095,
-                    "ryugu": 360.0 * 24.0 / 7.63262, "itokawa": 712.143}
+
+
+def rotation_preset(name: str) -> dict | None:
+    """A body rotation preset as the renderer defines it (`regolith rotation NAME`: pole, W0,
+    W1 deg/day, source), or None for an unknown name. acquire needs W1, the spin about body +z
+    (it fits the phase)."""
+    import json
+    import subprocess
+    from ..renderer import find_binary
+    binary = find_binary()
+    if binary is None:
+        raise RuntimeError("regolith binary not found ($REGOLITH_BIN, target/release/regolith, PATH)")
+    done = subprocess.run([str(binary), "rotation", name], capture_output=True, text=True)
+    return json.loads(done.stdout) if done.returncode == 0 else None
+
+
 SHADING_WEIGHT = 0.5       # score = (1 - IoU) + SHADING_WEIGHT (1 - NCC of the shading)
 
 

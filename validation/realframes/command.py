@@ -304,11 +304,11 @@ def run_acquire(args, argv: list[str]) -> int:
         if not args.period_h > 0:
             return _error("acquire", f"--period-h {args.period_h}: expected a period > 0 h")
         rate = 360.0 / (args.period_h * 3600.0)
-    elif args.rotation.lower() in acquire.SPIN_DEG_PER_DAY:
-        rate = acquire.SPIN_DEG_PER_DAY[args.rotation.lower()] / 86400.0
+    elif (preset := acquire.rotation_preset(args.rotation)) is not None:
+        rate = preset["w1_deg_per_day"] / 86400.0
     else:
-        return _error("acquire", f"--rotation {args.rotation!r}: expected one of "
-                                 f"{', '.join(acquire.SPIN_DEG_PER_DAY)} (or --period-h)")
+        return _error("acquire", f"--rotation {args.rotation!r}: not a rotation preset of regolith "
+                                 "(`regolith rotation NAME`: 67p, eros, bennu, ryugu, itokawa), or give --period-h")
     if args.range_km is not None and not args.range_km > 0:
         return _error("acquire", f"--range-km {args.range_km}: expected a range > 0 km")
     if min(args.work_px, args.render_px) < 32 or args.directions < 100 or args.candidates < 1 or args.spp < 1:

@@ -8,7 +8,6 @@ Hayabusa2 ONC-T frames of Ryugu (data/real/ryugu_onc/) and holds the silhouette 
 regolith render of the fitted pose against the frame's own segmentation.
 """
 import math
-import re
 from pathlib import Path
 
 import cv2
@@ -43,13 +42,13 @@ def test_roll_from_the_radial_profile_of_a_turned_ellipse():
     assert rms < 0.03
 
 
-def test_spin_rates_are_the_rust_presets():
-    """Regression test: acquire's spin table against the W1 of src/mission/rotation.rs."""
-    text = (ROOT / "src" / "mission" / "rotation.rs").read_text()
-    assert "360.0 * 24.0 / 7.63262" in text
-    for name, rate in acquire.SPIN_DEG_PER_DAY.items():
-        if name != "ryugu":
-            assert re.search(rf"\b{re.escape(repr(rate))}", text), name
+def test_spin_rates_come_from_the_renderer():
+    """acquire takes the spin from `regolith rotation` (one definition of the presets): Ryugu's
+    W1 is 360 deg per 7.63262 h (Watanabe et al. 2019), and an unknown name is None."""
+    ryugu = acquire.rotation_preset("ryugu")
+    assert abs(ryugu["w1_deg_per_day"] - 360.0 * 24.0 / 7.63262) < 1e-9
+    assert (ryugu["pole_ra_deg"], ryugu["pole_dec_deg"]) == (96.4, -66.4)
+    assert acquire.rotation_preset("vesta") is None
 
 
 def _truth(lat, lon, roll, phase, az, range_km, t_s):
@@ -153,3 +152,14 @@ def test_onc_t_frames_of_ryugu(tmp_path):
     assert len(rows) == 4 and rows.time.iloc[0].startswith("2018-07-10T06:05:08")
     rng = np.linalg.norm(rows[["cam_x", "cam_y", "cam_z"]].to_numpy(), axis=1)
     assert (abs(rng - 19.0) < 2.0).all(), rng  # "from about 20 km"
+
+
+def test_a_bad_model_exits_2_naming_it(tmp_path, capsys):
+    """The model is read by regolith (`regolith body`): its refusal comes back as exit 2."""
+    bad = tmp_path / "broken.ply"
+    bad.write_text("ply\nformat ascii 1.0\nelement vertex 3\n")
+    for model in (bad, tmp_path / "none.ply"):
+        rc = main(["acquire", str(ONC[0]), "--times", "0", "--fov-deg", "6.27", "--model", str(model),
+                   "-o", str(tmp_path / "x.csv")])
+        assert rc == 2
+        assert model.name in capsys.readouterr().err
