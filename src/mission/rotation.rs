@@ -233,6 +233,8 @@ mod tests {
         for p in PRESETS {
             let m = RotationModel::preset(p).unwrap();
             assert!(m.w1_deg_per_day > 300.0 && !m.source.is_empty());
+            // acquire's scenario fragment names the body's photometry by its rotation preset.
+            assert!(crate::photometry::PhotometryConfig::preset_table(p).is_some(), "{p}");
         }
         assert_eq!(RotationModel::for_target("67P/CHURYUMOV-GERASIMENKO 1 (1969 R1)").unwrap().name, "67p");
         assert_eq!(RotationModel::for_target("EROS").unwrap().name, "eros");

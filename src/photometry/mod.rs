@@ -243,16 +243,20 @@ mod tests {
         table.try_into().expect("preset deserializes")
     }
 
-    #[test]
-    fn a_surface_albedo_factor_scales_the_albedo_parameter() {
-        let laws = [
+    /// Lambert, Lommel-Seeliger (Bennu), McEwen and Hapke (67P, Itokawa) at ordinary values.
+    fn one_of_each_law() -> Vec<Photometry> {
+        vec![
             Photometry::Lambert { albedo: 0.18 },
             merged("bennu", "").resolve().unwrap(),
             Photometry::McEwen { albedo: 0.5, phase: ExpPhase { b: -0.03, c: 2e-4, d: -1e-6 } },
             preset_67p(),
             merged("itokawa", "").resolve().unwrap(),
-        ];
-        for law in &laws {
+        ]
+    }
+
+    #[test]
+    fn a_surface_albedo_factor_scales_the_albedo_parameter() {
+        for law in &one_of_each_law() {
             let own = law.albedo();
             // Factor 1 is the law itself, bit for bit, in every geometry.
             assert_eq!(law.albedo_at(1.0).to_bits(), own.to_bits());
@@ -301,18 +305,14 @@ mod tests {
             theta_bar: 89.9_f32.to_radians(),
             porosity_k: 10.0,
         };
-        let laws = [
-            Photometry::Lambert { albedo: 0.18 },
-            merged("bennu", "").resolve().unwrap(),
-            Photometry::McEwen { albedo: 0.5, phase: ExpPhase { b: -0.03, c: 2e-4, d: -1e-6 } },
-            preset_67p(),
-            merged("itokawa", "").resolve().unwrap(),
+        let mut laws = one_of_each_law();
+        laws.extend([
             hapke(extreme),
             hapke(HapkeParams { w: 1e-6, theta_bar: 60_f32.to_radians(), hg_c: -1.0, hg_b: 0.9, ..extreme }),
             hapke(HapkeParams { w: 1.0, ..HapkeParams::default() }),
             Photometry::Lambert { albedo: 0.18 }.with_shadowing(60_f32.to_radians()),
             preset_67p().with_shadowing(89.9_f32.to_radians()),
-        ];
+        ]);
         let mus = [-1.0, -0.0, 0.0, 1e-30, 1e-6, 1e-3, 0.01, 0.1, 0.3, 0.5, 0.7, 0.9, 0.999, 1.0, 1.000_001, f32::NAN];
         let mut cgs: Vec<f32> = (0..=80).map(|k| -1.0 + k as f32 / 40.0).collect();
         cgs.extend([-1.000_001, 1.000_001, (1.0_f32).cos(), (PI - 1e-4).cos(), (1e-4_f32).cos(), f32::NAN]);

@@ -25,12 +25,8 @@ from ..renderer import find_binary, run_render, trajectory_row
 from .evaluate import EvaluationOptions, RenderImages, evaluate
 from ..geometry.moves import ranged, turned
 from . import segment
+from .trial import RenderFailed
 
-PHOTOMETRY_PRESETS = ("67p", "bennu", "itokawa", "eros", "ryugu")  # src/photometry/config.rs PRESETS
-
-
-class RenderFailed(Exception):
-    pass
 
 
 def rows(poses: list[Pose], times: list[str] | None, sources: list[str], note: str) -> pd.DataFrame:
@@ -52,7 +48,7 @@ def fragment(csv_name: str, width: int, height: int, k: np.ndarray, rotation: st
          f'[trajectory]\nfile = "{csv_name}"', "",
          f"[camera]\nwidth = {width}\nheight = {height}\nfocal_px = [{float(k[0, 0])!r}, {float(k[1, 1])!r}]\n"
          f"principal_point = [{float(k[0, 2])!r}, {float(k[1, 2])!r}]"]
-    if rotation and rotation in PHOTOMETRY_PRESETS:
+    if rotation:  # every rotation preset names its body's photometric preset (src/mission/rotation.rs tests it)
         s += ["", f'[photometry]\npreset = "{rotation}"']
     return "\n".join(s) + "\n"
 

@@ -284,7 +284,8 @@ def _times(text: str) -> tuple[list[float], list[str] | None]:
 
 
 def run_acquire(args, argv: list[str]) -> int:
-    from . import acquire, acquire_output
+    from . import acquire
+    from .trial import RenderFailed
     from ..geometry.mesh import BadMesh
     log = logger(args.quiet)
     reals = reader.real_paths(args.paths)
@@ -325,7 +326,7 @@ def run_acquire(args, argv: list[str]) -> int:
         report = acquire.run(reals, model, opts, out, iso, args.rotation.lower(), args.render_px, argv, log)
     except BadMesh as e:
         return _error("acquire", str(e))
-    except acquire_output.RenderFailed as e:
+    except RenderFailed as e:
         print(f"python3 -m validation acquire: error: {e}", file=sys.stderr)
         return 1
     b = report.iloc[0]

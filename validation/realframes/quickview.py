@@ -23,6 +23,7 @@ import numpy as np
 
 from ..geometry import Pose, project
 from ..geometry.mesh import Mesh
+from ..truthscore.photometry import reflectance
 
 PROFILE_BINS = 180
 SUBPIXEL_BITS = 4
@@ -73,8 +74,7 @@ class Projected:
         first[1:] = pix[order][1:] != pix[order][:-1]
         nearest = order[first]
         img = np.zeros(h * w)
-        m0 = np.clip(mu0[nearest], 0, None)
-        img[pix[nearest]] = m0 / np.maximum(m0 + mu[nearest], 1e-9)
+        img[pix[nearest]] = reflectance("lommel-seeliger", mu0[nearest], mu[nearest], 0.0)
         img = img.reshape(h, w)
         # Pixels the points missed: the median of their neighbours.
         holes = (img == 0) & self.silhouette(shape)

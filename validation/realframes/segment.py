@@ -98,6 +98,19 @@ def _drop_specks(mask: np.ndarray) -> np.ndarray:
     return keep[lab]
 
 
+def _sky(filled: np.ndarray, valid: np.ndarray, sky_thr: float) -> np.ndarray:
+    """Step 2's sky: pixels at most `sky_thr` connected to the border or the valid area's edge."""
+    dark = (filled <= sky_thr) & valid
+    n, lab = cv2.connectedComponents(dark.astype(np.uint8), connectivity=8)
+    touching = np.unique(np.concatenate([lab[:BORDER_PX].ravel(), lab[-BORDER_PX:].ravel(),
+                                         lab[:, :BORDER_PX].ravel(), lab[:, -BORDER_PX:].ravel()]))
+    # The valid area's own edge counts as the border (a registered, shifted pair).
+    edge = valid & ~(cv2.erode(valid.astype(np.uint8), np.ones((3, 3), np.uint8)) > 0)
+    touching = np.union1d(touching, np.unique(lab[edge]))
+    touching = touching[touching > 0]
+    return np.isin(lab, touching) & dark
+
+
 def segment(image: np.ndarray, shadow_fraction: float = 0.05, valid: np.ndarray | None = None) -> Segmentation:
     """Steps 1-4 of the module rule; `valid` limits everything to a part of the frame (the
     overlap of a registered pair)."""
@@ -112,20 +125,11 @@ def segment(image: np.ndarray, shadow_fraction: float = 0.05, valid: np.ndarray 
         # fills the frame, and its dark level is the shadow floor.
         b = float(np.percentile(filled[valid], 0.5)) if valid.any() else b
         sky_thr = b
-        p95 = float(np.percentile(filled[valid], 95)) if valid.any() else b
-        shadow_thr = b + shadow_fraction * max(p95 - b, 0.0)
-        shadow = valid & (filled < shadow_thr)
-        return Segmentation(b, s, sky_thr, shadow_thr, valid.copy(), valid & ~shadow, shadow, False)
-    dark = (filled <= sky_thr) & valid
-    n, lab = cv2.connectedComponents(dark.astype(np.uint8), connectivity=8)
-    touching = np.unique(np.concatenate([lab[:BORDER_PX].ravel(), lab[-BORDER_PX:].ravel(),
-                                         lab[:, :BORDER_PX].ravel(), lab[:, -BORDER_PX:].ravel()]))
-    # The valid area's own edge counts as the border (a registered, shifted pair).
-    edge = valid & ~(cv2.erode(valid.astype(np.uint8), np.ones((3, 3), np.uint8)) > 0)
-    touching = np.union1d(touching, np.unique(lab[edge]))
-    touching = touching[touching > 0]
-    sky = np.isin(lab, touching) & dark
-    silhouette = _drop_specks(valid & ~sky)
+        sky = np.zeros_like(valid)
+        silhouette = valid.copy()
+    else:
+        sky = _sky(filled, valid, sky_thr)
+        silhouette = _drop_specks(valid & ~sky)
     if silhouette.any():
         p95 = float(np.percentile(filled[silhouette], 95))
     else:
