@@ -122,6 +122,15 @@ class Render:
         im = cv2.imread(str(p), cv2.IMREAD_UNCHANGED)
         return None if im is None else im > 0
 
+    def depth(self, frame: int) -> np.ndarray | None:
+        """depth/NNNNNN.exr as float64 [v, u]: km from the camera centre along each pixel's ray
+        to the surface, NaN where the ray sees sky; None if absent."""
+        p = self.path / "depth" / f"{frame:06d}.exr"
+        im = cv2.imread(str(p), cv2.IMREAD_UNCHANGED) if p.is_file() else None
+        if im is None:
+            return None
+        return (im[..., 0] if im.ndim == 3 else im).astype(np.float64)
+
     def i_over_f(self, frame: int) -> np.ndarray | None:
         """The frame in I/F: DN * full_scale / max_dn is the radiance (W m^-2 sr^-1), times
         pi / solar_irradiance_w_m2 (frames.csv). None without an image or a full scale."""

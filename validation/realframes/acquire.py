@@ -25,9 +25,10 @@ Search (quickview.py: projections of the model in numpy/OpenCV, no regolith):
    Nelder-Mead on the frames' mean silhouette IoU; then the Sun on a grid of phase x image
    azimuth by the lit silhouette's IoU and the shading's NCC (Lommel-Seeliger), then all five
    unknowns together;
-4. the best solutions rendered by regolith and scored by evaluate() (compare's and refine's
-   NCC and IoU); the best one's attitude and range corrected by its registration (refine's
-   attitude_from) and rendered again.
+4. the distinct solutions rendered by regolith and scored by evaluate() (compare's and refine's
+   NCC and IoU), ranked again by that rendered score (the quick view's shading can prefer a
+   near-mirror solution the render matches worse); the best one's pointing and range matched to
+   the rendered silhouette and rendered again.
 
 Mirror and near-symmetric solutions: the silhouette from the opposite direction is the mirror
 image of this one, so a near-symmetric body has two (or more) silhouette solutions; the shading
@@ -399,28 +400,35 @@ def run(paths: list[Path], mesh_path: Path, opts: AcquireOptions, out: Path, tim
     best_poses = sols[0].poses
     scores = None
     if opts.render:
+        # Ranked by the rendered score, not the quick one: the quick view's Lommel-Seeliger
+        # shading can prefer a near-mirror solution that regolith's render matches worse.
         for i, s in enumerate(sols):
-            poses, table = output.rendered_scores(reals, s.poses, rcam.width, rcam.height, rcam.k, mesh_path,
-                                                  rotation, opts.spp, opts.threads, correct=(i == 0))
-            s.rendered = {"iou": float(table[table.stage == "acquired"].iou.mean()),
-                          "ncc": float(table[table.stage == "acquired"].ncc.mean())}
-            if i == 0:
-                best_poses, scores = poses, table
-                corr = table[table.stage == "corrected"]
-                s.rendered.update(iou_corrected=float(corr.iou.mean()), ncc_corrected=float(corr.ncc.mean()))
-            log(f"acquire: solution {i} rendered: IoU {s.rendered['iou']:.4f}, NCC {s.rendered['ncc']:.3f}")
+            _, table = output.rendered_scores(reals, s.poses, rcam.width, rcam.height, rcam.k, mesh_path,
+                                              rotation, opts.spp, opts.threads, correct=False)
+            s.rendered = {"iou": float(table.iou.mean()), "ncc": float(table.ncc.mean())}
+            s.rendered["score"] = (1 - s.rendered["iou"]) + SHADING_WEIGHT * (1 - s.rendered["ncc"])
+            log(f"acquire: solution {i} rendered: IoU {s.rendered['iou']:.4f}, NCC {s.rendered['ncc']:.3f}, "
+                f"score {s.rendered['score']:.4f}")
+        sols.sort(key=lambda s: s.rendered["score"])
+        best_poses, scores = output.rendered_scores(reals, sols[0].poses, rcam.width, rcam.height, rcam.k,
+                                                    mesh_path, rotation, opts.spp, opts.threads, correct=True)
+        corr = scores[scores.stage == "corrected"]
+        sols[0].rendered.update(iou_corrected=float(corr.iou.mean()), ncc_corrected=float(corr.ncc.mean()))
     report = pd.DataFrame([dict(rank=i, cam_lat_deg=s.lat_deg, cam_lon_deg=s.lon_deg, roll_deg=s.roll_deg,
                                 sun_phase_deg=s.phase_deg, sun_azimuth_deg=s.sun_azimuth_deg,
                                 range_km=float(np.linalg.norm(s.poses[0].cam_body_km)), score=s.score,
                                 iou_quick=s.iou, shading_ncc_quick=s.shading_ncc, profile_rms=s.profile_rms,
                                 iou_rendered=s.rendered.get("iou", np.nan), ncc_rendered=s.rendered.get("ncc", np.nan),
+                                score_rendered=s.rendered.get("score", np.nan),
                                 attitude_from_best_deg=attitude_difference_deg(frame0_attitude(s),
                                                                                frame0_attitude(sols[0])))
                            for i, s in enumerate(sols)])
-    ambiguous = len(sols) > 1 and sols[1].score - sols[0].score < AMBIGUITY_MARGIN
+    key = "score" if opts.render else None
+    s0, s1 = [(s.rendered[key] if key else s.score) for s in sols[:2]] + [np.inf] * (2 - min(2, len(sols)))
+    ambiguous = len(sols) > 1 and s1 - s0 < AMBIGUITY_MARGIN
     if ambiguous:
         log(f"acquire: warning: ambiguous: solution 1 ({report.attitude_from_best_deg[1]:.1f} deg away) scores "
-            f"{sols[1].score:.4f}, within {AMBIGUITY_MARGIN} of the best ({sols[0].score:.4f}): see the report")
+            f"{s1:.4f}, within {AMBIGUITY_MARGIN} of the best ({s0:.4f}): see the report")
     sources = [Path(p).name for p in paths]
     csv_header = (f"# written by python3 -m validation {' '.join(argv)}\n"
                   "# W = the body-fixed frame of the shape model (no q_body columns)\n")
@@ -434,7 +442,8 @@ def run(paths: list[Path], mesh_path: Path, opts: AcquireOptions, out: Path, tim
     lines = [f"# acquire: {len(paths)} frame(s), {mesh_path}", "",
              f"Fitted on a {cam.width} x {cam.height} grid, rendered on {rcam.width} x {rcam.height}; "
              f"{elapsed:.0f} s.", "",
-             "Solutions (distinct attitudes, best first; score = (1 - IoU) + 0.5 (1 - shading NCC), quick view):", "",
+             "Solutions (distinct attitudes, best first by score_rendered, or by the quick score without renders; "
+             "score = (1 - IoU) + 0.5 (1 - shading NCC)):", "",
              *markdown.table(list(report.columns), [[markdown.cell(v, 4) if not isinstance(v, str) else v for v in r] for r in report.itertuples(index=False)]), ""]
     if ambiguous:
         lines.append(f"**Ambiguous**: the runner-up is within {AMBIGUITY_MARGIN} of the best score.")

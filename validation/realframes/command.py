@@ -164,6 +164,19 @@ def add_parsers(sub) -> None:
     refine.add_argument("--orientation", default="auto", help="as for compare")
     refine.add_argument("--real-unit", choices=["I/F", "DN"], help="the real frame's unit")
     refine.add_argument("--threads", type=int, help="threads of each trial render")
+    refine.add_argument("--sequence", action="store_true",
+                        help="one fit over all frames with a shared rotation model (spin rate, pole, phase), "
+                             "aspect and Sun; per frame attitude and range (sequence.py)")
+    refine.add_argument("--pole", choices=["fixed", "free"], default="fixed",
+                        help="--sequence: the spin axis held (--spin-axis) or fitted (default fixed)")
+    refine.add_argument("--spin-deg-per-day", type=float,
+                        help="--sequence: the rows' spin rate, deg/day (default: from the rows, a hovering camera)")
+    refine.add_argument("--aspect-sigma-deg", type=float, default=5.0,
+                        help="--sequence: prior on the camera's shared direction seen from the body, deg (5)")
+    refine.add_argument("--sun-sigma-deg", type=float, default=10.0,
+                        help="--sequence: prior on the Sun's direction, deg (10)")
+    refine.add_argument("--no-sun", action="store_true", help="--sequence: hold the Sun's direction")
+    refine.add_argument("--rounds", type=int, default=3, help="--sequence: spin / shading rounds per level (3)")
     refine.add_argument("--out", metavar="OUTDIR", help="output folder (default DIR/refine)")
     refine.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors and the last line")
 
@@ -229,6 +242,8 @@ def run_refine(args, argv: list[str]) -> int:
                                 phase_sigma_deg=args.phase_sigma_deg, position_sigma_km=args.position_sigma_km,
                                 min_gain=args.min_gain, covariance=not args.no_covariance,
                                 orientation=args.orientation, real_unit=args.real_unit, threads=args.threads)
+    if args.sequence:
+        return run_sequence(args, opts, reals, render, out, log, argv)
     try:
         rep = refine.run(reals, render, args.frames, opts, out, log, argv)
     except refine.RenderFailed as e:
@@ -236,6 +251,25 @@ def run_refine(args, argv: list[str]) -> int:
         return 1
     log(f"wrote {out}/trajectory.csv, report.csv and summary.md")
     print(refine_report.one_line(rep))
+    return 0
+
+
+def run_sequence(args, ropts, reals, render, out: Path, log, argv: list[str]) -> int:
+    from . import sequence, sequence_report
+    if args.aspect_sigma_deg <= 0 or args.sun_sigma_deg <= 0 or args.rounds < 1:
+        return _error("refine", "--aspect-sigma-deg > 0, --sun-sigma-deg > 0, --rounds >= 1")
+    opts = sequence.SequenceOptions(refine=ropts, pole=args.pole, nominal_spin_deg_per_day=args.spin_deg_per_day,
+                                    fit_sun=not args.no_sun, aspect_sigma_deg=args.aspect_sigma_deg,
+                                    sun_sigma_deg=args.sun_sigma_deg, rounds=args.rounds)
+    try:
+        _, rep = sequence.run(reals, render, args.frames, opts, out, log, argv)
+    except sequence.SequenceError as e:
+        return _error("refine", str(e))
+    except sequence.RenderFailed as e:
+        print(f"python3 -m validation refine: error: {e}", file=sys.stderr)
+        return 1
+    log(f"wrote {out}/trajectory.csv, report.csv and summary.md")
+    print(sequence_report.one_line(rep))
     return 0
 
 

@@ -41,6 +41,7 @@ class RenderImages:
     principal_point_px: tuple[float, float]    # (cx, cy): the registration's centre
     mask: np.ndarray | None = None              # bool: the body's true silhouette (masks/ > 0)
     shadow: np.ndarray | None = None            # bool: shadow/ truth (surface in view, unlit)
+    depth: np.ndarray | None = None             # float: depth/ truth, km along each pixel's ray (NaN: sky)
 
 
 @dataclass(frozen=True)

@@ -98,6 +98,7 @@ class RefineOptions:
 STEP_PX = 1.0          # finite-difference steps move the body's points by about this much
 PRIOR_LIMIT = 3.0      # a full solution beyond this many sigma of its prior is refused
 IOU_LOSS = 0.02        # a step that lowers the silhouette IoU by more is refused
+SILHOUETTE_FIRST_IOU = 0.8   # under this silhouette IoU at the start, the silhouettes are registered first
 SOLUTIONS = ("pointed", "registered", "full")
 UNKNOWNS = ["att_u_deg", "att_v_deg", "roll_deg", "range_pct", "lateral_a_km", "lateral_b_km", "phase_deg"]
 
@@ -181,6 +182,34 @@ def register_until_identity(real, pose: Pose, renderer: TrialRenderer, opts: Ref
         previous = (pose, ev)
         pose = attitude_from(pose, ev.registration, renderer.k)
     raise AssertionError("unreachable")
+
+
+def silhouette_registration(real: np.ndarray, images: RenderImages, opts: RefineOptions,
+                            motion: str = "similarity") -> tuple[reg_mod.Registration, Evaluation]:
+    """The registration of the render's silhouette to the real one (segment.py's rule on both,
+    at the pose, each blurred by 2 px): where the body is, its roll and size, whatever the
+    shading. Phase correlation finds it from any offset that leaves the body in view; the
+    intensity registration does not where the body lies half a frame away, nor where the
+    real surface's texture is not the model's."""
+    ev = match(real, images, opts, register=False)
+    a = cv2.GaussianBlur(ev.seg_real.silhouette.astype(np.float64), (0, 0), 2.0)
+    b = cv2.GaussianBlur(ev.seg_render.silhouette.astype(np.float64), (0, 0), 2.0)
+    return reg_mod.register(a, b, images.principal_point_px, motion), ev
+
+
+def silhouette_until_identity(real, pose: Pose, renderer: TrialRenderer, opts: RefineOptions, rounds: int = 8,
+                              motion: str = "similarity") -> tuple[Pose, Evaluation]:
+    """Attitude and range from the silhouettes' registration until it is the identity; returns
+    the pose and the evaluation at it, unregistered."""
+    ev = None
+    for _ in range(rounds):
+        reg, ev = silhouette_registration(real, renderer(pose), opts, motion)
+        if ev.seg_real.silhouette.sum() < 10 or ev.seg_render.silhouette.sum() < 10:
+            break
+        if np.hypot(reg.shift_u_px, reg.shift_v_px) < 0.02 and abs(reg.rotation_deg) < 1e-3 and abs(reg.scale - 1) < 1e-4:
+            break
+        pose = attitude_from(pose, reg, renderer.k)
+    return pose, match(real, renderer(pose), opts, register=False)
 
 
 # --- the full solution: phase and lateral position with priors ---------------------------------
@@ -371,6 +400,14 @@ def refine_frame(real_full: np.ndarray, render: Render, frame: int, opts: Refine
         real = binned(real_full, b)[: renderer.height, : renderer.width]
         if nominal_coarse is None:
             nominal_coarse, nominal_coarse_k = match(real, renderer(nominal), opts), renderer.k
+            # Far from the start (half a frame off, a few degrees of roll) the intensity
+            # registration has too little overlap to find its way: the silhouettes bring the
+            # render onto the real body first.
+            at_nominal = match(real, renderer(nominal), opts, register=False)
+            if not at_nominal.iou >= SILHOUETTE_FIRST_IOU:
+                reg_pose, sil_ev = silhouette_until_identity(real, nominal, renderer, opts, motion=motion)
+                log(f"  frame {frame}, 1/{b}: silhouette IoU {at_nominal.iou:.3f} at the start: silhouettes "
+                    f"registered first (IoU {sil_ev.iou:.3f})")
         reg_pose, reg_ev = register_until_identity(real, reg_pose, renderer, opts, motion=motion)
         log(f"  frame {frame}, 1/{b}: registered: NCC {reg_ev.ncc:.4f}, IoU {reg_ev.iou:.4f}, "
             f"shadow IoU {reg_ev.shadow_iou:.4f}")

@@ -4,7 +4,7 @@
 folder's own scenario: model, family, photometry; sensor noise, stars and motion blur off, the
 exposure fixed at the folder's full scale, 16-bit), each as the folder's own frame id (so all
 trials share one sampling pattern), and returns each as evaluate()'s RenderImages (I/F image,
-true silhouette, shadow truth; the binned camera's principal point).
+true silhouette, shadow and depth truth; the binned camera's principal point).
 """
 from __future__ import annotations
 
@@ -113,4 +113,5 @@ class TrialRenderer:
             raise RenderFailed(f"regolith render failed ({failure})")
         trial = Render(out)
         f = trial.frame_ids()[0]
-        return RenderImages(trial.i_over_f(f), (self.k[0, 2], self.k[1, 2]), trial.mask(f) > 0, trial.shadow(f))
+        return RenderImages(trial.i_over_f(f), (self.k[0, 2], self.k[1, 2]), trial.mask(f) > 0, trial.shadow(f),
+                            trial.depth(f))

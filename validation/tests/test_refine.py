@@ -279,3 +279,45 @@ def test_nothing_but_attitude_and_range_leaves_the_base():
     accepted, reason = refine.acceptance(scores(0.10), scores(0.01), refine.WeakUnknowns([], np.zeros(0), np.zeros(0)),
                                          0.1)
     assert not accepted and "nothing beyond attitude and range" in reason
+
+
+@pytest.mark.parametrize("case", ["offset", "phase"])
+def test_regression_refine_converges_from_far_starts(render_seq, body8, tmp_path, case):
+    """A regression (the "real" frame is the renderer's own, body8): refine's basin. `offset`:
+    the camera turned 12.5 deg (the body's centre 53 px off in a 128 px frame, the body partly
+    out of it) and rolled 5 deg; `phase`: the body turned 5 deg about its spin axis and the
+    camera 5 deg off in attitude (3.5 deg on each image axis). The intensity registration alone
+    does not find the body from there (the issue's report: an offset of 497 px in a 1024 px
+    frame kept at 0 correction); the silhouettes' registration brings the render onto it first
+    (refine.silhouette_until_identity), then refine goes on as from a near start. Held: every
+    body point within 0.02 px of the truth, the attitude within 0.01 deg, the phase within
+    0.01 deg (the priors as wide as the start's errors: --phase-sigma-deg 30)."""
+    from validation.cli import main
+    from validation.geometry.moves import turned
+    truth_r = look_at_cam_from_w(CAM)
+    sun = sun_at_phase(CAM, 50, 30)
+    truth = Pose(truth_r, CAM, truth_r @ sun / np.linalg.norm(sun), float(np.linalg.norm(sun)))
+    if case == "offset":
+        start = turned(truth, np.radians(11.0), np.radians(-6.0), np.radians(5.0))
+    else:
+        start = turned(spun(truth, np.array([0, 0, 1.0]), np.radians(5.0)), np.radians(3.5), np.radians(3.5))
+    nominal = render_seq(f"far-{case}", [row_of(start.cam_body_km, start.cam_from_body, start.sun_body_km)],
+                         "--width", 128, "--height", 128, "--family", "none", "--fov-deg", 30, "--spp", 8,
+                         "--set", "sensor.bit_depth=16", "--set", "render.max_bounces=2", "--set", "sensor.noise=false")
+    render = Render(nominal)
+    centre = render.K @ (start.cam_from_body @ -start.cam_body_km)
+    offset_px = float(np.hypot(*(centre[:2] / centre[2] - render.K[:2, 2])))
+    print(f"start: the body's centre {offset_px:.1f} px off centre")
+    if case == "offset":
+        assert offset_px > 50
+    out = tmp_path / "refine"
+    assert main(["refine", str(Path(body8) / "images" / "000000.png"), str(nominal), "--levels", "4,2,1",
+                 "--iterations", "10", "--phase-sigma-deg", "30", "--spp", "8", "--no-covariance",
+                 "--out", str(out), "-q"]) == 0
+    rep = pd.read_csv(out / "report.csv").iloc[0]
+    refined = _pose(pd.read_csv(out / "trajectory.csv", comment="#").iloc[0])
+    px = body_points_px(render.K, refined, truth, render.bounding_radius_km)
+    err = attitude_difference_deg(refined.cam_from_body, truth.cam_from_body)
+    ph = phase_between(truth, refined, np.array([0, 0, 1.0]))
+    print(f"{case}: {rep.solution} ({rep.why}); body points {px:.4f} px, attitude {err:.5f} deg, phase {ph:+.5f} deg")
+    assert px < 0.02 and err < 0.01 and abs(ph) < 0.01
