@@ -8,6 +8,7 @@ Commands, by pipeline:
     acquire REAL...      realframes/acquire.py: lost-in-space pose from frames, times, a field and a model
     vbn DIR --method M   vbn/: a feature tracker scored against the vision-navigation truth
     vbn-baselines NAME OUT  vbn/baselines.py: a named scenario rendered and the four baselines scored
+    gap REALDIR RENDERDIR   vbn/gap.py: the sim-to-real gap of the VBN methods (real frames vs their render)
 
 Exit status: 0 done; 2 bad input (not a render folder, a mission product not imported, bad
 option); 1 anything else.
@@ -23,7 +24,8 @@ DESCRIPTION = """\
 regolith's validation suite. Commands: score (a render folder against its truth), limbgrid (the
 lit-limb bias grid), compare and refine (real frames against a render folder: run `regolith
 import FILE -o VIEW.csv --image-out DIR` first and pass DIR/NNNNNN.exr), vbn and vbn-baselines
-(feature trackers against the vision-navigation truth). `python3 -m validation COMMAND --help`.
+(feature trackers against the vision-navigation truth), gap (those trackers on real frames and on
+their render). `python3 -m validation COMMAND --help`.
 """
 
 
@@ -65,6 +67,7 @@ def build_parser() -> argparse.ArgumentParser:
     from .truthscore import command as score_command
     from .vbn import baselines as vbn_baselines
     from .vbn import command as vbn_command
+    from .vbn import gap as vbn_gap
     parser = argparse.ArgumentParser(prog="python3 -m validation", description=DESCRIPTION,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -75,6 +78,7 @@ def build_parser() -> argparse.ArgumentParser:
     realframes_command.add_parsers(sub)
     vbn_command.add_parser(sub)
     vbn_baselines.add_parser(sub)
+    vbn_gap.add_parser(sub)
     return parser
 
 
@@ -107,6 +111,12 @@ def main(argv=None) -> int:
                 return command.run(args, argv)
             except Exception as e:  # noqa: BLE001 - bad input exits 2, the rest re-raises
                 return command.handle(e)
+        if args.command == "gap":
+            from .vbn import gap
+            try:
+                return gap.run(args, argv)
+            except Exception as e:  # noqa: BLE001 - bad input exits 2, the rest re-raises
+                return gap.handle(e)
         if args.command == "vbn-baselines":
             from .vbn import baselines
             return baselines.run(args, argv)
