@@ -4,23 +4,23 @@
 #
 #   docs/gap_study.sh WORK [TRAJ.csv]
 #
-# 1. the trajectory: TRAJ.csv with its scenario fragment TRAJ.csv.toml beside it (acquire's,
+# 1. the trajectory: TRAJ.csv with its scenario fragment TRAJ.toml beside it (acquire's,
 #    or refine --sequence's), else `python3 -m validation acquire` on the four frames;
 # 2. regolith renders it (noise off, flow truth on; depth/ always written) with the plain model, with the
 #    ryugu family preset, and with that preset calibrated to the frames (`validation calibrate`
 #    at CAL_SIZE px with at most CAL_RENDERS renders, then rendered at SIZE);
 # 3. `python3 -m validation gap` on each, and the three gap tables into docs/vbn-gap-ryugu.md.
 #
-# Environment: SIZE (renders, px, default 512: the 1024 px frames resampled to it), SPP (4),
-# CAL_SIZE (256), CAL_RENDERS (12), PYTHON (python3), REGOLITH_BIN (target/release/regolith),
+# Environment: SIZE (renders, px, default 1024: the frames' own; smaller resamples them), SPP (4),
+# CAL_SIZE (512), CAL_RENDERS (20), PYTHON (python3), REGOLITH_BIN (target/release/regolith),
 # THREADS (renderer threads, default all cores), PAGE (docs/vbn-gap-ryugu.md).
 set -eu
 WORK=${1:?usage: docs/gap_study.sh WORK [TRAJ.csv]}
 TRAJ=${2:-}
-SIZE=${SIZE:-512}
+SIZE=${SIZE:-1024}
 SPP=${SPP:-4}
-CAL_SIZE=${CAL_SIZE:-256}
-CAL_RENDERS=${CAL_RENDERS:-12}
+CAL_SIZE=${CAL_SIZE:-512}
+CAL_RENDERS=${CAL_RENDERS:-20}
 PY=${PYTHON:-python3}
 REGOLITH=${REGOLITH_BIN:-target/release/regolith}
 export REGOLITH_BIN="$REGOLITH"
@@ -37,12 +37,13 @@ if [ -z "$TRAJ" ]; then
         --times 2018-07-10T06:05:08Z,2018-07-10T06:12:36Z,2018-07-10T06:20:04Z,2018-07-10T06:27:32Z \
         $THREADS_ARG -o "$TRAJ"
 fi
-[ -f "$TRAJ.toml" ] || { echo "gap_study: $TRAJ.toml: no scenario fragment beside the trajectory" >&2; exit 2; }
+FRAG="${TRAJ%.csv}.toml"
+[ -f "$FRAG" ] || { echo "gap_study: $FRAG: no scenario fragment beside the trajectory" >&2; exit 2; }
 
 # The fragment's camera scaled to N px (focal length and principal point with it: the same
 # field), as --set options.
 camera_set() {
-    $PY - "$TRAJ.toml" "$1" <<'EOF'
+    $PY - "$FRAG" "$1" <<'EOF'
 import sys, tomllib
 from pathlib import Path
 path, n = Path(sys.argv[1]), int(sys.argv[2])
@@ -60,12 +61,12 @@ VIEW_CAL=$(camera_set "$CAL_SIZE")
 TRUTH="--set sensor.noise=false --set truth.flow=true --set truth.landmarks=0"  # depth/ is always written
 
 # shellcheck disable=SC2086
-$REGOLITH render "$TRAJ.toml" --model $MODEL $VIEW $TRUTH --spp "$SPP" $THREADS_ARG --force --quiet --out "$WORK/plain"
+$REGOLITH render "$FRAG" --model $MODEL $VIEW $TRUTH --spp "$SPP" $THREADS_ARG --force --quiet --out "$WORK/plain"
 # shellcheck disable=SC2086
-$REGOLITH render "$TRAJ.toml" --model $MODEL --family ryugu $VIEW $TRUTH --spp "$SPP" $THREADS_ARG --force --quiet \
+$REGOLITH render "$FRAG" --model $MODEL --family ryugu $VIEW $TRUTH --spp "$SPP" $THREADS_ARG --force --quiet \
     --out "$WORK/family"
 # shellcheck disable=SC2086
-$REGOLITH render "$TRAJ.toml" --model $MODEL --family ryugu $VIEW_CAL $TRUTH --spp "$SPP" $THREADS_ARG --force --quiet \
+$REGOLITH render "$FRAG" --model $MODEL --family ryugu $VIEW_CAL $TRUTH --spp "$SPP" $THREADS_ARG --force --quiet \
     --out "$WORK/family-cal"
 # shellcheck disable=SC2086
 $PY -m validation calibrate $REAL/*.tif "$WORK/family-cal" --sweeps 1 --max-renders "$CAL_RENDERS" $THREADS_ARG -q

@@ -92,7 +92,7 @@ def tracks_figure(real_src, render_src, real_obs: pd.DataFrame, render_obs: pd.D
     each step coloured by its error against the flow truth (green < 1 px, orange < 3 px, red
     beyond, grey no truth)."""
     n = len(frames)
-    fig, axes = plt.subplots(2, n, figsize=(3.2 * n, 6.8), squeeze=False)
+    fig, axes = plt.subplots(2, n, figsize=(3.2 * n, 7.0), squeeze=False, layout="constrained")
     for row, (src, obs, mm, label) in enumerate([(real_src, real_obs, real_matches, "real"),
                                                  (render_src, render_obs, render_matches, "render")]):
         err = {}
@@ -122,8 +122,7 @@ def tracks_figure(real_src, render_src, real_obs: pd.DataFrame, render_obs: pd.D
             ax.set_axis_off()
     fig.suptitle(f"{method}: real (top) and rendered (bottom) sequences, tracks coloured by error vs the flow "
                  "truth (green < 1 px, orange < 3 px, red beyond, grey no truth)", fontsize=9)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=100)
     plt.close(fig)
     return path
 
