@@ -79,11 +79,14 @@ for d in plain family calibrated; do
 done
 
 $PY - "$WORK" "$PAGE" "$TRAJ" "$SIZE" "$SPP" "$CAL_SIZE" "$CAL_RENDERS" <<'EOF'
-import sys
+import shutil, sys
 from pathlib import Path
 import pandas as pd
 work, page, traj, size, spp, cal_size, cal_renders = sys.argv[1:]
 work = Path(work)
+figure = Path(page).parent / "images" / "vbn-gap-ryugu-klt.png"
+figure.parent.mkdir(parents=True, exist_ok=True)
+shutil.copy(work / "calibrated" / "gap" / "gap_tracks_klt.png", figure)
 names = {"plain": "plain model", "family": "ryugu family preset", "calibrated": "ryugu family, calibrated"}
 lines = ["# Sim-to-real gap: Hayabusa2 ONC-T, Ryugu", "",
          "Written by `docs/gap_study.sh` (see [vbn.md](vbn.md#sim-to-real-gap)). The four ONC-T frames of "
@@ -98,6 +101,8 @@ for d, label in names.items():
               "| method | statistic | real | render | ratio |", "|---|---|---|---|---|"]
     lines += [f"| {r.method} | {r.statistic} | {r.real:.4g} | {r.render:.4g} | {r.ratio:.3f} |" for r in g.itertuples()]
     lines += [""]
+lines += ["![KLT on the real (top) and the calibrated family's (bottom) sequences, the tracks coloured by their error "
+          f"against the flow truth](images/{figure.name})", ""]
 Path(page).write_text("\n".join(lines))
 print(f"gap_study: wrote {page}")
 EOF
