@@ -89,7 +89,7 @@ figure.parent.mkdir(parents=True, exist_ok=True)
 shutil.copy(work / "calibrated" / "gap" / "gap_tracks_klt.png", figure)
 names = {"plain": "plain model", "family": "ryugu family preset", "calibrated": "ryugu family, calibrated"}
 lines = ["# Sim-to-real gap: Hayabusa2 ONC-T, Ryugu", "",
-         "Written by `docs/gap_study.sh` (see [vbn.md](vbn.md#sim-to-real-gap)). The four ONC-T frames of "
+         "Written by `docs/gap_study.sh` (see [vbn.md](vbn.md), its Sim-to-real gap section). The four ONC-T frames of "
          f"data/real/ryugu_onc/ against regolith's renders of the trajectory `{Path(traj).name}` at {size} px, "
          f"{spp} spp, noise off; the family calibrated at {cal_size} px with at most {cal_renders} renders. "
          "ratio = real / render; the goal is every ratio of the calibrated family in [0.75, 1.33].", ""]
