@@ -3,7 +3,7 @@ folder and score it against the vision-navigation truth (flow/, features/, landm
 
 Writes DIR/vbn/: report.csv (one row per method and frame; pair columns refer to frame ->
 next_frame), matches.csv (every scored match), tracks_<method>.csv (the method's tracks in the
-documented CSV), summary.md and plots. Exit status: 0 done; 2 bad input (not a render folder,
+documented CSV), summary.md and plots; with --images REALDIR the real frames' (DIR/vbn-real/). Exit status: 0 done; 2 bad input (not a render folder,
 no truth, a bad tracks CSV, a failing command); 1 anything else.
 """
 from __future__ import annotations
@@ -37,6 +37,11 @@ a CSV with columns frame, track_id, u, v[, landmark_id]), or tracks:FILE.csv (tr
 written). Scores: per match the error against the flow truth and the inlier rates at 1 and 3 px;
 track lengths; relative pose per frame pair (essential matrix, recoverPose) against the true
 one; landmark identification against landmarks.csv (rate, precision, position error, PnP pose).
+
+--images REALDIR: the methods run on real frames instead, scored against DIR's truth (DIR is
+regolith's render of their fitted trajectory): paired in order with frames.csv, resampled to
+DIR's size, gain-matched; observations off the body in DIR's masks dropped and counted
+(report.csv's off_body). `python3 -m validation gap` runs both sides and writes their ratios.
 """
 
 
