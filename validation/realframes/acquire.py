@@ -26,14 +26,18 @@ Search (quickview.py: projections of the model in numpy/OpenCV, no regolith):
    azimuth by the lit silhouette's IoU and the shading's NCC (Lommel-Seeliger), then all five
    unknowns together;
 4. the distinct solutions rendered by regolith and scored by evaluate() (compare's and refine's
-   NCC and IoU), ranked again by that rendered score (the quick view's shading can prefer a
-   near-mirror solution the render matches worse); the best one's pointing and range matched to
-   the rendered silhouette and rendered again.
+   NCC and IoU); with two frames or more they are ranked again by the keypoints matched between
+   the real frames, carried from one frame to the next through each solution's render depth
+   under the spin (sequence.spin_from_pairs: their RMS, px), else by the rendered score; the best
+   one's pointing and range matched to the rendered silhouette and rendered again.
 
 Mirror and near-symmetric solutions: the silhouette from the opposite direction is the mirror
 image of this one, so a near-symmetric body has two (or more) silhouette solutions; the shading
-and the lit side tell them apart, or not. Every distinct solution is reported with its scores,
-and a warning is printed when the runner-up's score is within AMBIGUITY_MARGIN of the best.
+and the lit side tell them apart, or not, and the surface's motion under the spin does (on the
+ONC-T frames of Ryugu: 2.0 px RMS at one solution, 4.7 px at a runner-up 35 deg away whose
+rendered silhouette scored better). Every distinct solution is reported with its scores, and a
+warning is printed when the runner-up is within KEYPOINT_MARGIN (or AMBIGUITY_MARGIN of the
+score) of the best.
 """
 from __future__ import annotations
 
@@ -54,6 +58,7 @@ from .trial import binned
 
 DISTINCT_DEG = 15.0        # solutions whose frame-0 attitudes differ by more are distinct
 AMBIGUITY_MARGIN = 0.02    # a runner-up within this of the best score is reported as ambiguous
+KEYPOINT_MARGIN = 0.1      # ... or whose keypoint RMS is within this share of the best's
 COARSE_PX = 128            # the coarse search's grid
 COARSE_CELLS = 20          # decimation of the coarse search's mesh (cells across: ~3,000 faces)
 FIT_CELLS = 40             # decimation of the local fit's mesh (~11,000 faces)
@@ -398,20 +403,35 @@ def run(paths: list[Path], mesh_path: Path, opts: AcquireOptions, out: Path, tim
     rcam = full.binned(rb)
     reals = [binned(np.nan_to_num(reader.read(p, opts.orientation).image), rb) for p in paths]
     best_poses = sols[0].poses
-    scores = None
+    scores, key = None, None
     if opts.render:
-        # Ranked by the rendered score, not the quick one: the quick view's Lommel-Seeliger
-        # shading can prefer a near-mirror solution that regolith's render matches worse.
+        # Ranked by the rendered score, not the quick one (the quick view's Lommel-Seeliger
+        # shading can prefer a near-mirror solution that regolith's render matches worse); with
+        # two frames or more, by how well each carries the keypoints matched between the real
+        # frames (sequence.py): the surface's motion under the spin tells apart views whose
+        # silhouettes and shading agree.
+        from . import sequence
+        full_reals = [np.nan_to_num(reader.read(p, opts.orientation).image) for p in paths]
+        matches = sequence.real_matches(full_reals, sequence.SequenceOptions()) if len(paths) > 1 else []
+        times = np.asarray(opts.times_s, float)
+        model = sequence.RotationModel(np.array([0.0, 0.0, 1.0]), math.radians(opts.spin_deg_per_s),
+                                       float(np.mean(times)))
         for i, s in enumerate(sols):
-            _, table = output.rendered_scores(reals, s.poses, rcam.width, rcam.height, rcam.k, mesh_path,
-                                              rotation, opts.spp, opts.threads, correct=False)
+            _, table, depths = output.rendered_scores(reals, s.poses, rcam.width, rcam.height, rcam.k, mesh_path,
+                                                      rotation, opts.spp, opts.threads, correct=False)
             s.rendered = {"iou": float(table.iou.mean()), "ncc": float(table.ncc.mean())}
             s.rendered["score"] = (1 - s.rendered["iou"]) + SHADING_WEIGHT * (1 - s.rendered["ncc"])
+            fit = None
+            if matches:
+                pairs = sequence.pair_matches(matches, s.poses, depths, rb, full.k)
+                fit = sequence.spin_from_pairs(pairs, s.poses, times, model, full.k, "fixed")
+            s.rendered["keypoint_rms_px"] = fit.rms_px if fit is not None else float("nan")
             log(f"acquire: solution {i} rendered: IoU {s.rendered['iou']:.4f}, NCC {s.rendered['ncc']:.3f}, "
-                f"score {s.rendered['score']:.4f}")
-        sols.sort(key=lambda s: s.rendered["score"])
-        best_poses, scores = output.rendered_scores(reals, sols[0].poses, rcam.width, rcam.height, rcam.k,
-                                                    mesh_path, rotation, opts.spp, opts.threads, correct=True)
+                f"score {s.rendered['score']:.4f}; keypoints carried to {s.rendered['keypoint_rms_px']:.2f} px RMS")
+        key = "keypoint_rms_px" if all(np.isfinite(s.rendered["keypoint_rms_px"]) for s in sols) else "score"
+        sols.sort(key=lambda s: s.rendered[key])
+        best_poses, scores, _ = output.rendered_scores(reals, sols[0].poses, rcam.width, rcam.height, rcam.k,
+                                                       mesh_path, rotation, opts.spp, opts.threads, correct=True)
         corr = scores[scores.stage == "corrected"]
         sols[0].rendered.update(iou_corrected=float(corr.iou.mean()), ncc_corrected=float(corr.ncc.mean()))
     report = pd.DataFrame([dict(rank=i, cam_lat_deg=s.lat_deg, cam_lon_deg=s.lon_deg, roll_deg=s.roll_deg,
@@ -420,15 +440,19 @@ def run(paths: list[Path], mesh_path: Path, opts: AcquireOptions, out: Path, tim
                                 iou_quick=s.iou, shading_ncc_quick=s.shading_ncc, profile_rms=s.profile_rms,
                                 iou_rendered=s.rendered.get("iou", np.nan), ncc_rendered=s.rendered.get("ncc", np.nan),
                                 score_rendered=s.rendered.get("score", np.nan),
+                                keypoint_rms_px=s.rendered.get("keypoint_rms_px", np.nan),
                                 attitude_from_best_deg=attitude_difference_deg(frame0_attitude(s),
                                                                                frame0_attitude(sols[0])))
                            for i, s in enumerate(sols)])
-    key = "score" if opts.render else None
     s0, s1 = [(s.rendered[key] if key else s.score) for s in sols[:2]] + [np.inf] * (2 - min(2, len(sols)))
-    ambiguous = len(sols) > 1 and s1 - s0 < AMBIGUITY_MARGIN
+    if key == "keypoint_rms_px":
+        ambiguous, margin = len(sols) > 1 and s1 < (1 + KEYPOINT_MARGIN) * s0, f"{100 * KEYPOINT_MARGIN:g} % of"
+    else:
+        ambiguous, margin = len(sols) > 1 and s1 - s0 < AMBIGUITY_MARGIN, f"{AMBIGUITY_MARGIN} of"
+    what = {"keypoint_rms_px": "keypoint RMS", "score": "rendered score", None: "quick score"}[key]
     if ambiguous:
-        log(f"acquire: warning: ambiguous: solution 1 ({report.attitude_from_best_deg[1]:.1f} deg away) scores "
-            f"{s1:.4f}, within {AMBIGUITY_MARGIN} of the best ({s0:.4f}): see the report")
+        log(f"acquire: warning: ambiguous: solution 1 ({report.attitude_from_best_deg[1]:.1f} deg away) has a {what} "
+            f"of {s1:.4f}, within {margin} the best ({s0:.4f}): see the report")
     sources = [Path(p).name for p in paths]
     csv_header = (f"# written by python3 -m validation {' '.join(argv)}\n"
                   "# W = the body-fixed frame of the shape model (no q_body columns)\n")
@@ -442,11 +466,12 @@ def run(paths: list[Path], mesh_path: Path, opts: AcquireOptions, out: Path, tim
     lines = [f"# acquire: {len(paths)} frame(s), {mesh_path}", "",
              f"Fitted on a {cam.width} x {cam.height} grid, rendered on {rcam.width} x {rcam.height}; "
              f"{elapsed:.0f} s.", "",
-             "Solutions (distinct attitudes, best first by score_rendered, or by the quick score without renders; "
-             "score = (1 - IoU) + 0.5 (1 - shading NCC)):", "",
+             f"Solutions (distinct attitudes, best first by the {what}; score = (1 - IoU) + 0.5 (1 - shading NCC); "
+             "keypoint_rms_px: the keypoints matched between the real frames, carried from frame to frame through "
+             "the render's depth under the spin):", "",
              *markdown.table(list(report.columns), [[markdown.cell(v, 4) if not isinstance(v, str) else v for v in r] for r in report.itertuples(index=False)]), ""]
     if ambiguous:
-        lines.append(f"**Ambiguous**: the runner-up is within {AMBIGUITY_MARGIN} of the best score.")
+        lines.append(f"**Ambiguous**: the runner-up's {what} is within {margin} the best's.")
     if scores is not None:
         lines += ["", "The best solution per frame (regolith renders; `acquired`: at the acquired pose, "
                   "`corrected`: after one registration step):", "",

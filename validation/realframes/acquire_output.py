@@ -94,18 +94,21 @@ def silhouette_matched(pose: Pose, ev, k: np.ndarray) -> Pose:
 
 def rendered_scores(reals: list[np.ndarray], poses: list[Pose], width: int, height: int, k: np.ndarray,
                     model: Path, rotation: str | None, spp: int, threads: int | None, correct: bool,
-                    ) -> tuple[list[Pose], pd.DataFrame]:
+                    ) -> tuple[list[Pose], pd.DataFrame, list[np.ndarray]]:
     """evaluate() of each frame against a regolith render of its pose (at the pose, and after a
     similarity registration); with `correct`, each pose turned and ranged so that the render's
     silhouette (segment.py's rule) takes the real one's centroid and area, rendered and scored
     again. The silhouette, not the registration, moves the pose: the NCC's registration follows
-    the shading the model gets wrong. (poses, per-frame scores)."""
+    the shading the model gets wrong. (poses, per-frame scores, the depth truth of the first
+    pass's renders: km along each pixel's ray, NaN on the sky)."""
     scratch = Path(tempfile.mkdtemp(prefix="regolith-acquire-"))
     try:
         passes = 2 if correct else 1
-        table = []
+        table, depths = [], []
         for n in range(passes):
             render = render_poses(poses, width, height, k, model, rotation, spp, threads, scratch)
+            if n == 0:
+                depths = [render.depth(f) for f in render.frame_ids()]
             new = []
             for i, (real, pose) in enumerate(zip(reals, poses)):
                 f = render.frame_ids()[i]
@@ -119,6 +122,6 @@ def rendered_scores(reals: list[np.ndarray], poses: list[Pose], width: int, heig
                 new.append(silhouette_matched(pose, ev0, k))
             if n + 1 < passes:
                 poses = new
-        return poses, pd.DataFrame(table)
+        return poses, pd.DataFrame(table), depths
     finally:
         shutil.rmtree(scratch, ignore_errors=True)

@@ -56,7 +56,7 @@ import pandas as pd
 from scipy.optimize import least_squares
 
 from ..geometry import Pose, axis_angle_matrix, binned_k
-from ..geometry.moves import orbited, spun, turned
+from ..geometry.moves import orbited, ranged, spun, turned
 from ..render_folder import Render
 from . import reader
 from .evaluate import Evaluation
@@ -279,7 +279,7 @@ def pair_matches(matches: list[RealMatches], poses: list[Pose], depths: list[np.
 
 def spin_from_pairs(pairs: list[PairMatches], poses: list[Pose], times_s: np.ndarray, model: RotationModel,
                     k: np.ndarray, pole: str, attitude_sigma_px: float = ATTITUDE_SIGMA_PX,
-                    aspect: bool = False) -> SpinFit | None:
+                    aspect_sigma_rad: float = 0.0) -> SpinFit | None:
     """The spin correction (and the pole's, when free) that best carries each pair's keypoints
     from frame i to frame j; None without pairs. Each frame's attitude is a nuisance here (a
     small turn, prior `attitude_sigma_px` of image motion): the silhouettes hold the pointing,
@@ -287,16 +287,18 @@ def spin_from_pairs(pairs: list[PairMatches], poses: list[Pose], times_s: np.nda
     the surface against the limb, by the depth of each point."""
     if not pairs:
         return None
-    names = ["spin"] + (["pole_a", "pole_b"] if pole == "free" else []) + (["orbit_a", "orbit_b"] if aspect else [])
+    names = ["spin"] + (["pole_a", "pole_b"] if pole == "free" else []) + (["orbit_a", "orbit_b"] if aspect_sigma_rad > 0 else [])
     n_frames = len(poses)
     f = 0.5 * (k[0, 0] + k[1, 1])
-    att_sigma = np.array([attitude_sigma_px / f] * 2 + [attitude_sigma_px / (0.5 * f * 0.05)])
+    # Per frame: two turns, the roll and the log of the range, each a prior of about
+    # attitude_sigma_px of image motion at the edge of a body 0.05 rad across.
+    att_sigma = np.array([attitude_sigma_px / f] * 2 + [attitude_sigma_px / (0.5 * f * 0.05)] * 2)
 
     def residual(vec, use=None):
         x = dict(zip(names, vec[: len(names)]))
-        att = vec[len(names):].reshape(n_frames, 3)
+        att = vec[len(names):].reshape(n_frames, 4)
         new, _ = moved(poses, times_s, model, x)
-        new = [turned(p, *a) for p, a in zip(new, att)]
+        new = [ranged(turned(p, *a[:3]), math.exp(a[3])) for p, a in zip(new, att)]
         res = []
         for n, pm in enumerate(pairs):
             if use is not None and n not in use:
@@ -306,10 +308,12 @@ def spin_from_pairs(pairs: list[PairMatches], poses: list[Pose], times_s: np.nda
             pts = b.cam_body_km + (pm.points_body - a.cam_body_km) @ (b.cam_from_body.T @ a.cam_from_body).T
             res.append((projected(new[pm.j], k, pts) - pm.uv_j).ravel())
         res.append((att / att_sigma).ravel())
+        if aspect_sigma_rad > 0:
+            res.append(np.array([x["orbit_a"], x["orbit_b"]]) / aspect_sigma_rad)
         return np.concatenate(res)
 
     n_obs = sum(2 * len(p.uv_j) for p in pairs)
-    x0 = np.zeros(len(names) + 3 * n_frames)
+    x0 = np.zeros(len(names) + 4 * n_frames)
     scale = np.concatenate([np.full(len(names), 1e-3), np.tile(att_sigma, n_frames)])
     fit = least_squares(residual, x0, loss="huber", f_scale=HUBER_PX, x_scale=scale)
     # Outliers (a RANSAC fundamental matrix keeps wrong matches along their epipolar lines) are
