@@ -34,7 +34,7 @@ Search (quickview.py: projections of the model in numpy/OpenCV, no regolith):
 Mirror and near-symmetric solutions: the silhouette from the opposite direction is the mirror
 image of this one, so a near-symmetric body has two (or more) silhouette solutions; the shading
 and the lit side tell them apart, or not, and the surface's motion under the spin does (on the
-ONC-T frames of Ryugu: 2.0 px RMS at one solution, 4.7 px at a runner-up 35 deg away whose
+ONC-T frames of Ryugu: 1.65 px RMS at one solution, 4.28 px at a runner-up 42 deg away whose
 rendered silhouette scored better). Every distinct solution is reported with its scores, and a
 warning is printed when the runner-up is within KEYPOINT_MARGIN (or AMBIGUITY_MARGIN of the
 score) of the best.

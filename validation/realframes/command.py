@@ -177,6 +177,8 @@ def add_parsers(sub) -> None:
                         help="--sequence: prior on the Sun's direction, deg (10)")
     refine.add_argument("--no-sun", action="store_true", help="--sequence: hold the Sun's direction")
     refine.add_argument("--rounds", type=int, default=3, help="--sequence: spin / shading rounds per level (3)")
+    refine.add_argument("--keypoint-aspect", action="store_true",
+                        help="--sequence: fit the shared view to the keypoints' motion first (Nelder-Mead, renders)")
     refine.add_argument("--out", metavar="OUTDIR", help="output folder (default DIR/refine)")
     refine.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors and the last line")
 
@@ -260,7 +262,8 @@ def run_sequence(args, ropts, reals, render, out: Path, log, argv: list[str]) ->
         return _error("refine", "--aspect-sigma-deg > 0, --sun-sigma-deg > 0, --rounds >= 1")
     opts = sequence.SequenceOptions(refine=ropts, pole=args.pole, nominal_spin_deg_per_day=args.spin_deg_per_day,
                                     fit_sun=not args.no_sun, aspect_sigma_deg=args.aspect_sigma_deg,
-                                    sun_sigma_deg=args.sun_sigma_deg, rounds=args.rounds)
+                                    sun_sigma_deg=args.sun_sigma_deg, rounds=args.rounds,
+                                    keypoint_aspect=args.keypoint_aspect)
     try:
         _, rep = sequence.run(reals, render, args.frames, opts, out, log, argv)
     except sequence.SequenceError as e:

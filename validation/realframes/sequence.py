@@ -86,6 +86,7 @@ class SequenceOptions:
     aspect_sigma_deg: float = 5.0
     sun_sigma_deg: float = 10.0
     rounds: int = 3                              # spin / Gauss-Newton rounds per level
+    keypoint_aspect: bool = False                # the shared view first fitted to the keypoints' motion
     features: int = 4000
     ratio: float = 0.8
 
@@ -279,7 +280,7 @@ def pair_matches(matches: list[RealMatches], poses: list[Pose], depths: list[np.
 
 def spin_from_pairs(pairs: list[PairMatches], poses: list[Pose], times_s: np.ndarray, model: RotationModel,
                     k: np.ndarray, pole: str, attitude_sigma_px: float = ATTITUDE_SIGMA_PX,
-                    aspect_sigma_rad: float = 0.0) -> SpinFit | None:
+                    aspect_sigma_rad: float = 0.0, jackknife: bool = True) -> SpinFit | None:
     """The spin correction (and the pole's, when free) that best carries each pair's keypoints
     from frame i to frame j; None without pairs. Each frame's attitude is a nuisance here (a
     small turn, prior `attitude_sigma_px` of image motion): the silhouettes hold the pointing,
@@ -333,7 +334,7 @@ def spin_from_pairs(pairs: list[PairMatches], poses: list[Pose], times_s: np.nda
     cov = np.linalg.pinv(j.T @ j) * max(float(np.mean(r.ravel() ** 2)), 1e-12) * n_obs / max(n_obs - len(x0), 1)
     sig = np.sqrt(np.clip(np.diag(cov), 0, None))[: len(names)]
     # Leave one pair out: what the pairs' disagreement says (model errors are shared within a pair).
-    if len(pairs) >= 3:
+    if jackknife and len(pairs) >= 3:
         jk = []
         for n in range(len(pairs)):
             use = set(range(len(pairs))) - {n}
@@ -348,6 +349,38 @@ def spin_from_pairs(pairs: list[PairMatches], poses: list[Pose], times_s: np.nda
         per_frame[fr] = (len(sel), float(np.sqrt(np.mean(d[sel] ** 2))))
     return SpinFit(dict(zip(names, fit.x[: len(names)])), dict(zip(names, sig)), float(np.sqrt(np.mean(d ** 2))),
                    len(d), len(pairs), per_frame)
+
+
+def aspect_from_keypoints(matches: list[RealMatches], poses: list[Pose], times_s: np.ndarray, model: RotationModel,
+                          renderers: list[TrialRenderer], binning: int, k_full: np.ndarray, pole: str,
+                          sigma_rad: float, log) -> tuple[dict, float, float]:
+    """The shared view (two orbit angles about the body centre) under which the keypoints the real
+    frames share move as the spin moves the model's surface: Nelder-Mead on their RMS (px, after
+    the spin and each frame's pointing are fitted), each trial rendered for its depth, within
+    3 sigma. The silhouettes and the shading hardly tell a spinning top's aspect; the surface's
+    motion does. Returns (x, RMS at the start, RMS at the end)."""
+    from scipy.optimize import minimize
+
+    def rms(v):
+        if np.any(np.abs(v) > 3 * sigma_rad):
+            return 1e9
+        x = {"orbit_a": float(v[0]), "orbit_b": float(v[1])}
+        trial, _ = moved(poses, times_s, model, x)
+        depths = [r(p).depth for r, p in zip(renderers, trial)]
+        fit = spin_from_pairs(pair_matches(matches, trial, depths, binning, k_full), trial, times_s, model, k_full,
+                              pole, jackknife=False)
+        return fit.rms_px if fit is not None else 1e9
+
+    start = rms(np.zeros(2))
+    step = min(sigma_rad, math.radians(2.0))
+    res = minimize(rms, np.zeros(2), method="Nelder-Mead",
+                   options=dict(initial_simplex=np.array([[0, 0], [step, 0], [0, step]]),
+                                xatol=math.radians(0.05), fatol=1e-3, maxiter=40))
+    log(f"  keypoints' aspect: orbit {math.degrees(res.x[0]):+.3f}, {math.degrees(res.x[1]):+.3f} deg: RMS "
+        f"{start:.3f} -> {res.fun:.3f} px ({res.nfev} trials)")
+    if not res.fun < start:
+        return {}, start, start
+    return {"orbit_a": float(res.x[0]), "orbit_b": float(res.x[1])}, start, float(res.fun)
 
 
 # --- the shading: phase, aspect and Sun ---------------------------------------------------------
@@ -477,6 +510,7 @@ def fit(real_images: list[np.ndarray], render: Render, frames: list[int], opts: 
     start_scores = None
     renderers = reals = None
     matches = real_matches(real_images, opts)
+    first_level, aspect = True, {}
     log(f"  keypoints: {sum(len(m.uv_i) for m in matches)} matches between the real frames in {len(matches)} pairs")
     for b in levels_of(render, ro):
         renderers = [TrialRenderer(render, f, b, ro.spp, ro.bounces, scratch, ro.threads) for f in frames]
@@ -484,6 +518,14 @@ def fit(real_images: list[np.ndarray], render: Render, frames: list[int], opts: 
         if start_scores is None:
             start_scores = [match(real, r(p), ro, register=False) for real, r, p in zip(reals, renderers, start)]
         poses, evs = register_all(reals, poses, renderers, ro, log, f"1/{b}")
+        if first_level and matches and opts.keypoint_aspect:
+            x, _, _ = aspect_from_keypoints(matches, poses, times, model, renderers, b, render.K, opts.pole,
+                                            math.radians(opts.aspect_sigma_deg), log)
+            if x:
+                poses, model = moved(poses, times, model, x)
+                aspect = {n: aspect.get(n, 0.0) + v for n, v in x.items()}
+                poses, evs = register_all(reals, poses, renderers, ro, log, f"1/{b} keypoints' aspect")
+        first_level = False
         for rnd in range(opts.rounds):
             images = [r(p) for r, p in zip(renderers, poses)]
             pairs = pair_matches(matches, poses, [im.depth for im in images], b, render.K)
@@ -503,7 +545,10 @@ def fit(real_images: list[np.ndarray], render: Render, frames: list[int], opts: 
             if not moved_spin and not stepped:
                 break
     scores = [match(real, r(p), ro, register=False) for real, r, p in zip(reals, renderers, poses)]
-    return SequenceResult(frames, [], times, start, poses, model, rate0, source, spin, dict(zip(names, shared)),
+    totals = dict(zip(names, shared))
+    for n, v in aspect.items():
+        totals[n] = totals.get(n, 0.0) + v
+    return SequenceResult(frames, [], times, start, poses, model, rate0, source, spin, totals,
                           start_scores, scores, (renderers[0].width, renderers[0].height))
 
 

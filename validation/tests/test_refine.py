@@ -321,3 +321,57 @@ def test_regression_refine_converges_from_far_starts(render_seq, body8, tmp_path
     ph = phase_between(truth, refined, np.array([0, 0, 1.0]))
     print(f"{case}: {rep.solution} ({rep.why}); body points {px:.4f} px, attitude {err:.5f} deg, phase {ph:+.5f} deg")
     assert px < 0.02 and err < 0.01 and abs(ph) < 0.01
+
+
+ONC = ROOT / "data" / "real" / "ryugu_onc"
+
+
+def _onc_folder(render_seq, name, pose: Pose, time: str):
+    """A 256 px render folder of one ONC-T view (the fitted camera binned 4 x 4: f = 9348.06 / 4
+    px, the Ryugu photometric preset), for refine to start from."""
+    from validation.renderer import trajectory_row
+    row = trajectory_row(0, pose, time)
+    f = 9348.056771543945 / 4
+    return render_seq(name, [row], "--model", ROOT / "models" / "ryugu.ply", "--width", 256, "--height", 256,
+                      "--set", f"camera.focal_px=[{f!r}, {f!r}]", "--set", "camera.principal_point=[127.5, 127.5]",
+                      "--set", "photometry.preset=ryugu", "--spp", 4, "--set", "sensor.noise=false",
+                      "--set", "sensor.bit_depth=16")
+
+
+def test_refine_converges_on_a_real_frame_from_far_starts(render_seq, tmp_path):
+    """The basin on a real frame: Hayabusa2 ONC-T's frame of Ryugu of 06:05:08 (data/real/ryugu_onc/,
+    at 256 px), refined from the view acquire found (acquired.csv: acquire on the four frames) and
+    from that view with the body turned 3 deg about its axis and the camera's attitude held (the
+    issue's case: the body's centre half the frame off, partly out of it) and rolled 5 deg. A 5 deg
+    attitude error does not leave the body in ONC-T's 6.27 deg field. Both runs must end in the
+    same pose: every body point within 0.5 px of each other at 256 px, the silhouette IoU within
+    0.01 (the real frame's model error, not the start, sets where refine ends)."""
+    from validation.cli import main
+    from validation.geometry.moves import turned
+    rows = pd.read_csv(ONC / "acquired.csv", comment="#")
+    fitted = _pose(rows.iloc[0])
+    time = rows.time.iloc[0]
+    turn = axis_angle_matrix([0, 0, 1], np.radians(3.0))
+    far = Pose(fitted.cam_from_body, turn @ fitted.cam_body_km, np.zeros(3), fitted.sun_range_km)
+    sun_cam = fitted.cam_from_body @ (turn @ fitted.sun_body_km)
+    far = turned(Pose(far.cam_from_body, far.cam_body_km, sun_cam / np.linalg.norm(sun_cam), fitted.sun_range_km),
+                 0.0, 0.0, np.radians(5.0))
+    real = sorted(ONC.glob("hyb2_onc_*_tvf_l2a.tif"))[0]
+    ends = {}
+    for name, start in (("near", fitted), ("far", far)):
+        folder = _onc_folder(render_seq, f"onc-{name}", start, time)
+        k = Render(folder).K
+        c = k @ (start.cam_from_body @ -start.cam_body_km)
+        print(f"{name}: the body's centre {np.hypot(*(c[:2] / c[2] - k[:2, 2])):.1f} px off centre")
+        out = tmp_path / name
+        assert main(["refine", str(real), str(folder), "--levels", "2,1", "--phase-sigma-deg", "5", "--spp", "4",
+                     "--no-covariance", "--out", str(out), "-q"]) == 0
+        rep = pd.read_csv(out / "report.csv").iloc[0]
+        ends[name] = (_pose(pd.read_csv(out / "trajectory.csv", comment="#").iloc[0]), rep, k,
+                      Render(folder).bounding_radius_km)
+    (a, ra, k, radius), (b, rb, _, _) = ends["near"], ends["far"]
+    px = body_points_px(k, a, b, radius)
+    iou_a, iou_b = ra[f"iou_{ra.solution}"], rb[f"iou_{rb.solution}"]
+    print(f"near: {ra.solution}, IoU {iou_a:.4f}; far: {rb.solution}, IoU {iou_b:.4f}; apart by {px:.3f} px, "
+          f"{attitude_difference_deg(a.cam_from_body, b.cam_from_body):.4f} deg")
+    assert px < 0.5 and abs(iou_a - iou_b) < 0.01
