@@ -1,4 +1,4 @@
-//! The command line: `render`, `body`, `trajectory`, `merge`, `bench`, `import`, `export`. Options that set scenario keys
+//! The command line: `render`, `body`, `trajectory`, `merge`, `bench`, `import`, `export`, `serve`. Options that set scenario keys
 //! become [`Override`]s in the order given; run controls go to [`RunOptions`]. Exit status 0
 //! on success, 2 on bad input (clap's own usage errors included), 1 otherwise.
 
@@ -41,6 +41,9 @@ pub enum Command {
     /// Export a render folder as datasets other tools read: a COLMAP text model, EuRoC-style
     /// poses.csv, KITTI-style poses.txt.
     Export(ExportArgs),
+    /// Serve frames over HTTP for closed-loop tests: POST /render with a JSON pose answers an
+    /// .npz of the image and its truth (docs/closed-loop.md).
+    Serve(ServeArgs),
     /// Print a body rotation preset (pole, prime meridian, rate, source) as JSON, for tools
     /// that need the numbers import uses.
     Rotation(RotationArgs),
@@ -165,6 +168,21 @@ pub struct RenderArgs {
     /// Print nothing but errors.
     #[arg(long, short)]
     pub quiet: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct ServeArgs {
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// HOST:PORT to listen on, e.g. 127.0.0.1:8700 (port 0: any free port, printed).
+    #[arg(long)]
+    pub listen: String,
+    /// Worker threads of the renderer (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Checked requests that may wait behind the one being rendered; more are answered 503.
+    #[arg(long, default_value_t = 16)]
+    pub queue: usize,
 }
 
 #[derive(Args, Debug)]
@@ -349,6 +367,12 @@ pub fn run(cli: Cli) -> Result<()> {
             let resolved = resolve(args.scenario.scenario.as_deref(), &overrides)?;
             with_threads(args.threads, || sequence::write_body(&resolved, args.force))??;
             Ok(())
+        }
+        Command::Serve(args) => {
+            let overrides = args.scenario.overrides()?;
+            let resolved = resolve(args.scenario.scenario.as_deref(), &overrides)?;
+            let opts = crate::serve::ServeOptions { listen: args.listen, threads: args.threads, queue: args.queue };
+            crate::serve::run(&resolved, &opts)
         }
         Command::Trajectory(args) => write_trajectory(&args),
         Command::Merge(args) => crate::merge::run(&args),

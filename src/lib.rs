@@ -10,7 +10,7 @@
 //!
 //! error -> hash -> geometry -> trajectory -> accel -> body -> camera -> light -> photometry ->
 //! scene -> render -> truth -> optics -> detector -> sensor -> scenario -> imaging -> exposure ->
-//! output -> mission -> sequence -> export -> merge -> cluster -> bench -> cli
+//! output -> mission -> sequence -> simulator -> export -> merge -> cluster -> serve -> bench -> cli
 //!
 //! Two places differ from the pipeline: `accel` sits below `body`, because placing boulders
 //! casts rays at the surface's tree (the tree knows nothing of bodies); and `scenario` sits
@@ -45,5 +45,7 @@ pub mod scenario;
 pub mod scene;
 pub mod sensor;
 pub mod sequence;
+pub mod serve;
+pub mod simulator;
 pub mod trajectory;
 pub mod truth;

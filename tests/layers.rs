@@ -30,9 +30,11 @@ const LAYERS: &[&str] = &[
     "output",
     "mission",
     "sequence",
+    "simulator",
     "export",
     "merge",
     "cluster",
+    "serve",
     "bench",
     "cli",
 ];

@@ -4,7 +4,7 @@
 
 /// An `.npy` file of a C-ordered array of `shape` with element type `descr` (`<f8`, `<u4`)
 /// and the little-endian bytes `data`.
-fn npy(descr: &str, shape: &[usize], data: Vec<u8>) -> Vec<u8> {
+pub fn npy(descr: &str, shape: &[usize], data: Vec<u8>) -> Vec<u8> {
     let dims: Vec<String> = shape.iter().map(|d| d.to_string()).collect();
     let shape_text = if dims.len() == 1 { format!("({},)", dims[0]) } else { format!("({})", dims.join(", ")) };
     let mut header = format!("{{'descr': '{descr}', 'fortran_order': False, 'shape': {shape_text}, }}");
@@ -30,6 +30,21 @@ pub fn f64_rows3(rows: impl ExactSizeIterator<Item = [f64; 3]>) -> Vec<u8> {
 pub fn u32_rows3(rows: impl ExactSizeIterator<Item = [u32; 3]>) -> Vec<u8> {
     let n = rows.len();
     npy("<u4", &[n, 3], rows.flat_map(|r| r.into_iter().flat_map(u32::to_le_bytes)).collect())
+}
+
+/// A float32 array (`<f4`) of `shape`.
+pub fn f32_array(shape: &[usize], values: impl Iterator<Item = f32>) -> Vec<u8> {
+    npy("<f4", shape, values.flat_map(f32::to_le_bytes).collect())
+}
+
+/// A uint16 array (`<u2`) of `shape`.
+pub fn u16_array(shape: &[usize], values: &[u16]) -> Vec<u8> {
+    npy("<u2", shape, values.iter().flat_map(|v| v.to_le_bytes()).collect())
+}
+
+/// A uint8 array (`|u1`) of `shape`.
+pub fn u8_array(shape: &[usize], values: &[u8]) -> Vec<u8> {
+    npy("|u1", shape, values.to_vec())
 }
 
 #[cfg(test)]

@@ -111,13 +111,24 @@ fn default_body_layer(user_keys: &BTreeMap<String, String>, family_photometry: b
 
 /// Builds the scenario from an optional file and the command-line overrides, in order.
 pub fn resolve(file: Option<&Path>, overrides: &[Override]) -> Result<Resolved> {
+    let first = file.map(|path| Ok::<_, Error>((path.display().to_string(), read_file_layer(path)?))).transpose()?;
+    resolve_layers(first, overrides)
+}
+
+/// Builds the scenario from a JSON object (a scenario as a file would hold it, e.g. a Python
+/// dict; `source` names it in errors; relative paths are relative to the working folder) and
+/// the overrides, in order.
+pub fn resolve_json(json: &str, source: &str, overrides: &[Override]) -> Result<Resolved> {
+    resolve_layers(Some((source.to_string(), json_layer(json, source)?)), overrides)
+}
+
+fn resolve_layers(first: Option<(String, Table)>, overrides: &[Override]) -> Result<Resolved> {
     let mut user = Table::new();
     let mut provenance = BTreeMap::new();
     let mut user_layers = Vec::new();
-    if let Some(path) = file {
-        let table = read_file_layer(path)?;
-        user_layers.push(path.display().to_string());
-        merge(&mut user, table, &path.display().to_string(), "", &mut provenance);
+    if let Some((label, table)) = first {
+        user_layers.push(label.clone());
+        merge(&mut user, table, &label, "", &mut provenance);
     }
     for o in overrides {
         let table = nest(&o.key, o.value.clone());

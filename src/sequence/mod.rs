@@ -17,8 +17,8 @@ mod out_dir;
 mod prepare;
 
 pub use body_folder::write_body;
-pub use frame::view;
-pub use prepare::{Prepared, prepare};
+pub use frame::{FrameData, Rows, TruthWanted, render_frame_data, view};
+pub use prepare::{Prepared, check_against_body, prepare};
 
 use std::collections::{BTreeSet, VecDeque};
 use std::io::IsTerminal;

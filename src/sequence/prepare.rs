@@ -52,9 +52,15 @@ impl Prepared {
     /// The one exposure of the whole sequence (all rows, whatever is selected).
     /// Err when auto exposure finds nothing to expose for (see [`crate::exposure`]).
     pub fn choose_exposure(&self) -> Result<ExposureInfo> {
+        self.choose_exposure_over(&self.scenario, &self.trajectory)
+    }
+
+    /// The exposure `scenario` (this run's, or one with another exposure table) gives over
+    /// the rows of `trajectory` (checked against the body by [`check_against_body`]).
+    pub fn choose_exposure_over(&self, scenario: &Scenario, trajectory: &Trajectory) -> Result<ExposureInfo> {
         crate::exposure::choose_exposure(&ExposureInputs {
-            scenario: &self.scenario,
-            trajectory: &self.trajectory,
+            scenario,
+            trajectory,
             scene: &self.scene,
             intrinsics: &self.intrinsics,
             settings: &self.settings,
@@ -171,7 +177,7 @@ fn load_trajectory(resolved: &Resolved, bounding_radius_km: f64) -> Result<Traje
 }
 
 /// Checks that need the body: the camera outside it, the Sun far from it.
-fn check_against_body(traj: &Trajectory, scene: &Scene, s: &Scenario) -> Result<()> {
+pub fn check_against_body(traj: &Trajectory, scene: &Scene, s: &Scenario) -> Result<()> {
     let r = scene.bounding_radius_km as f64;
     let min_sun = (2.0 * s.sun.radius_km).max(100.0 * r);
     for row in &traj.rows {

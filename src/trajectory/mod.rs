@@ -85,6 +85,22 @@ impl TrajectoryRow {
     }
 }
 
+/// How far from 1 a quaternion's norm may be.
+pub const UNIT_TOLERANCE: f64 = 1e-6;
+
+/// A scalar-first quaternion (Hamilton, `w, x, y, z`) of finite components, unit within
+/// [`UNIT_TOLERANCE`], kept as written; Err says what is wrong.
+pub fn unit_quaternion(wxyz: [f64; 4]) -> Result<DQuat, String> {
+    if wxyz.iter().any(|v| !v.is_finite()) {
+        return Err(format!("expected four finite numbers w, x, y, z, got {wxyz:?}"));
+    }
+    let norm = wxyz.iter().map(|v| v * v).sum::<f64>().sqrt();
+    if (norm - 1.0).abs() > UNIT_TOLERANCE {
+        return Err(format!("quaternion norm {norm:.9} is not 1 (within {UNIT_TOLERANCE:e})"));
+    }
+    Ok(crate::geometry::frames::quat_from_wxyz(wxyz))
+}
+
 /// Which of a row's positions a [`check_positions`] failure is about.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Positions {

@@ -30,7 +30,6 @@ use glam::{DQuat, DVec3};
 
 use super::{TimeTag, Trajectory, TrajectoryRow, format_f64};
 use crate::error::{Error, Result};
-use crate::geometry::frames::quat_from_wxyz;
 use records::{Record, Records, write_record};
 
 const FRAME: &str = "frame";
@@ -43,8 +42,6 @@ const Q_BODY: [&str; 4] = ["q_body_w", "q_body_x", "q_body_y", "q_body_z"];
 const EXPOSURE: &str = "exposure_s";
 /// User columns start with this and are carried through untouched.
 const EXTRA_PREFIX: &str = "x_";
-/// How far from 1 a quaternion's norm may be.
-const UNIT_TOLERANCE: f64 = 1e-6;
 
 /// Every column name the format knows, in the order [`write_csv`] writes them.
 fn known_columns() -> impl Iterator<Item = &'static str> {
@@ -283,14 +280,10 @@ impl Fields<'_> {
         Ok(v)
     }
 
-    /// A scalar-first quaternion, unit within [`UNIT_TOLERANCE`], kept as written.
+    /// A scalar-first quaternion, unit within [`super::UNIT_TOLERANCE`], kept as written.
     fn quaternion(&self, cs: [usize; 4]) -> Result<DQuat> {
         let wxyz = [self.number(cs[0])?, self.number(cs[1])?, self.number(cs[2])?, self.number(cs[3])?];
-        let norm = wxyz.iter().map(|v| v * v).sum::<f64>().sqrt();
-        if (norm - 1.0).abs() > UNIT_TOLERANCE {
-            return Err(self.group_err(&cs, format!("quaternion norm {norm:.9} is not 1 (within {UNIT_TOLERANCE:e})")));
-        }
-        Ok(quat_from_wxyz(wxyz))
+        super::unit_quaternion(wxyz).map_err(|m| self.group_err(&cs, m))
     }
 }
 
