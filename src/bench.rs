@@ -26,6 +26,7 @@ use crate::scene::Scene;
 
 mod equal_error;
 pub mod scale;
+mod serve_latency;
 
 #[derive(Args, Debug, Clone)]
 pub struct BenchArgs {
@@ -91,6 +92,15 @@ pub struct BenchArgs {
     /// through `regolith render`; throughput, per-process set-up and memory over the run.
     #[arg(long, value_name = "FRAMES", num_args = 0..=1, default_missing_value = "1000")]
     pub scale: Option<u32>,
+    /// Instead: request latency of `regolith serve` for the preview tier and for 1 % RMS path
+    /// tracing on `--error-model` (plain), and the preview's error (`src/bench/serve_latency.rs`).
+    #[arg(long)]
+    pub serve: bool,
+    /// --serve: image sizes (square, px) and requests per tier.
+    #[arg(long, value_delimiter = ',', default_value = "256,512")]
+    pub serve_sizes: Vec<u32>,
+    #[arg(long, default_value_t = 50)]
+    pub serve_requests: usize,
     /// Subdivide each model (Loop) to at least this many faces first (geometry scale).
     #[arg(long, value_name = "N")]
     pub faces: Option<usize>,
@@ -132,6 +142,9 @@ pub fn peer_sun_dir() -> DVec3 {
 pub fn run(args: &BenchArgs) -> Result<()> {
     if args.equal_error {
         return equal_error::run(args);
+    }
+    if args.serve {
+        return serve_latency::run(args);
     }
     if let Some(frames) = args.scale {
         return scale::run_scale(args, frames);

@@ -77,6 +77,11 @@ impl RenderServer {
         self.http.server_addr().to_string()
     }
 
+    /// The simulator behind it.
+    pub fn simulator(&self) -> &Simulator {
+        &self.sim
+    }
+
     /// Serves until the process ends.
     pub fn serve(self) -> Result<()> {
         let RenderServer { http, sim, queue, scenario_json } = self;

@@ -100,6 +100,10 @@ pub struct RenderConfig {
     /// pay: a body without boulders (which are bounded only by their boxes) and a sequence
     /// with many more camera samples than faces ([`crate::scene::horizons_pay`]).
     pub horizons: String,
+    /// `full`: the path tracer as set above; `preview`: direct light only (no bounce) at one
+    /// sample per pixel, for interactive rates (closed loops); `spp` and `max_bounces` are then
+    /// not used. The truth maps are the same in both.
+    pub quality: String,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -202,7 +206,14 @@ impl Default for TrajectoryConfig {
 
 impl Default for RenderConfig {
     fn default() -> Self {
-        RenderConfig { spp: 64, max_bounces: 16, pixel_culling: true, first_bounce_rays: 0, horizons: "auto".into() }
+        RenderConfig {
+            spp: 64,
+            max_bounces: 16,
+            pixel_culling: true,
+            first_bounce_rays: 0,
+            horizons: "auto".into(),
+            quality: "full".into(),
+        }
     }
 }
 
@@ -375,6 +386,11 @@ impl Resolved {
             ["auto", "on", "off"].contains(&s.render.horizons.as_str()),
             "render.horizons",
             format!("expected auto, on or off, got `{}`", s.render.horizons),
+        )?;
+        check(
+            ["full", "preview"].contains(&s.render.quality.as_str()),
+            "render.quality",
+            format!("expected full or preview, got `{}`", s.render.quality),
         )?;
         check(
             s.sun.radius_km > 0.0 && s.sun.radius_km.is_finite(),

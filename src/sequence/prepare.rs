@@ -93,13 +93,16 @@ pub fn prepare(resolved: &Resolved) -> Result<Prepared> {
     let photometry = photometry.with_shadowing(unresolved.theta_bar());
     let landmarks = if s.truth.features { landmarks::generate(&mesh, s.truth.landmarks, s.seed) } else { Vec::new() };
     let scene = Scene::with_tree(mesh, tree, field, photometry).with_relief(relief).with_albedo(albedo);
+    // The preview tier: direct light at one sample per pixel (no bounce for horizons to speed).
+    let preview = s.render.quality == "preview";
     let samples =
         trajectory.rows.len() as u64 * intrinsics.width as u64 * intrinsics.height as u64 * s.render.spp as u64;
-    let scene = if scene.horizons_pay(&s.render.horizons, samples) { scene.with_horizons() } else { scene };
+    let horizons = !preview && scene.horizons_pay(&s.render.horizons, samples);
+    let scene = if horizons { scene.with_horizons() } else { scene };
     check_against_body(&trajectory, &scene, &s)?;
     let settings = RenderSettings {
-        spp: s.render.spp,
-        max_bounces: s.render.max_bounces,
+        spp: if preview { 1 } else { s.render.spp },
+        max_bounces: if preview { 0 } else { s.render.max_bounces },
         seed: s.seed,
         pixel_culling: s.render.pixel_culling,
         first_bounce_rays: scene.first_bounce_rays(s.render.first_bounce_rays),
