@@ -142,7 +142,9 @@ fn accept(sim: &Simulator, mut request: Request, tx: &SyncSender<Job>, scenario_
             },
             Err((status, message)) => error_reply(status, message),
         },
-        (_, "/health" | "/scenario" | "/render") => error_reply(405, format!("{} is not allowed on {path}", request.method())),
+        (_, "/health" | "/scenario" | "/render") => {
+            error_reply(405, format!("{} is not allowed on {path}", request.method()))
+        }
         _ => error_reply(404, format!("no such endpoint {path:?}; expected POST /render, GET /health, GET /scenario")),
     };
     let _ = request.respond(reply);
@@ -173,8 +175,9 @@ fn parse(sim: &Simulator, body: &[u8]) -> std::result::Result<(Trajectory, Vec<O
     let outputs = match object.remove("outputs") {
         None => vec![Output::Image, Output::Depth],
         Some(v) => {
-            let names: Vec<String> = serde_json::from_value(v)
-                .map_err(|_| "pose: outputs: expected a list of output names, e.g. [\"image\", \"depth\"]".to_string())?;
+            let names: Vec<String> = serde_json::from_value(v).map_err(|_| {
+                "pose: outputs: expected a list of output names, e.g. [\"image\", \"depth\"]".to_string()
+            })?;
             Output::parse_list(&names).map_err(|e| e.to_string())?
         }
     };

@@ -276,7 +276,11 @@ impl Output {
                 let n = n.as_ref();
                 Output::ALL.into_iter().find(|o| o.name() == n).ok_or_else(|| {
                     let known: Vec<&str> = Output::ALL.iter().map(|o| o.name()).collect();
-                    Error::input_at(SOURCE, "outputs", format!("unknown output {n:?}; expected some of {}", known.join(", ")))
+                    Error::input_at(
+                        SOURCE,
+                        "outputs",
+                        format!("unknown output {n:?}; expected some of {}", known.join(", ")),
+                    )
                 })
             })
             .collect()
@@ -322,8 +326,8 @@ mod tests {
 
     #[test]
     fn pose_json_refuses_unknown_fields_and_nan_naming_them() {
-        let e = serde_json::from_str::<PoseRequest>(r#"{"cam_km": [1, 2, 3], "sun_km": [1, 2, 3], "fov": 3}"#)
-            .unwrap_err();
+        let e =
+            serde_json::from_str::<PoseRequest>(r#"{"cam_km": [1, 2, 3], "sun_km": [1, 2, 3], "fov": 3}"#).unwrap_err();
         assert!(e.to_string().contains("unknown field `fov`"), "{e}");
         assert!(serde_json::from_str::<PoseRequest>(r#"{"cam_km": [NaN, 2, 3], "sun_km": [1, 2, 3]}"#).is_err());
         let ok: PoseRequest =

@@ -18,7 +18,12 @@ use regolith::sequence::FrameData;
 use regolith::simulator::{self, ExposureChoice, Output, PoseRequest, TimeValue};
 use regolith::trajectory::csv as traj_csv;
 
-create_exception!(regolith, InputError, PyValueError, "A bad input: the message names the file or field, as the CLI's.");
+create_exception!(
+    regolith,
+    InputError,
+    PyValueError,
+    "A bad input: the message names the file or field, as the CLI's."
+);
 create_exception!(regolith, RegolithError, PyRuntimeError, "A failure that is not the input's (the CLI's exit 1).");
 
 fn py_err(e: Error) -> PyErr {

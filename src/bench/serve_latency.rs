@@ -54,9 +54,7 @@ fn interior(mask: &[u8], w: u32, h: u32) -> Vec<usize> {
     let body = |x: i64, y: i64| x >= 0 && y >= 0 && x < w && y < h && mask[(y * w + x) as usize] != 0;
     (0..h)
         .flat_map(|y| (0..w).map(move |x| (x, y)))
-        .filter(|&(x, y)| {
-            (-ERODE_PX..=ERODE_PX).all(|dy| (-ERODE_PX..=ERODE_PX).all(|dx| body(x + dx, y + dy)))
-        })
+        .filter(|&(x, y)| (-ERODE_PX..=ERODE_PX).all(|dy| (-ERODE_PX..=ERODE_PX).all(|dx| body(x + dx, y + dy))))
         .map(|(x, y)| (y * w + x) as usize)
         .collect()
 }

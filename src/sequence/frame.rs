@@ -200,8 +200,8 @@ pub fn render_frame_data(
     let dn = p.imaging.expose(&radiance, exposure, row.exposure_s, row.frame);
     let name = format!("{:06}", row.frame);
     let t = &p.scenario.truth;
-    let stars_csv = (p.scenario.stars.enabled && p.scenario.stars.sky == "catalog")
-        .then(|| crate::imaging::stars_csv(&stars));
+    let stars_csv =
+        (p.scenario.stars.enabled && p.scenario.stars.sky == "catalog").then(|| crate::imaging::stars_csv(&stars));
     let features_csv = (wanted.features && t.features).then(|| {
         let g = FrameGeometry { scene: &p.scene, intrinsics: &p.intrinsics, pose: &view.pose, sun: &view.sun };
         let rows = features::frame_features(&g, &p.craters, &p.boulders, &p.landmarks, t.feature_px_min);
