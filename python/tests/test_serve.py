@@ -23,14 +23,18 @@ POSES = [dict(cam_km=[3.5 * np.cos(a), 3.5 * np.sin(a), 0.5], sun_km=SUN, frame=
          for k, a in enumerate(np.linspace(0, 2, 5))]
 
 
-@pytest.fixture(scope="module")
-def server(regolith_bin):
+def start(regolith_bin, sets):
     args = [str(regolith_bin), "serve", "--listen", "127.0.0.1:0", "--threads", "2", "--queue", "64"]
-    args += [a for s in SETS for a in ("--set", s)]
+    args += [a for s in sets for a in ("--set", s)]
     proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     line = proc.stdout.readline()
     assert "serving on http://" in line, proc.stderr.read()
-    url = line.split("serving on ")[1].strip()
+    return proc, line.split("serving on ")[1].strip()
+
+
+@pytest.fixture(scope="module")
+def server(regolith_bin):
+    proc, url = start(regolith_bin, SETS)
     yield proc, url
     proc.kill()
     proc.wait()
@@ -183,3 +187,28 @@ def test_clients_gone_mid_reply_or_before_it_cost_only_their_reply(server):
     c = Client(url)
     assert c.health()["status"] == "ok" and proc.poll() is None
     assert c.render(**POSES[1])["image"].shape == (32, 40)
+
+
+def test_a_client_killed_while_the_reply_is_written_costs_only_its_reply(regolith_bin):
+    """Replies of ~20 MB (1024 x 1024 radiance, depth, normals), far beyond the socket
+    buffers: the client reads 64 KiB and resets, so the server's writes fail mid-reply."""
+    proc, url = start(regolith_bin, ["camera.width=1024", "camera.height=1024", "render.quality=preview"])
+    try:
+        host, port = url.removeprefix("http://").split(":")
+        body = json.dumps(dict(POSES[1], outputs=["radiance", "depth", "normals"])).encode()
+        head = f"POST /render HTTP/1.1\r\nHost: {host}\r\nContent-Length: {len(body)}\r\n\r\n"
+        for _ in range(3):
+            s = socket.create_connection((host, int(port)))
+            s.sendall(head.encode() + body)
+            got = 0
+            while got < 64 * 1024:
+                got += len(s.recv(65536))
+            s.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER, struct.pack("ii", 1, 0))
+            s.close()
+        c = Client(url)
+        assert c.health()["status"] == "ok" and proc.poll() is None
+        r = c.render(**POSES[1], outputs=["depth", "normals"])
+        assert r["normals"].shape == (1024, 1024, 3)
+    finally:
+        proc.kill()
+        proc.wait()
