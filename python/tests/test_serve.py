@@ -212,3 +212,33 @@ def test_a_client_killed_while_the_reply_is_written_costs_only_its_reply(regolit
     finally:
         proc.kill()
         proc.wait()
+
+
+def test_malformed_http_leaves_the_server_serving(server):
+    """Broken HTTP, not only broken JSON: a garbage request line, a lying or absurd
+    Content-Length, a header block cut short, an endless header, each on its own connection
+    and then dropped; the server answers a good request after them."""
+    proc, url = server
+    host, port = url.removeprefix("http://").split(":")
+    heads = [
+        b"GARBAGE\r\n\r\n",
+        b"POST /render HTTP/1.1\r\nContent-Length: 99999999999999999999\r\n\r\n{}",
+        b"POST /render HTTP/1.1\r\nContent-Length: -5\r\n\r\n{}",
+        b"POST /render HTTP/1.1\r\nContent-Length: 1000000\r\n\r\n{\"cam_km\": [",
+        b"POST /render HTTP/1.1\r\nHost: x\r\n",
+        b"GET /health HTTP/1.1\r\nX: " + b"a" * 200000 + b"\r\n\r\n",
+        b"\x00\xff\x13\x37" * 64,
+    ]
+    for head in heads:
+        s = socket.create_connection((host, int(port)), timeout=10)
+        try:
+            s.sendall(head)
+            s.shutdown(socket.SHUT_WR)
+            s.recv(4096)
+        except OSError:
+            pass
+        finally:
+            s.close()
+    c = Client(url)
+    assert c.health()["status"] == "ok" and proc.poll() is None
+    assert c.render(**POSES[0])["image"].shape == (32, 40)
