@@ -52,9 +52,15 @@ impl Prepared {
     /// The one exposure of the whole sequence (all rows, whatever is selected).
     /// Err when auto exposure finds nothing to expose for (see [`crate::exposure`]).
     pub fn choose_exposure(&self) -> Result<ExposureInfo> {
+        self.choose_exposure_over(&self.scenario, &self.trajectory)
+    }
+
+    /// The exposure `scenario` (this run's, or one with another exposure table) gives over
+    /// the rows of `trajectory` (checked against the body by [`check_against_body`]).
+    pub fn choose_exposure_over(&self, scenario: &Scenario, trajectory: &Trajectory) -> Result<ExposureInfo> {
         crate::exposure::choose_exposure(&ExposureInputs {
-            scenario: &self.scenario,
-            trajectory: &self.trajectory,
+            scenario,
+            trajectory,
             scene: &self.scene,
             intrinsics: &self.intrinsics,
             settings: &self.settings,
@@ -87,13 +93,16 @@ pub fn prepare(resolved: &Resolved) -> Result<Prepared> {
     let photometry = photometry.with_shadowing(unresolved.theta_bar());
     let landmarks = if s.truth.features { landmarks::generate(&mesh, s.truth.landmarks, s.seed) } else { Vec::new() };
     let scene = Scene::with_tree(mesh, tree, field, photometry).with_relief(relief).with_albedo(albedo);
+    // The preview tier: direct light at one sample per pixel (no bounce for horizons to speed).
+    let preview = s.render.quality == "preview";
     let samples =
         trajectory.rows.len() as u64 * intrinsics.width as u64 * intrinsics.height as u64 * s.render.spp as u64;
-    let scene = if scene.horizons_pay(&s.render.horizons, samples) { scene.with_horizons() } else { scene };
+    let horizons = !preview && scene.horizons_pay(&s.render.horizons, samples);
+    let scene = if horizons { scene.with_horizons() } else { scene };
     check_against_body(&trajectory, &scene, &s)?;
     let settings = RenderSettings {
-        spp: s.render.spp,
-        max_bounces: s.render.max_bounces,
+        spp: if preview { 1 } else { s.render.spp },
+        max_bounces: if preview { 0 } else { s.render.max_bounces },
         seed: s.seed,
         pixel_culling: s.render.pixel_culling,
         first_bounce_rays: scene.first_bounce_rays(s.render.first_bounce_rays),
@@ -171,7 +180,7 @@ fn load_trajectory(resolved: &Resolved, bounding_radius_km: f64) -> Result<Traje
 }
 
 /// Checks that need the body: the camera outside it, the Sun far from it.
-fn check_against_body(traj: &Trajectory, scene: &Scene, s: &Scenario) -> Result<()> {
+pub fn check_against_body(traj: &Trajectory, scene: &Scene, s: &Scenario) -> Result<()> {
     let r = scene.bounding_radius_km as f64;
     let min_sun = (2.0 * s.sun.radius_km).max(100.0 * r);
     for row in &traj.rows {
