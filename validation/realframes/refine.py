@@ -387,7 +387,7 @@ def refine_frame(real_full: np.ndarray, render: Render, frame: int, opts: Refine
     if not np.isfinite(radius):
         radius = 0.3 * float(np.linalg.norm(nominal.cam_body_km))
     weak = WeakUnknowns.from_options(opts, float(np.linalg.norm(nominal.cam_body_km)))
-    reg_pose = full_pose = nominal
+    reg_pose = full_pose = pointing_start = nominal
     nominal_coarse = nominal_coarse_k = renderer = real = None
     # A roll of the camera is a rotation of the image only where pixels are square: with unequal
     # focal lengths (NEAR MSI: 10527 x 6211 px) the registration is a translation (pointing).
@@ -406,6 +406,7 @@ def refine_frame(real_full: np.ndarray, render: Render, frame: int, opts: Refine
             at_nominal = match(real, renderer(nominal), opts, register=False)
             if not at_nominal.iou >= SILHOUETTE_FIRST_IOU:
                 reg_pose, sil_ev = silhouette_until_identity(real, nominal, renderer, opts, motion=motion)
+                pointing_start = reg_pose
                 log(f"  frame {frame}, 1/{b}: silhouette IoU {at_nominal.iou:.3f} at the start: silhouettes "
                     f"registered first (IoU {sil_ev.iou:.3f})")
         reg_pose, reg_ev = register_until_identity(real, reg_pose, renderer, opts, motion=motion)
@@ -425,7 +426,9 @@ def refine_frame(real_full: np.ndarray, render: Render, frame: int, opts: Refine
                              {"registered": (reg_pose, reg_ev), "full": (full_pose, full_ev)}, weak)
     # The pointing alone (translation: the camera turned, nothing else) at the finest level: the
     # roll and scale the similarity registration finds are kept only if they match better.
-    result.solutions["pointed"] = register_until_identity(real, nominal, renderer, opts, motion="translation")
+    # From a far start, the pointing is taken from the silhouettes' pose (their roll and scale
+    # included): the nominal's own roll would otherwise stay in it.
+    result.solutions["pointed"] = register_until_identity(real, pointing_start, renderer, opts, motion="translation")
     pointed_ev = result.solutions["pointed"][1]
     base = "registered" if reg_ev.misfit <= pointed_ev.misfit and not reg_ev.iou < pointed_ev.iou - IOU_LOSS \
         else "pointed"
