@@ -212,11 +212,23 @@ impl Scene {
     /// leaves as the integrator's do (offset along the facet normal); a point in a penumbra
     /// counts as shadowed when the disk's centre is hidden.
     pub fn sunlight(&self, sp: &SurfacePoint, sun_dir: Vec3) -> Sunlight {
+        self.sunlight_with(sp, sun_dir, |origin, dir| self.occluded(origin, dir, 0.0, f32::INFINITY))
+    }
+
+    /// [`Self::sunlight`] with the shadow ray answered by `occluded(origin, dir)`, an
+    /// accelerator that must agree with the full trees (the renderer's Sun grid).
+    #[inline]
+    pub fn sunlight_with(
+        &self,
+        sp: &SurfacePoint,
+        sun_dir: Vec3,
+        occluded: impl FnOnce(Vec3A, Vec3A) -> bool,
+    ) -> Sunlight {
         if sp.n_shade.dot(sun_dir) <= 0.0 || sp.n_geom.dot(sun_dir) <= 0.0 {
             return Sunlight::Attached;
         }
         let leave = Vec3A::from(sp.p + sp.n_geom * self.ray_offset_km);
-        if self.occluded(leave, sun_dir.into(), 0.0, f32::INFINITY) { Sunlight::Cast } else { Sunlight::Lit }
+        if occluded(leave, sun_dir.into()) { Sunlight::Cast } else { Sunlight::Lit }
     }
 
     /// Shading frame at a hit; normals turned towards the incoming ray `dir`.

@@ -346,7 +346,13 @@ fn culling_changes_nothing(name: &str, extra: &[String], boulder_pixels: usize) 
 }
 
 fn compare_films(name: &str, on: &Film, off: &Film, boulder_pixels: usize, width: usize) {
+    // The pixel-centre truth takes the same accelerators as the samples: the same answers.
     assert_eq!(on.mask, off.mask);
+    assert_eq!(on.shadow, off.shadow, "{name}: shadow truth");
+    let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    assert_eq!(bits(&on.depth_km), bits(&off.depth_km), "{name}: depth truth");
+    assert_eq!(bits(&on.albedo), bits(&off.albedo), "{name}: albedo truth");
+    assert!(on.normal_cam == off.normal_cam, "{name}: normal truth");
     let px = on.mask.len();
     let lit = off.radiance.iter().filter(|&&l| l > 0.0).count();
     let shadowed = off.mask.iter().zip(&off.radiance).filter(|&(&m, &l)| m == 1 && l == 0.0).count();

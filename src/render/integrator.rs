@@ -65,7 +65,7 @@ pub enum Shadow<'a> {
 
 impl Shadow<'_> {
     #[inline]
-    fn occluded(self, scene: &Scene, origin: Vec3A, dir: Vec3A) -> bool {
+    pub(super) fn occluded(self, scene: &Scene, origin: Vec3A, dir: Vec3A) -> bool {
         match self {
             Shadow::Listed(c) => scene.occluded_in(c, origin, dir, 0.0, f32::INFINITY),
             Shadow::Grid(g) => g

@@ -332,12 +332,21 @@ fn render_pixel(
     let mut result = PixelResult::SKY;
     if with_truth && let Some(ray) = caster.ray(x as f64, y as f64) {
         *rays += 1;
-        if let Some((t, sp)) = scene.intersect(ray.origin, ray.dir, 0.0, f32::INFINITY) {
+        // The pixel-centre ray lies inside the block's footprint, so its gathered candidates
+        // hold its first hit, and the Sun grid answers its shadow ray as the trees would.
+        let hit = if block.gathered {
+            scene.intersect_in(&scratch.camera, ray.origin, ray.dir, 0.0, f32::INFINITY)
+        } else {
+            scene.intersect(ray.origin, ray.dir, 0.0, f32::INFINITY)
+        };
+        if let Some((t, sp)) = hit {
             result.depth_km = (ray.t0 + t as f64) as f32;
             let n = (caster.cam_from_body * sp.n_shade.as_dvec3()).normalize().as_vec3();
             result.normal_cam = n.to_array();
             result.mask = sp.class as u8;
-            result.shadow = (scene.sunlight(&sp, view.sun.dir) != Sunlight::Lit) as u8;
+            let shadow = grid.map_or(Shadow::Trees, Shadow::Grid);
+            let sunlight = scene.sunlight_with(&sp, view.sun.dir, |o, d| shadow.occluded(scene, o, d));
+            result.shadow = (sunlight != Sunlight::Lit) as u8;
             result.albedo = sp.albedo;
         }
     }
