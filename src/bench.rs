@@ -78,9 +78,15 @@ pub struct BenchArgs {
     pub error_spp: Vec<u32>,
     #[arg(long, default_value_t = 2048)]
     pub reference_spp: u32,
-    /// --equal-error: the Lambert albedo of the body (both renderers).
-    #[arg(long, default_value_t = 0.18)]
-    pub error_albedo: f32,
+    /// --equal-error: the Lambert albedo of the body (both renderers); a list measures each in
+    /// the same run.
+    #[arg(long, alias = "albedo", value_delimiter = ',', default_value = "0.18")]
+    pub error_albedo: Vec<f32>,
+    /// --equal-error --blender: also measure Cycles as Blender ships it (adaptive sampling on at
+    /// its default threshold, 1.5 px Gaussian filter), against its own reference with that
+    /// filter, beside the bench's matched peer (1 px box filter, every sample taken).
+    #[arg(long)]
+    pub peer_defaults: bool,
     /// --equal-error: where the references are kept between runs.
     #[arg(long, default_value = "target/bench-reference")]
     pub reference_cache: PathBuf,

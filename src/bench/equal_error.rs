@@ -13,8 +13,12 @@
 //! outside them (marked `*`).
 //!
 //! Cycles (`--blender`) runs the project's peer script with a Lambert surface (`--bsdf
-//! diffuse`) and a 1-pixel box filter (regolith's pixel) writing linear EXR; its time is its
-//! own render time (RENDER_S, without Blender's start-up and scene set-up).
+//! diffuse`) writing linear EXR; its time is its own render time (RENDER_S, without Blender's
+//! start-up and scene set-up). Two peer settings ([`CyclesPeer`]): matched to regolith (a
+//! 1-pixel box filter, regolith's pixel, every sample taken) and, with `--peer-defaults`, as
+//! Blender ships it (adaptive sampling on, a 1.5-px Gaussian filter); each is scored against
+//! its own reference rendered with its own filter and every sample taken. `--albedo A,B`
+//! measures each albedo in the same run, and the run ends with one table of them all.
 //!
 //! References are cached in `--reference-cache` (default `target/bench-reference`), keyed by
 //! everything they depend on: the scene, size, bounces, sample count, overrides, and for
@@ -58,25 +62,123 @@ struct Reference {
     scale: f64,
 }
 
+/// How Cycles is set up for the comparison.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum CyclesPeer {
+    /// regolith's pixel (a 1-px box filter), a fixed sample count.
+    Matched,
+    /// Blender 3.4's defaults: adaptive sampling (threshold 0.01, automatic minimum), a 1.5-px
+    /// Gaussian filter; the sample count is the adaptive sampler's maximum.
+    BlenderDefaults,
+}
+
+impl CyclesPeer {
+    fn label(self) -> &'static str {
+        match self {
+            CyclesPeer::Matched => "Cycles (Lambert, 1 px box filter, adaptive sampling off)",
+            CyclesPeer::BlenderDefaults => {
+                "Cycles as Blender ships it (Lambert, 1.5 px Gaussian, adaptive sampling on)"
+            }
+        }
+    }
+
+    fn short(self) -> &'static str {
+        match self {
+            CyclesPeer::Matched => "matched",
+            CyclesPeer::BlenderDefaults => "Blender defaults",
+        }
+    }
+
+    /// The peer script's options; `reference`: every sample taken (no adaptive stopping).
+    fn options(self, reference: bool) -> Vec<String> {
+        let (filter, width) = match self {
+            CyclesPeer::Matched => ("box", "1"),
+            CyclesPeer::BlenderDefaults => ("gaussian", "1.5"),
+        };
+        let mut o: Vec<String> =
+            ["--bsdf", "diffuse", "--filter", filter, "--filter-width", width].map(String::from).to_vec();
+        if self == CyclesPeer::BlenderDefaults && !reference {
+            o.push("--adaptive".into());
+        }
+        o
+    }
+}
+
+/// One line of the closing table: the times to each target error.
+struct Comparison {
+    albedo: f32,
+    peer: CyclesPeer,
+    ours: [(f64, bool); 2],
+    ours_cpu: [(f64, bool); 2],
+    theirs: Option<[(f64, bool); 2]>,
+}
+
 pub fn run(args: &BenchArgs) -> Result<()> {
     let threads = args.threads.unwrap_or_else(rayon::current_num_threads);
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
         .map_err(|e| Error::other(format!("cannot start {threads} threads: {e}")))?;
+    if args.error_albedo.is_empty() || args.error_albedo.iter().any(|a| !(a.is_finite() && *a > 0.0 && *a <= 1.0)) {
+        return Err(Error::other(format!("--albedo {:?}: expected values in (0, 1]", args.error_albedo)));
+    }
+    let peers: &[CyclesPeer] =
+        if args.peer_defaults { &[CyclesPeer::Matched, CyclesPeer::BlenderDefaults] } else { &[CyclesPeer::Matched] };
+    let mut table = Vec::new();
+    for &albedo in &args.error_albedo {
+        table.extend(run_albedo(args, albedo, peers, &pool, threads)?);
+    }
+    if table.len() > 1 {
+        println!("  summary (wall time to error; x = Cycles' time / regolith's):");
+        println!(
+            "  | albedo | Cycles | regolith 1 % | Cycles 1 % | x at 1 % | regolith 0.5 % | Cycles 0.5 % | x at 0.5 % |"
+        );
+        println!("  |---|---|---|---|---|---|---|---|");
+        for c in &table {
+            let theirs = |i: usize| c.theirs.map_or("-".to_string(), |t| show_time(t[i]));
+            let ratio = |i: usize| c.theirs.map_or("-".to_string(), |t| format!("{:.2}x", t[i].0 / c.ours[i].0));
+            println!(
+                "  | {} | {} | {} | {} | {} | {} | {} | {} |",
+                c.albedo,
+                c.peer.short(),
+                show_time(c.ours[0]),
+                theirs(0),
+                ratio(0),
+                show_time(c.ours[1]),
+                theirs(1),
+                ratio(1)
+            );
+        }
+        let cpu: Vec<String> = table
+            .iter()
+            .filter(|c| c.peer == CyclesPeer::Matched)
+            .map(|c| format!("albedo {}: {} / {}", c.albedo, show_time(c.ours_cpu[0]), show_time(c.ours_cpu[1])))
+            .collect();
+        println!("  regolith's CPU time to 1 % / 0.5 %: {}", cpu.join(", "));
+    }
+    Ok(())
+}
+
+/// The bench at one albedo: regolith, then each Cycles setting.
+fn run_albedo(
+    args: &BenchArgs,
+    albedo: f32,
+    peers: &[CyclesPeer],
+    pool: &rayon::ThreadPool,
+    threads: usize,
+) -> Result<Vec<Comparison>> {
     let size = args.error_size;
     let model = args.models.join(&args.error_model);
     // Its renders: the reference and every measured point.
     let spp: u64 = u64::from(args.reference_spp)
         + args.error_spp.iter().map(|&s| u64::from(s)).sum::<u64>() * args.repeat.max(1) as u64;
-    let peer = peer_scene(&model, "none", &args.set, size, args.error_albedo, u64::from(size).pow(2) * spp)?;
+    let peer = peer_scene(&model, "none", &args.set, size, albedo, u64::from(size).pow(2) * spp)?;
     let interior = erode(&mask_of(&peer, args.max_bounces), size as usize);
     let scored = interior.iter().filter(|&&m| m).count();
     println!(
-        "regolith {} bench --equal-error: {} (Lambert {}), {size} x {size} px, {} bounces, {} first-bounce ray(s) per sample, {threads} thread(s); error = relative RMS over {scored} body-interior pixels against each renderer's own {}-spp reference (its own noise removed); time to error interpolated in log-log",
+        "regolith {} bench --equal-error: {} (Lambert {albedo}), {size} x {size} px, {} bounces, {} first-bounce ray(s) per sample, {threads} thread(s); error = relative RMS over {scored} body-interior pixels against each renderer's own {}-spp reference (its own noise removed); time to error interpolated in log-log",
         env!("CARGO_PKG_VERSION"),
         args.error_model,
-        args.error_albedo,
         args.max_bounces,
         peer.scene.first_bounce_rays(args.first_bounce_rays),
         args.reference_spp,
@@ -94,37 +196,47 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let cache = &args.reference_cache;
     std::fs::create_dir_all(cache).map_err(|e| Error::other(format!("cannot create {}: {e}", cache.display())))?;
 
-    let (ours, our_reference) = pool.install(|| measure_regolith(&peer, &interior, args))?;
+    let (ours, our_reference) = pool.install(|| measure_regolith(&peer, &interior, albedo, args))?;
     print_table("regolith", &ours);
-    let cycles = match &args.blender {
-        Some(script) => match measure_cycles(script, &model, &interior, &our_reference, args) {
-            Ok(points) => {
-                print_table("Cycles (Lambert, 1 px box filter)", &points);
-                Some(points)
-            }
-            Err(e) => {
-                println!("  Blender Cycles not run: {e}");
-                None
-            }
-        },
-        None => None,
-    };
-    for target in TARGETS {
-        let t_ours = time_to(&ours, target);
-        let line = match cycles.as_ref().map(|c| time_to(c, target)) {
-            Some(t_cycles) => format!(
-                "  time to {:.1} % RMS: regolith {}, Cycles {}: regolith is {:.2}x Cycles at equal error",
-                100.0 * target,
-                show_time(t_ours),
-                show_time(t_cycles),
-                t_cycles.0 / t_ours.0
-            ),
-            None => format!("  time to {:.1} % RMS: regolith {}", 100.0 * target, show_time(t_ours)),
+    let by_cpu: Vec<Point> = ours.iter().filter_map(|p| Some(Point { seconds: p.cpu?, ..*p })).collect();
+    let times = |points: &[Point]| TARGETS.map(|t| time_to(points, t));
+    let (t_ours, t_cpu) = (times(&ours), times(&by_cpu));
+    let mut out = Vec::new();
+    for &setting in peers {
+        let cycles = match &args.blender {
+            Some(script) => match measure_cycles(script, &model, &interior, &our_reference, albedo, setting, args) {
+                Ok(points) => {
+                    print_table(setting.label(), &points);
+                    Some(points)
+                }
+                Err(e) => {
+                    println!("  {} not run: {e}", setting.label());
+                    None
+                }
+            },
+            None => None,
         };
-        let by_cpu: Vec<Point> = ours.iter().filter_map(|p| Some(Point { seconds: p.cpu?, ..*p })).collect();
-        println!("{line} (regolith's CPU time: {})", show_time(time_to(&by_cpu, target)));
+        let t_cycles = cycles.as_deref().map(times);
+        for (i, target) in TARGETS.iter().enumerate() {
+            let line = match t_cycles {
+                Some(t) => format!(
+                    "  time to {:.1} % RMS: regolith {}, {} {}: regolith is {:.2}x Cycles at equal error",
+                    100.0 * target,
+                    show_time(t_ours[i]),
+                    setting.short(),
+                    show_time(t[i]),
+                    t[i].0 / t_ours[i].0
+                ),
+                None => format!("  time to {:.1} % RMS: regolith {}", 100.0 * target, show_time(t_ours[i])),
+            };
+            println!("{line} (regolith's CPU time: {})", show_time(t_cpu[i]));
+        }
+        out.push(Comparison { albedo, peer: setting, ours: t_ours, ours_cpu: t_cpu, theirs: t_cycles });
+        if args.blender.is_none() {
+            break;
+        }
     }
-    Ok(())
+    Ok(out)
 }
 
 /// The body mask (class > 0) at the pixel centres.
@@ -171,7 +283,12 @@ fn reference_of(a: &[f32], b: &[f32], interior: &[bool]) -> Reference {
 }
 
 /// The measured points and the reference image.
-fn measure_regolith(peer: &PeerScene, interior: &[bool], args: &BenchArgs) -> Result<(Vec<Point>, Vec<f32>)> {
+fn measure_regolith(
+    peer: &PeerScene,
+    interior: &[bool],
+    albedo: f32,
+    args: &BenchArgs,
+) -> Result<(Vec<Point>, Vec<f32>)> {
     let render = |spp: u32, seed: u64| {
         let settings = RenderSettings {
             spp,
@@ -188,7 +305,7 @@ fn measure_regolith(peer: &PeerScene, interior: &[bool], args: &BenchArgs) -> Re
         "regolith".into(),
         executable_identity(),
         args.error_model.clone(),
-        format!("{} {}", args.error_size, args.error_albedo),
+        format!("{} {}", args.error_size, albedo),
         format!("{}", args.max_bounces),
         format!("{}", args.reference_spp),
         args.set.join(" "),
@@ -233,6 +350,8 @@ fn measure_cycles(
     model: &Path,
     interior: &[bool],
     ours: &[f32],
+    albedo: f32,
+    setting: CyclesPeer,
     args: &BenchArgs,
 ) -> std::result::Result<Vec<Point>, String> {
     if !script.is_file() {
@@ -248,8 +367,8 @@ fn measure_cycles(
     let size = args.error_size;
     let n = (size * size) as usize;
     let tmp = std::env::temp_dir().join(format!("regolith-equal-error-{}.exr", std::process::id()));
-    let render = |spp: u32, seed: u64| -> std::result::Result<(Vec<f32>, f64), String> {
-        let extra = [
+    let render = |spp: u32, seed: u64, reference: bool| -> std::result::Result<(Vec<f32>, f64), String> {
+        let mut extra = [
             "--res".to_string(),
             size.to_string(),
             "--spp".into(),
@@ -259,14 +378,10 @@ fn measure_cycles(
             "--bounces".into(),
             args.max_bounces.to_string(),
             "--albedo".into(),
-            args.error_albedo.to_string(),
-            "--bsdf".into(),
-            "diffuse".into(),
-            "--filter".into(),
-            "box".into(),
-            "--filter-width".into(),
-            "1".into(),
-        ];
+            albedo.to_string(),
+        ]
+        .to_vec();
+        extra.extend(setting.options(reference));
         let run = run_peer(script, model, &tmp, &extra).map_err(|e| format!("blender: {e}"))?;
         if !run.success {
             return Err(format!("the peer script failed: {}", run.stderr.lines().last().unwrap_or("")));
@@ -292,21 +407,24 @@ fn measure_cycles(
             format!("{}", args.reference_spp),
         ]
         .into_iter()
-        .chain((args.error_albedo != 0.18).then(|| format!("albedo {}", args.error_albedo)))
+        .chain((albedo != 0.18).then(|| format!("albedo {albedo}")))
+        // The matched peer's key is as it was, so its cached references stay valid.
+        .chain((setting != CyclesPeer::Matched).then(|| setting.options(true).join(" ")))
         .collect::<Vec<_>>(),
     );
     let path = args.reference_cache.join(format!("cycles-{key:016x}.f32"));
     let halves = match read_halves(&path, n) {
         Some(h) => {
-            println!("  Cycles reference: cached ({})", path.display());
+            println!("  {} reference: cached ({})", setting.short(), path.display());
             h
         }
         None => {
             let t = Instant::now();
-            let a = render(args.reference_spp / 2, REFERENCE_SEEDS[0])?.0;
-            let b = render(args.reference_spp / 2, REFERENCE_SEEDS[1])?.0;
+            let a = render(args.reference_spp / 2, REFERENCE_SEEDS[0], true)?.0;
+            let b = render(args.reference_spp / 2, REFERENCE_SEEDS[1], true)?.0;
             println!(
-                "  Cycles reference ({version}): {} spp in {:.1} s",
+                "  {} reference ({version}): {} spp in {:.1} s",
+                setting.short(),
                 args.reference_spp,
                 t.elapsed().as_secs_f64()
             );
@@ -330,12 +448,16 @@ fn measure_cycles(
         ));
     }
     let reference = reference_of(&halves[0], &halves[1], interior);
-    println!("  Cycles reference's own error: {:.3} %", 100.0 * reference.noise_var.sqrt() / reference.scale);
+    println!(
+        "  {} reference's own error: {:.3} %",
+        setting.short(),
+        100.0 * reference.noise_var.sqrt() / reference.scale
+    );
     let mut points = Vec::new();
     for &spp in &args.error_spp {
         let mut best: Option<(Vec<f32>, f64)> = None;
         for _ in 0..args.repeat.max(1) {
-            let (img, s) = render(spp, IMAGE_SEED)?;
+            let (img, s) = render(spp, IMAGE_SEED, false)?;
             if best.as_ref().is_none_or(|b| s < b.1) {
                 best = Some((img, s));
             }
@@ -475,6 +597,16 @@ mod tests {
 
     fn point(spp: u32, seconds: f64, error: f64) -> Point {
         Point { spp, seconds, rays: None, cpu: None, error }
+    }
+
+    #[test]
+    fn blender_defaults_sample_adaptively_but_their_reference_takes_every_sample() {
+        let defaults = CyclesPeer::BlenderDefaults.options(false).join(" ");
+        assert_eq!(defaults, "--bsdf diffuse --filter gaussian --filter-width 1.5 --adaptive");
+        assert!(!CyclesPeer::BlenderDefaults.options(true).contains(&"--adaptive".to_string()));
+        // The matched peer never samples adaptively and keeps regolith's 1-px box.
+        assert_eq!(CyclesPeer::Matched.options(false), CyclesPeer::Matched.options(true));
+        assert_eq!(CyclesPeer::Matched.options(false).join(" "), "--bsdf diffuse --filter box --filter-width 1");
     }
 
     #[test]
