@@ -7,6 +7,8 @@ import pandas as pd
 from validation.geometry import AU_KM, axis_angle_matrix, look_at_cam_from_w, matrix_to_quat, sun_at_phase  # noqa: F401
 
 AU = AU_KM
+# Ryugu's spin (the `ryugu` preset: Watanabe et al. 2019, 7.63262 h), deg/s.
+RYUGU_SPIN_DEG_PER_S = 360.0 / (7.63262 * 3600.0)
 # The potato's view compare and refine are tested on (km, body frame).
 POTATO_CAM = np.array([0.3, -3.0, 0.8])
 
@@ -47,3 +49,18 @@ def synthetic(render, warp, gain=1.7, offset=0.004, noise=0.0, seed=0):
     if noise:
         real = real + np.random.default_rng(seed).normal(0, noise, real.shape)
     return real
+
+
+def spun_view(lat, lon, roll, phase, az, range_km, t_s, spin_deg_per_s=RYUGU_SPIN_DEG_PER_S) -> dict:
+    """Trajectory row fields (body frame) of a camera hovering in space at (lat, lon, range_km) at
+    t = 0, the Sun at `phase` and azimuth `az`, seen t_s later on a body spinning about +z."""
+    import math
+    d0 = np.array([math.cos(math.radians(lat)) * math.cos(math.radians(lon)),
+                   math.cos(math.radians(lat)) * math.sin(math.radians(lon)), math.sin(math.radians(lat))])
+    cam0 = d0 * range_km
+    sun0 = sun_at_phase(cam0, phase, az, AU)
+    turn = axis_angle_matrix([0, 0, 1], -math.radians(spin_deg_per_s * t_s))
+    cam, sun = turn @ cam0, turn @ sun0
+    q = rotated_camera(cam, [0, 0, 1], roll)
+    return dict(cam_x=cam[0], cam_y=cam[1], cam_z=cam[2], sun_x=sun[0], sun_y=sun[1], sun_z=sun[2],
+                q_cam_w=q[0], q_cam_x=q[1], q_cam_y=q[2], q_cam_z=q[3])

@@ -15,9 +15,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from scenes import AU, look_at_cam_from_w, rotated_camera, sun_at_phase
+from scenes import RYUGU_SPIN_DEG_PER_S, spun_view
 from validation.cli import main
-from validation.geometry import angle_between_deg, attitude_difference_deg, axis_angle_matrix, quat_to_matrix
+from validation.geometry import angle_between_deg, attitude_difference_deg, quat_to_matrix
 from validation.realframes import acquire
 from validation.realframes.quickview import best_roll, radial_profile
 
@@ -25,7 +25,7 @@ ROOT = Path(__file__).resolve().parents[2]
 MODEL = ROOT / "models" / "ryugu.ply"
 ONC = sorted((ROOT / "data" / "real" / "ryugu_onc").glob("hyb2_onc_*_tvf_l2a.tif"))
 ONC_TIMES = "2018-07-10T06:05:08Z,2018-07-10T06:12:36Z,2018-07-10T06:20:04Z,2018-07-10T06:27:32Z"
-SPIN_DEG_PER_S = 360.0 / (7.63262 * 3600.0)
+SPIN_DEG_PER_S = RYUGU_SPIN_DEG_PER_S
 
 
 def test_roll_from_the_radial_profile_of_a_turned_ellipse():
@@ -51,19 +51,6 @@ def test_spin_rates_come_from_the_renderer():
     assert acquire.rotation_preset("vesta") is None
 
 
-def _truth(lat, lon, roll, phase, az, range_km, t_s):
-    """Trajectory row and truth of the camera at (lat, lon) at t = 0 and spun for t_s."""
-    d0 = np.array([math.cos(math.radians(lat)) * math.cos(math.radians(lon)),
-                   math.cos(math.radians(lat)) * math.sin(math.radians(lon)), math.sin(math.radians(lat))])
-    cam0 = d0 * range_km
-    sun0 = sun_at_phase(cam0, phase, az, AU)
-    turn = axis_angle_matrix([0, 0, 1], -math.radians(SPIN_DEG_PER_S * t_s))
-    cam, sun = turn @ cam0, turn @ sun0
-    q = rotated_camera(cam, [0, 0, 1], roll)
-    return dict(cam_x=cam[0], cam_y=cam[1], cam_z=cam[2], sun_x=sun[0], sun_y=sun[1], sun_z=sun[2],
-                q_cam_w=q[0], q_cam_x=q[1], q_cam_y=q[2], q_cam_z=q[3])
-
-
 def _rows(path):
     df = pd.read_csv(path, comment="#")
     return df
@@ -71,7 +58,7 @@ def _rows(path):
 
 @pytest.fixture(scope="module")
 def synthetic(render_seq, tmp_path_factory):
-    truth = [dict(frame=i, **_truth(-20.0, 40.0, 25.0, 30.0, 200.0, 19.0, t)) for i, t in enumerate([0.0, 448.0])]
+    truth = [dict(frame=i, **spun_view(-20.0, 40.0, 25.0, 30.0, 200.0, 19.0, t)) for i, t in enumerate([0.0, 448.0])]
     folder = render_seq("acq-syn", truth, "--model", MODEL, "--width", 256, "--height", 256, "--fov-deg", 6.27,
                         "--spp", 4, "--set", "photometry.preset=ryugu", "--set", "sensor.noise=false",
                         "--threads", 1)

@@ -13,15 +13,14 @@ import pandas as pd
 import pytest
 
 from conftest import ROOT
-from scenes import AU, rotated_camera, sun_at_phase
+from scenes import RYUGU_SPIN_DEG_PER_S, spun_view
 from validation.cli import main
-from validation.geometry import axis_angle_matrix
 from validation.realframes import sequence as sq
 from validation.renderer import trajectory_row
 from validation.render_folder import Render
 
 MODEL = ROOT / "models" / "ryugu.ply"
-SPIN_DEG_PER_S = 360.0 / (7.63262 * 3600.0)
+SPIN_DEG_PER_S = RYUGU_SPIN_DEG_PER_S
 TIMES = [0.0, 448.0, 896.0, 1344.0]
 ISO = ["2018-07-10T06:05:08Z", "2018-07-10T06:12:36Z", "2018-07-10T06:20:04Z", "2018-07-10T06:27:32Z"]
 TEXTURED = ["--model", MODEL, "--fov-deg", 6.27, "--spp", 4, "--set", "photometry.preset=ryugu",
@@ -30,15 +29,7 @@ TEXTURED = ["--model", MODEL, "--fov-deg", 6.27, "--spp", 4, "--set", "photometr
 
 
 def _truth_row(i, t, lat=-5.0, lon=-60.0, roll=4.0, phase=17.0, az=90.0, range_km=20.0):
-    d0 = np.array([math.cos(math.radians(lat)) * math.cos(math.radians(lon)),
-                   math.cos(math.radians(lat)) * math.sin(math.radians(lon)), math.sin(math.radians(lat))])
-    cam0 = d0 * range_km
-    sun0 = sun_at_phase(cam0, phase, az, AU)
-    turn = axis_angle_matrix([0, 0, 1], -math.radians(SPIN_DEG_PER_S * t))
-    cam, sun = turn @ cam0, turn @ sun0
-    q = rotated_camera(cam, [0, 0, 1], roll)
-    return dict(frame=i, time=ISO[i], cam_x=cam[0], cam_y=cam[1], cam_z=cam[2], sun_x=sun[0], sun_y=sun[1],
-                sun_z=sun[2], q_cam_w=q[0], q_cam_x=q[1], q_cam_y=q[2], q_cam_z=q[3])
+    return dict(frame=i, time=ISO[i], **spun_view(lat, lon, roll, phase, az, range_km, t))
 
 
 @pytest.fixture(scope="module")
