@@ -26,6 +26,12 @@
 //! (the `-` dropped); `#` comments to the end of the line; `BEGIN_OBJECT`, `ENDOBJECT` and the
 //! like for `OBJECT`, `END_OBJECT`.
 
+mod units;
+mod value;
+
+pub use units::Unit;
+pub use value::{BlockKind, Label, Statement, Value};
+
 use crate::error::{Error, Result};
 
 /// Which rules a label is read by: PDS3's ODL, or the PVL of ISIS cubes.
@@ -35,180 +41,28 @@ pub enum Dialect {
     Pvl,
 }
 
-/// A value, with the unit written after it (`<km>`), if any.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Value {
-    Integer(i64),
-    Real(f64),
-    /// Quoted text, quotes removed, line breaks and the blanks around them kept as one space.
-    Text(String),
-    /// `'symbol'`.
-    Symbol(String),
-    /// An unquoted identifier or date-time: `NULL`, `UP`, `2014-03-20T20:49:59.690`.
-    Literal(String),
-    Sequence(Vec<Value>),
-    Set(Vec<Value>),
-    WithUnit(Box<Value>, String),
-}
-
-impl Value {
-    /// The value without its unit.
-    pub fn bare(&self) -> &Value {
-        match self {
-            Value::WithUnit(v, _) => v,
-            v => v,
-        }
-    }
-
-    pub fn unit(&self) -> Option<&str> {
-        match self {
-            Value::WithUnit(_, u) => Some(u),
-            _ => None,
-        }
-    }
-
-    /// A number (integer or real).
-    pub fn as_f64(&self) -> Option<f64> {
-        match self.bare() {
-            Value::Integer(i) => Some(*i as f64),
-            Value::Real(r) => Some(*r),
-            _ => None,
-        }
-    }
-
-    /// Text, symbol or literal as a string.
-    pub fn as_str(&self) -> Option<&str> {
-        match self.bare() {
-            Value::Text(s) | Value::Symbol(s) | Value::Literal(s) => Some(s),
-            _ => None,
-        }
-    }
-
-    pub fn as_seq(&self) -> Option<&[Value]> {
-        match self.bare() {
-            Value::Sequence(v) | Value::Set(v) => Some(v),
-            _ => None,
-        }
-    }
-
-    /// `NULL`, `N/A`, `UNK`: PDS's "no value".
-    pub fn is_null(&self) -> bool {
-        matches!(self.as_str(), Some("NULL" | "N/A" | "UNK" | "UNKNOWN"))
-    }
-}
-
-/// One `name = value` statement, or a block.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Statement {
-    Attribute {
-        name: String,
-        value: Value,
-        line: usize,
-    },
-    /// `OBJECT = name` / `GROUP = name` and what they hold.
-    Block {
-        kind: BlockKind,
-        name: String,
-        body: Vec<Statement>,
-        line: usize,
-    },
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum BlockKind {
-    Object,
-    Group,
-}
-
-/// A parsed label.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Label {
-    pub source: String,
-    pub statements: Vec<Statement>,
-    /// Bytes of the label up to and including its END line.
-    pub length: usize,
-}
-
-impl Label {
-    /// A top-level or group attribute (groups are searched too; objects are not, since their
-    /// attributes describe the object, e.g. an IMAGE's LINES).
-    pub fn get(&self, name: &str) -> Option<&Value> {
-        fn find<'a>(st: &'a [Statement], name: &str) -> Option<&'a Value> {
-            for s in st {
-                match s {
-                    Statement::Attribute { name: n, value, .. } if n.eq_ignore_ascii_case(name) => return Some(value),
-                    Statement::Block { kind: BlockKind::Group, body, .. } => {
-                        if let Some(v) = find(body, name) {
-                            return Some(v);
-                        }
-                    }
-                    _ => {}
-                }
-            }
-            None
-        }
-        find(&self.statements, name)
-    }
-
-    /// The attributes of the first `OBJECT = name`.
-    pub fn object(&self, name: &str) -> Option<&[Statement]> {
-        self.statements.iter().find_map(|s| match s {
-            Statement::Block { kind: BlockKind::Object, name: n, body, .. } if n.eq_ignore_ascii_case(name) => {
-                Some(body.as_slice())
-            }
-            _ => None,
-        })
-    }
-
-    fn missing(&self, name: &str, what: &str) -> Error {
-        Error::input_at(&self.source, format!("keyword {name}"), format!("missing; expected {what}"))
-    }
-
-    fn bad(&self, name: &str, what: &str, got: &Value) -> Error {
-        Error::input_at(&self.source, format!("keyword {name}"), format!("expected {what}, got {got:?}"))
-    }
-
-    /// A number; an error names the keyword.
-    pub fn f64(&self, name: &str) -> Result<f64> {
-        let v = self.get(name).ok_or_else(|| self.missing(name, "a number"))?;
-        v.as_f64().ok_or_else(|| self.bad(name, "a number", v))
-    }
-
-    /// A vector of three numbers `(x, y, z)`.
-    pub fn vec3(&self, name: &str) -> Result<[f64; 3]> {
-        let v = self.get(name).ok_or_else(|| self.missing(name, "(x, y, z)"))?;
-        match v.as_seq() {
-            Some([a, b, c]) => match (a.as_f64(), b.as_f64(), c.as_f64()) {
-                (Some(a), Some(b), Some(c)) => Ok([a, b, c]),
-                _ => Err(self.bad(name, "three numbers", v)),
-            },
-            _ => Err(self.bad(name, "(x, y, z)", v)),
-        }
-    }
-
-    /// A sequence of four numbers.
-    pub fn vec4(&self, name: &str) -> Result<[f64; 4]> {
-        let v = self.get(name).ok_or_else(|| self.missing(name, "(a, b, c, d)"))?;
-        match v.as_seq() {
-            Some([a, b, c, d]) => match (a.as_f64(), b.as_f64(), c.as_f64(), d.as_f64()) {
-                (Some(a), Some(b), Some(c), Some(d)) => Ok([a, b, c, d]),
-                _ => Err(self.bad(name, "four numbers", v)),
-            },
-            _ => Err(self.bad(name, "(a, b, c, d)", v)),
-        }
-    }
-
-    /// Text, symbol or literal.
-    pub fn text(&self, name: &str) -> Result<String> {
-        let v = self.get(name).ok_or_else(|| self.missing(name, "a text value"))?;
-        v.as_str().map(str::to_string).ok_or_else(|| self.bad(name, "a text value", v))
-    }
-}
-
-/// Whether the bytes start a PDS3 label (`PDS_VERSION_ID` first).
+/// Whether the bytes start a PDS3 label: `PDS_VERSION_ID` (any case) is the first keyword,
+/// after blanks and comments, and after an SFDU label line
+/// (`CCSD3ZF0000100000001NJPL3IF0PDS200000001 = SFDU_LABEL`) if there is one.
 pub fn is_label(bytes: &[u8]) -> bool {
-    let head = &bytes[..bytes.len().min(64)];
-    String::from_utf8_lossy(head).trim_start().starts_with("PDS_VERSION_ID")
+    let head = String::from_utf8_lossy(&bytes[..bytes.len().min(4096)]);
+    let mut rest = head.as_ref();
+    loop {
+        rest = rest.trim_start();
+        if let Some(after) = rest.strip_prefix("/*") {
+            match after.find("*/") {
+                Some(k) => rest = &after[k + 2..],
+                None => return false,
+            }
+        } else if rest.get(..4).is_some_and(|p| p.eq_ignore_ascii_case("CCSD")) {
+            match rest.find('\n') {
+                Some(k) if rest[..k].to_ascii_uppercase().contains("SFDU_LABEL") => rest = &rest[k + 1..],
+                _ => return false,
+            }
+        } else {
+            return rest.get(..14).is_some_and(|p| p.eq_ignore_ascii_case("PDS_VERSION_ID"));
+        }
+    }
 }
 
 /// Parses a label from the start of `bytes` (an attached label stops at its END line; the
@@ -305,6 +159,11 @@ impl Parser<'_> {
                 _ => return Ok(()),
             }
         }
+    }
+
+    /// Whether `/*` starts here.
+    fn comment_opens(&self) -> bool {
+        self.peek() == Some(b'/') && self.s.get(self.i + 1) == Some(&b'*')
     }
 
     fn name(&mut self) -> Result<String> {
@@ -434,7 +293,7 @@ impl Parser<'_> {
     fn pvl_word(&mut self) -> String {
         let mut word = Vec::new();
         loop {
-            while let Some(c) = self.peek().filter(|&c| !is_pvl_reserved(c)) {
+            while let Some(c) = self.peek().filter(|&c| !is_pvl_reserved(c) && !self.comment_opens()) {
                 word.push(c);
                 self.bump();
             }
@@ -510,7 +369,10 @@ impl Parser<'_> {
             }
             Some(c) if c.is_ascii_alphanumeric() || c == b'-' || c == b'+' || c == b'.' => {
                 let start = self.i;
-                while self.peek().is_some_and(|c| c.is_ascii_alphanumeric() || b"-+._:#/".contains(&c)) {
+                // A comment may follow a value with no blank between (`1024/* px */`).
+                while self.peek().is_some_and(|c| c.is_ascii_alphanumeric() || b"-+._:#/".contains(&c))
+                    && !self.comment_opens()
+                {
                     self.bump();
                 }
                 let word = String::from_utf8_lossy(&self.s[start..self.i]).into_owned();
@@ -572,85 +434,4 @@ fn scalar(w: &str) -> Option<Value> {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    const LABEL: &str = "PDS_VERSION_ID = PDS3\r\n/* a comment */\r\nRECORD_BYTES = 512\r\n^IMAGE = 48\r\n\
-        ^HEADER = (\"M0.FIT\", 5)\r\nNOTE = \"two\r\n   lines\"\r\nRA = 247.83928 <DEG>\r\n\
-        V = (-87504483.726 <km>, 554270582.091 <km>,\r\n    304712663.722 <km>)\r\nT = 2014-03-20T20:49:59.690\r\n\
-        MASK = \"16#39#\"\r\nR = 16#39#\r\nSET = {A, B}\r\nQ = NULL\r\n\
-        GROUP = G\r\n  ROSETTA:X_START = 960\r\nEND_GROUP = G\r\n\
-        OBJECT = IMAGE\r\n  LINES = 2048\r\nEND_OBJECT = IMAGE\r\nEND\r\nbinary data \x00\x01";
-
-    #[test]
-    fn the_grammar_on_a_label_with_every_construct() {
-        let l = parse(LABEL.as_bytes(), "t.lbl").unwrap();
-        assert_eq!(l.f64("RECORD_BYTES").unwrap(), 512.0);
-        assert_eq!(l.get("^IMAGE").unwrap(), &Value::Integer(48));
-        let h = l.get("^HEADER").unwrap().as_seq().unwrap();
-        assert_eq!((h[0].as_str(), h[1].as_f64()), (Some("M0.FIT"), Some(5.0)));
-        assert_eq!(l.text("NOTE").unwrap(), "two lines");
-        assert_eq!(l.get("RA").unwrap().unit(), Some("DEG"));
-        assert_eq!(l.vec3("V").unwrap(), [-87504483.726, 554270582.091, 304712663.722]);
-        assert_eq!(l.text("T").unwrap(), "2014-03-20T20:49:59.690");
-        assert_eq!(l.get("R").unwrap(), &Value::Integer(0x39));
-        assert_eq!(l.get("SET").unwrap(), &Value::Set(vec![Value::Literal("A".into()), Value::Literal("B".into())]));
-        assert!(l.get("Q").unwrap().is_null());
-        // Groups are searched, objects are not.
-        assert_eq!(l.f64("ROSETTA:X_START").unwrap(), 960.0);
-        assert!(l.get("LINES").is_none());
-        assert!(l.object("IMAGE").is_some());
-        assert_eq!(&LABEL.as_bytes()[l.length..], b"binary data \x00\x01");
-    }
-
-    #[test]
-    fn broken_labels_say_where_and_what() {
-        let cases: &[(&str, &str)] = &[
-            ("A = 1\nB = \"open\n", "line 2"),
-            ("A = 1\nB = (1, 2\n", "end of the file"),
-            ("A = 1\n= 3\nEND\n", "keyword"),
-            ("OBJECT = IMAGE\nLINES = 3\nEND\n", "END inside"),
-            ("OBJECT = IMAGE\nEND_GROUP\nEND\n", "other keyword"),
-            ("OBJECT = IMAGE\nEND_OBJECT = TABLE\nEND\n", "closes IMAGE"),
-            ("A = 1\nB = 2\n", "without an END"),
-            ("A = 1 /* open\nEND\n", "never closed"),
-            ("A = 3 <km\nEND\n", "unit"),
-            ("A = (1; 2)\nEND\n", "expected `,`"),
-            ("A = 1..2.3\nEND\n", "1..2.3"),
-        ];
-        for (text, want) in cases {
-            let e = parse(text.as_bytes(), "bad.lbl").unwrap_err();
-            assert!(e.is_input(), "{text}");
-            let m = e.to_string();
-            assert!(m.contains("bad.lbl") && m.contains(want), "{text:?}: {m}");
-        }
-    }
-
-    #[test]
-    fn the_shipped_labels_parse() {
-        let root = env!("CARGO_MANIFEST_DIR");
-        let msi = std::fs::read(format!("{root}/data/real/m0126865998f4_2p_iof.lbl")).unwrap();
-        let l = parse(&msi, "msi").unwrap();
-        assert_eq!(l.vec4("EMECL_SC_QUATERNION").unwrap()[0], 0.6152713528318168);
-        assert_eq!(l.text("LINE_DISPLAY_DIRECTION").unwrap(), "UP");
-        assert_eq!(l.get("EXPOSURE_DURATION").unwrap().unit(), Some("ms"));
-        let nac = std::fs::read(format!("{root}/data/real/N20140320T204855543ID20F22.IMG")).unwrap();
-        let l = parse(&nac, "nac").unwrap();
-        assert_eq!(l.f64("RECORD_BYTES").unwrap() * (l.f64("^IMAGE").unwrap() - 1.0), 512.0 * 47.0);
-        assert!(l.length <= 40 * 512, "{}", l.length);
-        assert_eq!(l.f64("NORTH_AZIMUTH").unwrap(), 303.64237);
-        assert!(l.get("ORIGIN_ROTATION_QUATERNION").unwrap().is_null());
-    }
-
-    #[test]
-    fn a_prefix_keeps_what_comes_before_the_first_error() {
-        let text = "PDS_VERSION_ID = PDS3\nINSTRUMENT_ID = MSI\nGROUP = G\n  A = 1\nEND_GROUP\nB = )\nEND\n";
-        assert!(is_label(text.as_bytes()) && !is_label(b"SIMPLE  =  T"));
-        assert!(parse(text.as_bytes(), "p.lbl").is_err());
-        let l = parse_prefix(text.as_bytes(), "p.lbl");
-        assert_eq!(l.text("INSTRUMENT_ID").unwrap(), "MSI");
-        assert_eq!(l.f64("A").unwrap(), 1.0);
-        assert!(l.get("B").is_none());
-        assert_eq!(parse_prefix(LABEL.as_bytes(), "t.lbl"), parse(LABEL.as_bytes(), "t.lbl").unwrap());
-    }
-}
+mod tests;
