@@ -15,6 +15,10 @@
 
 use std::path::Path;
 
+mod image;
+
+pub use image::FitsImage;
+
 use crate::error::{Error, Result};
 
 const BLOCK: usize = 2880;
@@ -31,6 +35,12 @@ pub enum Value {
     Text(String),
     /// A keyword with no value (`COMMENT`, `HISTORY`, blank value field).
     None,
+    /// A value field that does not parse, kept out of the way: only an accessor that asks for
+    /// the keyword refuses it, naming `place` (`card 12`).
+    Malformed {
+        place: String,
+        problem: String,
+    },
 }
 
 /// One card: keyword, value and comment as written.
@@ -157,45 +167,85 @@ impl Header {
     }
 
     /// Parses the header that starts at `offset` of `bytes` (a FITS file, or a PDS product
-    /// whose label points into one).
+    /// whose label points into one; an extension's header starts `XTENSION`).
+    ///
+    /// `COMMENT`, `HISTORY` and blank keywords are free text whatever follows them; `CONTINUE`
+    /// cards extend a string that ends in `&` (FITS 4.0 section 4.2.1.2); a `HIERARCH` card's
+    /// keyword is the words before its `=` (`ESO DET CHIP`). A card whose value does not parse
+    /// is kept as [`Value::Malformed`]: it aborts nothing unless it is asked for.
     pub fn parse(bytes: &[u8], offset: usize, source: &str) -> Result<Header> {
-        let mut cards = Vec::new();
+        let mut cards: Vec<Card> = Vec::new();
         let mut pos = offset;
+        let mut index = 0;
         loop {
-            if pos + CARD > bytes.len() {
+            index += 1;
+            let Some(raw) = pos.checked_add(CARD).and_then(|end| bytes.get(pos..end)) else {
                 return Err(Error::input_at(
                     source,
-                    format!("card {}", cards.len() + 1),
+                    format!("card {index}"),
                     format!("the header ends at byte {} without an END card (truncated, or not FITS)", bytes.len()),
                 ));
-            }
-            let raw = &bytes[pos..pos + CARD];
-            let index = cards.len() + 1;
-            pos += CARD;
-            let Ok(text) = std::str::from_utf8(raw) else {
-                return Err(Error::input_at(source, format!("card {index}"), "not ASCII text (not a FITS header)"));
             };
-            if !text.is_ascii() {
-                return Err(Error::input_at(source, format!("card {index}"), "not ASCII text (not a FITS header)"));
+            pos += CARD;
+            let text = std::str::from_utf8(raw).ok().filter(|t| t.is_ascii());
+            if index == 1 {
+                let first = text.map(|t| t[..8].trim_end());
+                if !matches!(first, Some("SIMPLE" | "XTENSION")) {
+                    return Err(Error::input_at(
+                        source,
+                        "card 1",
+                        format!("expected SIMPLE = T, got `{}`", String::from_utf8_lossy(raw).trim_end()),
+                    ));
+                }
             }
+            let place = format!("card {index}");
+            let Some(text) = text else {
+                let keyword = String::from_utf8_lossy(&raw[..8]).trim_end().to_string();
+                let problem = "not ASCII text".to_string();
+                cards.push(Card { keyword, value: Value::Malformed { place, problem }, comment: String::new() });
+                continue;
+            };
             let keyword = text[..8].trim_end().to_string();
-            if index == 1 && keyword != "SIMPLE" {
-                return Err(Error::input_at(
-                    source,
-                    "card 1",
-                    format!("expected SIMPLE = T, got `{}`", text.trim_end()),
-                ));
-            }
             if keyword == "END" {
                 break;
             }
-            let card = if &text[8..10] == "= " {
-                let (value, comment) = parse_value(&text[10..]).map_err(|m| {
-                    Error::input_at(source, format!("card {index}, keyword {keyword}"), format!("expected {m}"))
-                })?;
-                Card { keyword, value, comment }
-            } else {
-                Card { keyword, value: Value::None, comment: text[8..].trim_end().to_string() }
+            let field = |v: &str| {
+                parse_value(v).unwrap_or_else(|m| {
+                    let problem = format!("expected {m}");
+                    (Value::Malformed { place: place.clone(), problem }, String::new())
+                })
+            };
+            let card = match keyword.as_str() {
+                "COMMENT" | "HISTORY" | "" => {
+                    Card { keyword, value: Value::None, comment: text[8..].trim().to_string() }
+                }
+                "CONTINUE" => {
+                    if let Some(Card { value: Value::Text(t), comment, .. }) = cards.last_mut()
+                        && t.ends_with('&')
+                        && let Ok((Value::Text(more), c)) = parse_value(&text[10..])
+                    {
+                        t.pop();
+                        t.push_str(&more);
+                        if !c.is_empty() {
+                            comment.push_str(&c);
+                        }
+                        continue;
+                    }
+                    // A CONTINUE that continues nothing is commentary (the standard's reading).
+                    Card { keyword, value: Value::None, comment: text[8..].trim().to_string() }
+                }
+                "HIERARCH" => match text[8..].split_once('=') {
+                    Some((name, v)) if !name.trim().is_empty() => {
+                        let (value, comment) = field(v);
+                        Card { keyword: name.split_whitespace().collect::<Vec<_>>().join(" "), value, comment }
+                    }
+                    _ => Card { keyword, value: Value::None, comment: text[8..].trim().to_string() },
+                },
+                _ if &text[8..10] == "= " => {
+                    let (value, comment) = field(&text[10..]);
+                    Card { keyword, value, comment }
+                }
+                _ => Card { keyword, value: Value::None, comment: text[8..].trim_end().to_string() },
             };
             cards.push(card);
         }
@@ -214,16 +264,53 @@ impl Header {
                 cards.push(Card { keyword, value: Value::None, comment: field.trim().to_string() });
                 continue;
             }
-            let (value, comment) = parse_value(field)
-                .map_err(|m| Error::input_at(source, format!("keyword {keyword}"), format!("expected {m}")))?;
+            let (value, comment) = parse_value(field).unwrap_or_else(|m| {
+                let place = format!("text chunk fits:{k}");
+                (Value::Malformed { place, problem: format!("expected {m}") }, String::new())
+            });
             cards.push(Card { keyword, value, comment });
         }
         Ok(Header { source: source.to_string(), cards, data_offset: 0 })
     }
 
+    /// Bytes of the HDU's data (`|BITPIX| / 8 * GCOUNT * (PCOUNT + NAXIS1 * ... * NAXISn)`),
+    /// without the padding to a block.
+    pub fn data_bytes(&self) -> Result<usize> {
+        let bad = |k: &str, v: i64| {
+            Error::input_at(&self.source, format!("keyword {k}"), format!("expected a size, got {v}"))
+        };
+        let naxis = self.int("NAXIS")?;
+        if !(0..=999).contains(&naxis) {
+            return Err(bad("NAXIS", naxis));
+        }
+        let count = |k: &str, default: i64| -> Result<u64> {
+            let v = if self.get(k).is_some() { self.int(k)? } else { default };
+            u64::try_from(v).map_err(|_| bad(k, v))
+        };
+        let mut n: u64 = if naxis == 0 { 0 } else { 1 };
+        for i in 1..=naxis {
+            n = n.saturating_mul(count(&format!("NAXIS{i}"), -1)?);
+        }
+        let bitpix = self.int("BITPIX")?;
+        let total = (n.saturating_add(count("PCOUNT", 0)?))
+            .saturating_mul(count("GCOUNT", 1)?)
+            .saturating_mul(bitpix.unsigned_abs() / 8);
+        usize::try_from(total).map_err(|_| bad("NAXIS", naxis))
+    }
+
     /// The first card with this keyword.
     pub fn get(&self, keyword: &str) -> Option<&Value> {
         self.cards.iter().find(|c| c.keyword.eq_ignore_ascii_case(keyword)).map(|c| &c.value)
+    }
+
+    /// The refusal of a malformed card that was asked for, naming it and where it is.
+    fn malformed(&self, keyword: &str, value: &Value) -> Option<Error> {
+        match value {
+            Value::Malformed { place, problem } => {
+                Some(Error::input_at(&self.source, format!("{place}, keyword {keyword}"), problem.clone()))
+            }
+            _ => None,
+        }
     }
 
     fn missing(&self, keyword: &str, what: &str) -> Error {
@@ -232,6 +319,9 @@ impl Header {
 
     /// A numeric keyword (integer or real) as f64; an error names the keyword.
     pub fn f64(&self, keyword: &str) -> Result<f64> {
+        if let Some(e) = self.get(keyword).and_then(|v| self.malformed(keyword, v)) {
+            return Err(e);
+        }
         match self.get(keyword) {
             Some(Value::Real(v)) => Ok(*v),
             Some(Value::Integer(v)) => Ok(*v as f64),
@@ -254,6 +344,9 @@ impl Header {
 
     /// An integer keyword.
     pub fn int(&self, keyword: &str) -> Result<i64> {
+        if let Some(e) = self.get(keyword).and_then(|v| self.malformed(keyword, v)) {
+            return Err(e);
+        }
         match self.get(keyword) {
             Some(Value::Integer(v)) => Ok(*v),
             Some(v) => Err(Error::input_at(
@@ -267,6 +360,9 @@ impl Header {
 
     /// A string keyword.
     pub fn text(&self, keyword: &str) -> Result<String> {
+        if let Some(e) = self.get(keyword).and_then(|v| self.malformed(keyword, v)) {
+            return Err(e);
+        }
         match self.get(keyword) {
             Some(Value::Text(t)) => Ok(t.clone()),
             Some(v) => Err(Error::input_at(
@@ -309,6 +405,13 @@ impl Header {
         })
     }
 
+    /// A string keyword if the header has it; a malformed or non-string one is refused.
+    pub fn text_if_present(&self, keyword: &str) -> Result<Option<String>> {
+        if self.get(keyword).is_none() { Ok(None) } else { self.text(keyword).map(Some) }
+    }
+
+    /// A string keyword if there is one that is a string (anything else, malformed included,
+    /// is none: for keywords a reader can do without; [`Header::text_if_present`] refuses).
     pub fn opt_text(&self, keyword: &str) -> Option<String> {
         match self.get(keyword) {
             Some(Value::Text(t)) => Some(t.clone()),
@@ -317,205 +420,5 @@ impl Header {
     }
 }
 
-/// The primary array of a 2-D image HDU, physical values (`BZERO + BSCALE * stored`), in
-/// file order (first row first).
-#[derive(Debug, Clone)]
-pub struct FitsImage {
-    pub width: usize,
-    pub height: usize,
-    /// `width * height` values, row `j` (0-based, file order) at `j * width`; NaN for a
-    /// float NaN or an integer BLANK.
-    pub data: Vec<f64>,
-}
-
-impl FitsImage {
-    /// Reads the image the header describes from `bytes` (BITPIX 8, 16, 32, 64, -32, -64).
-    pub fn read(header: &Header, bytes: &[u8]) -> Result<FitsImage> {
-        let src = &header.source;
-        let bitpix = header.int("BITPIX")?;
-        let naxis = header.int("NAXIS")?;
-        if naxis != 2 {
-            return Err(Error::input_at(
-                src,
-                "keyword NAXIS",
-                format!("expected a 2-D image (NAXIS = 2), got {naxis}"),
-            ));
-        }
-        let dim = |k: &str| -> Result<usize> {
-            let v = header.int(k)?;
-            if v <= 0 || v > 1 << 16 {
-                return Err(Error::input_at(src, format!("keyword {k}"), format!("expected 1 to 65536 px, got {v}")));
-            }
-            Ok(v as usize)
-        };
-        let (width, height) = (dim("NAXIS1")?, dim("NAXIS2")?);
-        let bytes_per = match bitpix {
-            8 => 1,
-            16 => 2,
-            32 | -32 => 4,
-            64 | -64 => 8,
-            _ => {
-                return Err(Error::input_at(
-                    src,
-                    "keyword BITPIX",
-                    format!("expected 8, 16, 32, 64, -32 or -64, got {bitpix}"),
-                ));
-            }
-        };
-        let n = width * height;
-        let start = header.data_offset;
-        let need = start + n * bytes_per;
-        if bytes.len() < need {
-            return Err(Error::input_at(
-                src,
-                "data",
-                format!(
-                    "truncated: {width} x {height} pixels of BITPIX {bitpix} need {need} bytes, the file has {}",
-                    bytes.len()
-                ),
-            ));
-        }
-        let bzero = header.opt_f64("BZERO")?.unwrap_or(0.0);
-        let bscale = header.opt_f64("BSCALE")?.unwrap_or(1.0);
-        let blank = if bitpix > 0 {
-            header.get("BLANK").and_then(|v| if let Value::Integer(b) = v { Some(*b) } else { None })
-        } else {
-            None
-        };
-        let raw = &bytes[start..need];
-        let data = (0..n)
-            .map(|i| {
-                let b = &raw[i * bytes_per..(i + 1) * bytes_per];
-                let stored: Option<f64> = match bitpix {
-                    8 => Some(b[0] as f64).filter(|_| blank != Some(b[0] as i64)),
-                    16 => {
-                        let v = i16::from_be_bytes([b[0], b[1]]) as i64;
-                        (blank != Some(v)).then_some(v as f64)
-                    }
-                    32 => {
-                        let v = i32::from_be_bytes(b.try_into().expect("4 bytes")) as i64;
-                        (blank != Some(v)).then_some(v as f64)
-                    }
-                    64 => {
-                        let v = i64::from_be_bytes(b.try_into().expect("8 bytes"));
-                        (blank != Some(v)).then_some(v as f64)
-                    }
-                    -32 => Some(f32::from_be_bytes(b.try_into().expect("4 bytes")) as f64),
-                    _ => Some(f64::from_be_bytes(b.try_into().expect("8 bytes"))),
-                };
-                stored.map_or(f64::NAN, |s| bzero + bscale * s)
-            })
-            .collect();
-        Ok(FitsImage { width, height, data })
-    }
-
-    /// The rows in display order: FITS's first row is the bottom one, so it becomes the last.
-    pub fn rows_top_down(&self) -> Vec<f64> {
-        let mut out = Vec::with_capacity(self.data.len());
-        for j in (0..self.height).rev() {
-            out.extend_from_slice(&self.data[j * self.width..(j + 1) * self.width]);
-        }
-        out
-    }
-}
-
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// A FITS file from cards (each padded to 80) and big-endian data.
-    pub(crate) fn fits_bytes(cards: &[&str], data: &[u8]) -> Vec<u8> {
-        let mut out = Vec::new();
-        for c in cards {
-            out.extend(format!("{c:<80}").bytes());
-        }
-        out.extend(format!("{:<80}", "END").bytes());
-        out.resize(out.len().div_ceil(BLOCK) * BLOCK, b' ');
-        out.extend_from_slice(data);
-        out.resize(out.len().div_ceil(BLOCK) * BLOCK, 0);
-        out
-    }
-
-    #[test]
-    fn values_parse_as_the_standard_writes_them() {
-        assert_eq!(parse_value("                   T / conforms").unwrap().0, Value::Logical(true));
-        assert_eq!(parse_value("                1024 / length").unwrap(), (Value::Integer(1024), "length".into()));
-        assert_eq!(parse_value("       -232814109.229 / km").unwrap().0, Value::Real(-232814109.229));
-        assert_eq!(parse_value(" 1.5D-3").unwrap().0, Value::Real(1.5e-3));
-        assert_eq!(parse_value(" 'O''HARA  ' / name").unwrap(), (Value::Text("O'HARA".into()), "name".into()));
-        assert_eq!(parse_value(" 'a/b' ").unwrap().0, Value::Text("a/b".into()));
-        assert_eq!(parse_value("   / only a comment").unwrap().0, Value::None);
-        assert!(parse_value(" 'unclosed").unwrap_err().contains("quote"));
-        assert!(parse_value(" 12..5 / x").unwrap_err().contains("12..5"));
-        assert!(parse_value(" 'x' junk").unwrap_err().contains("junk"));
-    }
-
-    #[test]
-    fn header_reads_to_end_and_data_apply_bzero_bscale_bottom_up() {
-        let data: Vec<u8> = [1i16, 2, 3, 4, 5, 6].iter().flat_map(|v| v.to_be_bytes()).collect();
-        let bytes = fits_bytes(
-            &[
-                "SIMPLE  =                    T",
-                "BITPIX  =                   16",
-                "NAXIS   =                    2",
-                "NAXIS1  =                    3",
-                "NAXIS2  =                    2",
-                "BZERO   =                32768",
-                "BSCALE  =                  2.0",
-                "OBJECT  = 'EROS    '           / target",
-                "COMMENT free text",
-            ],
-            &data,
-        );
-        let h = Header::parse(&bytes, 0, "t.fits").unwrap();
-        assert_eq!(h.data_offset, BLOCK);
-        assert_eq!(h.text("OBJECT").unwrap(), "EROS");
-        assert_eq!(h.cards.len(), 9);
-        let img = FitsImage::read(&h, &bytes).unwrap();
-        assert_eq!((img.width, img.height), (3, 2));
-        assert_eq!(img.data, vec![32770.0, 32772.0, 32774.0, 32776.0, 32778.0, 32780.0]);
-        // Display order: the file's second row on top.
-        assert_eq!(img.rows_top_down(), vec![32776.0, 32778.0, 32780.0, 32770.0, 32772.0, 32774.0]);
-    }
-
-    #[test]
-    fn broken_headers_name_the_card_and_keyword() {
-        let good = fits_bytes(&["SIMPLE  =                    T", "EXPTIME =                 6.01"], &[]);
-        // No END: cut the file before it.
-        let e = Header::parse(&good[..160], 0, "cut.fit").unwrap_err();
-        assert!(e.is_input() && e.to_string().contains("cut.fit") && e.to_string().contains("END"), "{e}");
-        let bad = fits_bytes(&["SIMPLE  =                    T", "EXPTIME =                6.0.1"], &[]);
-        let e = Header::parse(&bad, 0, "bad.fit").unwrap_err().to_string();
-        assert!(e.contains("card 2") && e.contains("EXPTIME") && e.contains("6.0.1"), "{e}");
-        let e = Header::parse(b"PNG....", 0, "x.png").unwrap_err().to_string();
-        assert!(e.contains("x.png"), "{e}");
-        let h = Header::parse(&good, 0, "g.fit").unwrap();
-        let e = h.f64("TARGDIST").unwrap_err().to_string();
-        assert!(e.contains("g.fit") && e.contains("TARGDIST") && e.contains("missing"), "{e}");
-        // Truncated data.
-        let cards = [
-            "SIMPLE  =                    T",
-            "BITPIX  =                  -32",
-            "NAXIS   =                    2",
-            "NAXIS1  =                  100",
-            "NAXIS2  =                  100",
-        ];
-        let mut short = fits_bytes(&cards, &[0u8; 400]);
-        short.truncate(BLOCK + 400);
-        let h = Header::parse(&short, 0, "short.fit").unwrap();
-        let e = FitsImage::read(&h, &short).unwrap_err().to_string();
-        assert!(e.contains("short.fit") && e.contains("truncated"), "{e}");
-    }
-
-    #[test]
-    fn peek_finds_a_keyword_in_a_header_broken_elsewhere() {
-        let cards = ["SIMPLE  =                    T", "EXPTIME =                6.0.1", "INSTRUME= 'ROSETTA-NAVCAM1'"];
-        let bytes = fits_bytes(&cards, &[]);
-        assert!(is_fits(&bytes) && Header::parse(&bytes, 0, "b.fit").is_err());
-        assert_eq!(peek_text(&bytes, "instrume").as_deref(), Some("ROSETTA-NAVCAM1"));
-        assert_eq!(peek_text(&bytes, "OBJECT"), None);
-        // Not after END.
-        let after = fits_bytes(&["SIMPLE  =                    T", "END", "INSTRUME= 'X'"], &[]);
-        assert_eq!(peek_text(&after, "INSTRUME"), None);
-    }
-}
+mod tests;
