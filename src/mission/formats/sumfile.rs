@@ -67,7 +67,11 @@ fn iso_time(s: &str) -> Option<String> {
 
 /// Parses a SUMFILE; `src` names it in errors, which give the line or keyword.
 pub fn parse(src: &str, bytes: &[u8]) -> Result<Sumfile> {
-    let text = std::str::from_utf8(bytes).map_err(|_| Error::input(src, "a SUMFILE is text; this is not UTF-8"))?;
+    let text = std::str::from_utf8(bytes).map_err(|e| {
+        let at = e.valid_up_to();
+        let line = bytes[..at].iter().filter(|&&c| c == b'\n').count() + 1;
+        Error::input_at(src, format!("line {line}, byte {at}"), "a SUMFILE is text; this is not UTF-8")
+    })?;
     let lines: Vec<&str> = text.lines().collect();
     let bad = |line: usize, what: &str| Error::input_at(src, format!("line {line}"), what.to_string());
     if lines.len() < 2 {

@@ -105,7 +105,7 @@ impl FitsImage {
         if bytes.len() < need {
             return Err(Error::input_at(
                 src,
-                "data",
+                format!("data at byte {start}"),
                 format!(
                     "truncated: {width} x {height} pixels of BITPIX {bitpix} need {need} bytes, the file has {}",
                     bytes.len()

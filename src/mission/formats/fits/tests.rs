@@ -62,7 +62,8 @@ fn broken_headers_name_the_card_and_keyword() {
     let e = Header::parse(&good[..160], 0, "cut.fit").unwrap_err();
     assert!(e.is_input() && e.to_string().contains("cut.fit") && e.to_string().contains("END"), "{e}");
     let bad = fits_bytes(&["SIMPLE  =                    T", "EXPTIME =                6.0.1"], &[]);
-    let e = Header::parse(&bad, 0, "bad.fit").unwrap_err().to_string();
+    // The malformed card is kept out of the way until it is asked for (issue 22).
+    let e = Header::parse(&bad, 0, "bad.fit").unwrap().f64("EXPTIME").unwrap_err().to_string();
     assert!(e.contains("card 2") && e.contains("EXPTIME") && e.contains("6.0.1"), "{e}");
     let e = Header::parse(b"PNG....", 0, "x.png").unwrap_err().to_string();
     assert!(e.contains("x.png"), "{e}");
@@ -88,7 +89,7 @@ fn broken_headers_name_the_card_and_keyword() {
 fn peek_finds_a_keyword_in_a_header_broken_elsewhere() {
     let cards = ["SIMPLE  =                    T", "EXPTIME =                6.0.1", "INSTRUME= 'ROSETTA-NAVCAM1'"];
     let bytes = fits_bytes(&cards, &[]);
-    assert!(is_fits(&bytes) && Header::parse(&bytes, 0, "b.fit").is_err());
+    assert!(is_fits(&bytes) && Header::parse(&bytes, 0, "b.fit").unwrap().f64("EXPTIME").is_err());
     assert_eq!(peek_text(&bytes, "instrume").as_deref(), Some("ROSETTA-NAVCAM1"));
     assert_eq!(peek_text(&bytes, "OBJECT"), None);
     // Not after END.

@@ -213,7 +213,7 @@ impl Label {
         let x = v.as_f64().ok_or_else(|| self.bad(name, "a number", v))?;
         match v.unit() {
             None => Ok(x),
-            Some(u) => unit.factor_from(u).map(|f| x * f).ok_or_else(|| {
+            Some(u) => unit.factor_from(u).map(|f| convert(x, f)).ok_or_else(|| {
                 Error::input_at(
                     &self.source,
                     format!("keyword {name}"),
@@ -222,4 +222,11 @@ impl Label {
             }),
         }
     }
+}
+
+/// `x * factor`, dividing by the inverse where that is a whole number (`89 <ms>` is
+/// `89 / 1000` = 0.089 to the last bit, where `89 * 1e-3` is not).
+fn convert(x: f64, factor: f64) -> f64 {
+    let inverse = 1.0 / factor;
+    if factor < 1.0 && (inverse - inverse.round()).abs() <= 1e-9 * inverse { x / inverse.round() } else { x * factor }
 }

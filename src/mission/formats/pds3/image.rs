@@ -167,7 +167,7 @@ pub fn read_band(
     if need.is_none_or(|n| data.len() < n) {
         return Err(Error::input_at(
             src,
-            "IMAGE",
+            format!("IMAGE object at byte {offset}"),
             format!(
                 "truncated: {bands} band(s) of {samples} x {lines} samples of {bits} bits (records of {record} bytes) \
                  at byte {offset} need {} bytes, the data have {}",
