@@ -4,9 +4,10 @@
 //!
 //! Mutations: byte flips, truncation, duplicated and deleted lines (80-byte cards in FITS),
 //! numbers replaced by huge, negative, NaN or empty values, keywords changed in case, units
-//! replaced by garbage. Most fall on the header or label, where the readers parse; the pixel
-//! arrays of the big products are cut short outside the deep runs, so that 10,000 runs take a
-//! few seconds.
+//! replaced by garbage. Most fall on the header or label, where the readers parse. Outside
+//! the deep runs (1 in 10 to 1 in 50) the big products are cut 8 KiB after their header and
+//! only the header's readers run, so that 10,000 runs take a few seconds; the deep runs read
+//! the pixels and the whole instrument.
 
 use std::path::{Path, PathBuf};
 
@@ -152,7 +153,9 @@ struct Counts {
     runs: usize,
     accepted: usize,
     refused: usize,
-    /// Deep runs (the instrument read) no instrument recognised.
+    /// Deep runs (the whole instrument read) taken, refused, and recognised by no instrument.
+    deep_accepted: usize,
+    deep_refused: usize,
     unrecognised: usize,
 }
 
@@ -184,22 +187,30 @@ fn deep(c: &mut Counts, bad: &mut Vec<String>, path: &Path, bytes: Vec<u8>) {
     let name = path.file_name().unwrap().to_string_lossy().to_string();
     let product = ProductFile { path: path.to_path_buf(), bytes, kernels: Vec::new() };
     match INSTRUMENTS.iter().find(|i| i.detect(&product)) {
-        Some(i) => tally(c, bad, &name, i.read(&product)),
+        Some(i) => {
+            let mut d = Counts::default();
+            tally(&mut d, bad, &name, i.read(&product));
+            c.deep_accepted += d.accepted;
+            c.deep_refused += d.refused;
+        }
         None => c.unrecognised += 1,
     }
 }
 
-fn fits_readers(bytes: &[u8], src: &str) -> regolith::error::Result<()> {
+/// The header's readers, and the image's where `pixels` (the full file).
+fn fits_readers(bytes: &[u8], src: &str, pixels: bool) -> regolith::error::Result<()> {
     let h = Header::parse(bytes, 0, src)?;
     for k in ["EXPTIME", "NAXIS1", "DATE-OBS", "INSTRUME", "BZERO"] {
         let _ = h.f64(k);
         let _ = h.text(k);
     }
     let _ = h.tan_wcs();
-    FitsImage::read(&h, bytes).map(|_| ())
+    h.data_bytes()?;
+    if pixels { FitsImage::read(&h, bytes).map(|_| ()) } else { h.int("NAXIS1").map(|_| ()) }
 }
 
-fn odl_readers(bytes: &[u8], src: &str) -> regolith::error::Result<()> {
+/// The label's readers, and the image's where `pixels` (the full file).
+fn odl_readers(bytes: &[u8], src: &str, pixels: bool) -> regolith::error::Result<()> {
     let l = odl::parse(bytes, src)?;
     let _ = pds3::instrument_id(&l);
     let _ = pds3::start_time(&l)?;
@@ -211,7 +222,7 @@ fn odl_readers(bytes: &[u8], src: &str) -> regolith::error::Result<()> {
     let _ = l.f64_in("TELESCOPE_FOCAL_LENGTH", Unit::Millimetres);
     let _ = l.f64_in("DETECTOR_PIXEL_WIDTH", Unit::Micrometres);
     let (file, at) = pds3::pointer(&l, "^IMAGE")?;
-    if file.is_none() {
+    if file.is_none() && pixels {
         pds3::read_image(&l, bytes, at, "DN", pds3::lines_display_up(&l))?;
     }
     Ok(())
@@ -320,15 +331,14 @@ fn ten_thousand_mutations_of_the_real_products_never_panic_and_every_refusal_nam
             c.runs += 1;
             if run % 25 == 0 {
                 let m = mutate(&mut rng, &bytes, head, Some(80));
-                let r = fits_readers(&m, name);
+                let r = fits_readers(&m, name, true);
                 tally(&mut c, &mut bad, name, r);
                 if name.starts_with("ROS") {
-                    let mut d = Counts::default();
-                    deep(&mut d, &mut bad, &path, m);
+                    deep(&mut c, &mut bad, &path, m);
                 }
             } else {
                 let m = mutate(&mut rng, short, head, Some(80));
-                tally(&mut c, &mut bad, name, fits_readers(&m, name));
+                tally(&mut c, &mut bad, name, fits_readers(&m, name, false));
             }
         }
         report.push((format!("FITS {name}"), c));
@@ -346,11 +356,9 @@ fn ten_thousand_mutations_of_the_real_products_never_panic_and_every_refusal_nam
             c.runs += 1;
             let full = run % 50 == 0;
             let m = mutate(&mut rng, if full { &bytes } else { short }, head, None);
-            tally(&mut c, &mut bad, name, odl_readers(&m, name));
+            tally(&mut c, &mut bad, name, odl_readers(&m, name, full));
             if full || name.ends_with(".lbl") && run % 10 == 0 {
-                let mut d = Counts::default();
-                deep(&mut d, &mut bad, &path, m);
-                c.unrecognised += d.unrecognised;
+                deep(&mut c, &mut bad, &path, m);
             }
         }
         report.push((format!("ODL {name}"), c));
@@ -367,9 +375,7 @@ fn ten_thousand_mutations_of_the_real_products_never_panic_and_every_refusal_nam
             let m = mutate(&mut rng, &bytes, bytes.len(), None);
             tally(&mut c, &mut bad, name, sumfile::parse(name, &m));
             if run % 10 == 0 {
-                let mut d = Counts::default();
-                deep(&mut d, &mut bad, &path, m);
-                c.unrecognised += d.unrecognised;
+                deep(&mut c, &mut bad, &path, m);
             }
         }
         report.push((name.to_string(), c));
@@ -408,9 +414,7 @@ fn ten_thousand_mutations_of_the_real_products_never_panic_and_every_refusal_nam
             let m = mutate(&mut rng, &bytes, if run % 4 == 0 { bytes.len() } else { text }, None);
             tally(&mut c, &mut bad, name, isis_readers(&m, name));
             if run % 20 == 0 {
-                let mut d = Counts::default();
-                deep(&mut d, &mut bad, &path, m);
-                c.unrecognised += d.unrecognised;
+                deep(&mut c, &mut bad, &path, m);
             }
         }
         report.push((format!("ISIS {name}"), c));
@@ -419,8 +423,8 @@ fn ten_thousand_mutations_of_the_real_products_never_panic_and_every_refusal_nam
     let total: usize = report.iter().map(|(_, c)| c.runs).sum();
     for (what, c) in &report {
         println!(
-            "fuzz {what}: {} runs, {} accepted, {} refused, {} unrecognised (deep runs)",
-            c.runs, c.accepted, c.refused, c.unrecognised
+            "fuzz {what}: {} runs, readers {} accepted / {} refused; deep runs {} accepted / {} refused / {} recognised by no instrument",
+            c.runs, c.accepted, c.refused, c.deep_accepted, c.deep_refused, c.unrecognised
         );
     }
     println!("fuzz total: {total} runs in {:.1} s, 0 panics", started.elapsed().as_secs_f64());

@@ -197,11 +197,12 @@ fn number(v: Option<&Value>, default: f64) -> std::result::Result<f64, String> {
 }
 
 /// A stored sample: an integer, or a float with its bit pattern (special constants of
-/// float images are often written as radix integers, `16#FF7FFFFB#`).
+/// float images are often written as radix integers, `16#FF7FFFFB#`) and whether it is
+/// 32-bit (a constant written in decimal is compared in the sample's own precision).
 #[derive(Debug, Clone, Copy)]
 enum Stored {
     Int(i64),
-    Float(f64, u64),
+    Float(f64, u64, bool),
 }
 
 impl Stored {
@@ -223,15 +224,15 @@ impl Stored {
                 let shift = 64 - 8 * n as u32;
                 Stored::Int(((bits << shift) as i64) >> shift)
             }
-            SampleKind::Float if n == 4 => Stored::Float(f32::from_bits(bits as u32) as f64, bits),
-            SampleKind::Float => Stored::Float(f64::from_bits(bits), bits),
+            SampleKind::Float if n == 4 => Stored::Float(f32::from_bits(bits as u32) as f64, bits, true),
+            SampleKind::Float => Stored::Float(f64::from_bits(bits), bits, false),
         }
     }
 
     fn value(self) -> f64 {
         match self {
             Stored::Int(i) => i as f64,
-            Stored::Float(f, _) => f,
+            Stored::Float(f, _, _) => f,
         }
     }
 }
@@ -255,9 +256,15 @@ impl Special {
     fn matches(self, s: Stored) -> bool {
         match (self, s) {
             (Special::Int(c), Stored::Int(i)) => c == i,
-            (Special::Int(c), Stored::Float(f, bits)) => c as u64 == bits || c as f64 == f,
+            (Special::Int(c), Stored::Float(f, bits, _)) => c as u64 == bits || c as f64 == f,
             (Special::Real(c), Stored::Int(i)) => c == i as f64,
-            (Special::Real(c), Stored::Float(f, _)) => c == f,
+            (Special::Real(c), Stored::Float(f, _, single)) => {
+                if single {
+                    (c as f32) as f64 == f
+                } else {
+                    c == f
+                }
+            }
         }
     }
 }
