@@ -63,7 +63,19 @@ impl Unit {
     pub fn factor_from(self, written: &str) -> Option<f64> {
         let w = written.trim().to_ascii_lowercase();
         let (dim, size) = self.dimension_and_size();
-        KNOWN.iter().find(|(names, d, _)| *d == dim && names.contains(&w.as_str())).map(|(_, _, s)| s / size)
+        KNOWN.iter().find(|(names, d, _)| *d == dim && names.contains(&w.as_str())).map(|(_, _, s)| snap(s / size))
+    }
+}
+
+/// A ratio of powers of ten made exact (1e-3 / 1e-6 is 1000.0000000000001 in floating point).
+fn snap(r: f64) -> f64 {
+    let near = |x: f64| (x - x.round()).abs() <= 1e-9 * x.abs();
+    if r >= 1.0 && near(r) {
+        r.round()
+    } else if r < 1.0 && near(1.0 / r) {
+        1.0 / (1.0 / r).round()
+    } else {
+        r
     }
 }
 
