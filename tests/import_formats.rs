@@ -4,8 +4,13 @@
 //! written by hand; and a seeded mutation run over the real products in data/real
 //! (tests/import_formats/fuzz.rs).
 
+mod common;
 #[path = "import_formats/fuzz.rs"]
 mod fuzz;
+
+use std::path::{Path, PathBuf};
+
+use common::{regolith, scratch, stderr};
 
 use regolith::error::Error;
 use regolith::mission::formats::fits::{FitsImage, Header, Value as FitsValue};
@@ -454,4 +459,85 @@ fn extensions_after_a_primary_image_are_skipped_and_every_bitpix_scales() {
         assert_eq!((img.width, img.height), (2, 1), "{bitpix}");
         assert_eq!(img.data, vec![-3.0 + 2.0 * stored[0], -3.0 + 2.0 * stored[1]], "{bitpix}");
     }
+}
+
+// ---- Through `regolith import` -------------------------------------------------------------
+
+fn real(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("data/real").join(name)
+}
+
+/// `regolith import file -o dir/t.csv`: exit code, stderr, and the data rows' fields without
+/// the columns that name the file.
+fn import(dir: &Path, file: &Path) -> (Option<i32>, String, Vec<String>) {
+    let out = dir.join("t.csv");
+    let o = regolith(&["import", file.to_str().unwrap(), "-o", out.to_str().unwrap(), "-q"]);
+    let name = file.file_stem().unwrap().to_string_lossy().to_string();
+    let rows = std::fs::read_to_string(&out)
+        .map(|t| {
+            t.lines()
+                .filter(|l| !l.starts_with('#'))
+                .flat_map(|l| l.split(',').map(str::to_string).collect::<Vec<_>>())
+                .filter(|f| !f.contains(&name))
+                .collect()
+        })
+        .unwrap_or_default();
+    (o.status.code(), stderr(&o), rows)
+}
+
+#[test]
+fn an_unused_malformed_fits_card_no_longer_aborts_the_import_and_changes_nothing() {
+    let dir = scratch("formats-fits-malformed");
+    let fits = std::fs::read(real("ROS_CAM1_20141024T113435F.FIT")).unwrap();
+    let card = |key: &str| fits.chunks(80).position(|c| c.starts_with(key.as_bytes())).unwrap() * 80;
+    let mut bad = fits.clone();
+    let i = card("OBS_MODE");
+    bad[i..i + 80].copy_from_slice(format!("{:<80}", "HISTORY = text").as_bytes());
+    let i = card("CCDTEMP");
+    bad[i + 10..i + 30].copy_from_slice(b"          -32.3.32 /");
+    let (d0, d1) = (dir.join("a"), dir.join("b"));
+    std::fs::create_dir_all(&d0).unwrap();
+    std::fs::create_dir_all(&d1).unwrap();
+    let p = d1.join("ROS_CAM1_20141024T113435F.FIT");
+    std::fs::write(&p, &bad).unwrap();
+    let (c0, e0, want) = import(&d0, &real("ROS_CAM1_20141024T113435F.FIT"));
+    let (c1, e1, got) = import(&d1, &p);
+    assert_eq!((c0, c1), (Some(0), Some(0)), "{e0}\n{e1}");
+    assert!(want.len() > 20);
+    assert_eq!(got, want);
+    // A malformed card the importer needs exits 2 naming it and its card.
+    let i = card("EXPTIME");
+    bad[i + 10..i + 30].copy_from_slice(b"             6.0.1 /");
+    std::fs::write(&p, &bad).unwrap();
+    let (c, e, _) = import(&d1, &p);
+    assert_eq!(c, Some(2), "{e}");
+    assert!(e.contains(&format!("card {}", i / 80 + 1)) && e.contains("EXPTIME") && e.contains("6.0.1"), "{e}");
+}
+
+#[test]
+fn label_units_are_converted_or_refused_through_the_import() {
+    let dir = scratch("formats-units");
+    // NEAR MSI with its exposure in <msec>: the same 0.089 s as <ms>.
+    let lbl = std::fs::read_to_string(real("m0126865998f4_2p_iof.lbl")).unwrap();
+    assert!(lbl.contains("89.00 <ms>  "));
+    std::fs::copy(real("m0126865998f4_2p_iof.fit"), dir.join("m0126865998f4_2p_iof.fit")).unwrap();
+    let p = dir.join("m0126865998f4_2p_iof.lbl");
+    std::fs::write(&p, lbl.replace("89.00 <ms>  ", "89.00 <msec>")).unwrap();
+    let (c, e, _) = import(&dir, &p);
+    assert_eq!(c, Some(0), "{e}");
+    let csv = std::fs::read_to_string(dir.join("t.csv")).unwrap();
+    let mut lines = csv.lines().filter(|l| !l.starts_with('#'));
+    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let row: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let k = head.iter().position(|h| *h == "exposure_s").unwrap();
+    assert_eq!(row[k].parse::<f64>().unwrap(), 0.089);
+    // OSIRIS with an exposure in a unit no reader converts: exit 2, keyword and unit named.
+    let mut img = std::fs::read(real("N20140320T204855543ID20F22.IMG")).unwrap();
+    let at = img.windows(10).position(|w| w == b"1.0000 <s>").unwrap();
+    img[at..at + 10].copy_from_slice(b"1.0000 <q>");
+    let p = dir.join("N20140320T204855543ID20F22.IMG");
+    std::fs::write(&p, &img).unwrap();
+    let (c, e, _) = import(&dir, &p);
+    assert_eq!(c, Some(2), "{e}");
+    assert!(e.contains("EXPOSURE_DURATION") && e.contains("<q>"), "{e}");
 }

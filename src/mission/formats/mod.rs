@@ -2,10 +2,14 @@
 //! knowledge of any instrument. What the values mean for one camera is in
 //! [`instruments`](super::instruments); no file here names it (tests/layers.rs checks).
 //!
-//! - [`fits`]: FITS headers (80-character cards), TAN WCS numbers and primary arrays;
-//! - [`odl`]: the PDS3 label grammar (Object Description Language);
-//! - [`pds3`]: PDS3 keyword conventions over it: data pointers, IMAGE objects to pixels,
-//!   durations, `START_TIME`;
+//! - [`fits`]: FITS headers (80-character cards, `CONTINUE`, `HIERARCH`, malformed cards kept
+//!   until asked for), TAN WCS numbers, and image arrays (`fits::image`: the primary array or
+//!   the first IMAGE extension; tile-compressed images refused);
+//! - [`odl`]: the PDS3 label grammar (Object Description Language), its values and the units
+//!   they carry (`odl::units`);
+//! - [`pds3`]: PDS3 keyword conventions over it: data pointers, durations, `START_TIME`
+//!   (calendar or day-of-year), and IMAGE objects to pixels (`pds3::image`: every integer and
+//!   real sample type, scaling, line prefixes and suffixes, bands, special constants);
 //! - [`sumfile`]: Gaskell SUMFILE text;
 //! - [`png_text`]: PNGs with FITS cards in their text chunks;
 //! - [`isis`]: ISIS3 cubes (PVL label, Core pixels, Tables, `AlphaCube`), and

@@ -16,8 +16,13 @@
 //! unit       = "<" characters ">"
 //! ```
 //!
-//! Comments `/* ... */` may stand anywhere between tokens; lines end in CR LF or LF. Errors
-//! give the line and column and what was expected. Keywords are case-insensitive (`End_Object`).
+//! Comments `/* ... */` may stand anywhere between tokens, glued to a value too
+//! (`1024/* px */`); lines end in CR LF or LF. Errors give the line and column and what was
+//! expected. Keywords are case-insensitive (`End_Object`, `lines`). A label may open with
+//! comments or an SFDU line (`CCSD3ZF0000100000001NJPL3IF0PDS200000001 = SFDU_LABEL`), and
+//! may wrap a file's description in `OBJECT = FILE`, which [`Label::get`] and
+//! [`Label::object`] look inside. Numbers with units are read through [`Label::f64_in`]
+//! ([`units`]: known units converted, others refused).
 //!
 //! PVL ([`Dialect::Pvl`], what ISIS writes) adds: names with `-`, `.` and `/`
 //! (`INS-64081_FOCAL_LENGTH`); unquoted values of any characters but blanks and `=(){},<>"'`
@@ -26,7 +31,7 @@
 //! (the `-` dropped); `#` comments to the end of the line; `BEGIN_OBJECT`, `ENDOBJECT` and the
 //! like for `OBJECT`, `END_OBJECT`.
 
-mod units;
+pub mod units;
 mod value;
 
 pub use units::Unit;
