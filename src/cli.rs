@@ -9,7 +9,7 @@ use toml::Value;
 
 use crate::error::{Error, Result};
 use crate::scenario::layers::{Override, resolve};
-use crate::sequence::{self, RunOptions};
+use crate::sequence::{self, RunOptions, SetupCache};
 use crate::trajectory::{csv as traj_csv, generate};
 
 #[derive(Parser, Debug)]
@@ -142,10 +142,30 @@ impl Law {
     }
 }
 
+/// Where the set-up (today the per-face horizons) is cached between processes.
+#[derive(Args, Debug, Clone, Default)]
+pub struct CacheArgs {
+    /// The content-addressed set-up cache folder (default: REGOLITH_CACHE, else
+    /// $XDG_CACHE_HOME/regolith, else ~/.cache/regolith; REGOLITH_CACHE=off: none).
+    #[arg(long, value_name = "DIR")]
+    pub cache: Option<PathBuf>,
+    /// Neither read nor write the set-up cache.
+    #[arg(long = "no-cache", conflicts_with = "cache")]
+    pub no_cache: bool,
+}
+
+impl CacheArgs {
+    pub fn cache(&self) -> SetupCache {
+        SetupCache::choose(self.cache.as_deref(), self.no_cache)
+    }
+}
+
 #[derive(Args, Debug)]
 pub struct RenderArgs {
     #[command(flatten)]
     pub scenario: ScenarioArgs,
+    #[command(flatten)]
+    pub cache: CacheArgs,
     /// Inclusive range of frame ids, A..B.
     #[arg(long)]
     pub frames: Option<String>,
@@ -189,6 +209,8 @@ pub struct ServeArgs {
 pub struct BodyArgs {
     #[command(flatten)]
     pub scenario: ScenarioArgs,
+    #[command(flatten)]
+    pub cache: CacheArgs,
     /// Overwrite a non-empty output folder.
     #[arg(long)]
     pub force: bool,
@@ -357,6 +379,7 @@ pub fn run(cli: Cli) -> Result<()> {
                 force: args.force,
                 resume: args.resume,
                 quiet: args.quiet,
+                cache: args.cache.cache(),
             };
             let resolved = resolve(args.scenario.scenario.as_deref(), &overrides)?;
             with_threads(args.threads, || sequence::run(&resolved, &opts))??;
@@ -365,7 +388,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Body(args) => {
             let overrides = args.scenario.overrides()?;
             let resolved = resolve(args.scenario.scenario.as_deref(), &overrides)?;
-            with_threads(args.threads, || sequence::write_body(&resolved, args.force))??;
+            with_threads(args.threads, || sequence::write_body(&resolved, args.force, &args.cache.cache()))??;
             Ok(())
         }
         Command::Serve(args) => {

@@ -11,8 +11,67 @@ pub mod chi_square;
 
 /// SHA-256 of `bytes`, as 64 lowercase hex digits.
 pub fn sha256_hex(bytes: &[u8]) -> String {
-    let digest = Sha256::digest(bytes);
-    digest.iter().map(|b| format!("{b:02x}")).collect()
+    hex(&Sha256::digest(bytes))
+}
+
+/// SHA-256 of `bytes`.
+pub fn sha256(bytes: &[u8]) -> [u8; 32] {
+    Sha256::digest(bytes).into()
+}
+
+/// Lowercase hex digits of `bytes`.
+pub fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// SHA-256 of a sequence of fields, each fed little-endian and length-prefixed where its length
+/// varies, so that no two different sequences feed the same bytes (the set-up cache's keys).
+#[derive(Clone, Default)]
+pub struct ContentHash(Sha256);
+
+impl ContentHash {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// A byte string, prefixed by its length.
+    pub fn bytes(mut self, b: &[u8]) -> Self {
+        self.0.update((b.len() as u64).to_le_bytes());
+        self.0.update(b);
+        self
+    }
+
+    pub fn str(self, s: &str) -> Self {
+        self.bytes(s.as_bytes())
+    }
+
+    pub fn u64(mut self, v: u64) -> Self {
+        self.0.update(v.to_le_bytes());
+        self
+    }
+
+    /// f32s by their bits (so -0 and 0, or two NaNs, differ as their bytes do).
+    pub fn f32s(mut self, v: &[f32]) -> Self {
+        self.0.update((v.len() as u64).to_le_bytes());
+        for chunk in v.chunks(4096) {
+            let bytes: Vec<u8> = chunk.iter().flat_map(|x| x.to_le_bytes()).collect();
+            self.0.update(&bytes);
+        }
+        self
+    }
+
+    pub fn u32s(mut self, v: &[u32]) -> Self {
+        self.0.update((v.len() as u64).to_le_bytes());
+        for chunk in v.chunks(4096) {
+            let bytes: Vec<u8> = chunk.iter().flat_map(|x| x.to_le_bytes()).collect();
+            self.0.update(&bytes);
+        }
+        self
+    }
+
+    pub fn finish(self) -> [u8; 32] {
+        self.0.finalize().into()
+    }
 }
 
 /// SplitMix64's increment, 2^64 / golden ratio (odd): also the multiplier that spreads a small
@@ -209,6 +268,11 @@ mod tests {
         assert!(unit_f32(u64::MAX) < 1.0 && unit_f64(u64::MAX) < 1.0);
         assert!(open_unit_f64(0) > 0.0 && open_unit_f64(u64::MAX) < 1.0);
         assert_eq!(sha256_hex(b"abc"), "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
+        // Fields are length-prefixed: moving a byte between two fields changes the hash.
+        let a = ContentHash::new().bytes(b"ab").bytes(b"c").finish();
+        assert_ne!(a, ContentHash::new().bytes(b"a").bytes(b"bc").finish());
+        assert_eq!(a, ContentHash::new().bytes(b"ab").bytes(b"c").finish());
+        assert_eq!(hex(&sha256(b"abc")), sha256_hex(b"abc"));
     }
 
     #[test]

@@ -137,8 +137,15 @@ impl Scene {
     /// --first-bounce-rays K`, CPU s to 1 % / 0.5 % RMS): k = 1 0.25 / 0.62, k = 2 0.23 / 0.50,
     /// k = 4 0.28 / 0.54. Without horizons every bounce ray is traced in full: 1.
     pub fn first_bounce_rays(&self, configured: u32) -> u32 {
+        Self::first_bounce_rays_with(configured, self.horizons.memory_bytes() > 0)
+    }
+
+    /// [`Self::first_bounce_rays`] as it is with (`horizons`) or without horizons, whatever
+    /// this scene holds: a run that takes horizons only because the set-up cache makes them
+    /// cheap keeps the images it renders without them.
+    pub fn first_bounce_rays_with(configured: u32, horizons: bool) -> u32 {
         match configured {
-            0 if self.horizons.memory_bytes() > 0 => 2,
+            0 if horizons => 2,
             0 => 1,
             k => k,
         }
@@ -146,8 +153,19 @@ impl Scene {
 
     /// Bounds the horizon of every body face ([`crate::accel::horizon`]), so that bounce rays
     /// above it skip the tree; about 20 CPU-us per face.
-    pub fn with_horizons(mut self) -> Self {
-        self.horizons = Horizons::build(&self.body, &self.accel.body, self.accel.boulders.as_ref(), self.ray_offset_km);
+    pub fn with_horizons(self) -> Self {
+        let h = self.build_horizons();
+        self.with_built_horizons(h)
+    }
+
+    /// The horizons [`Self::with_horizons`] attaches, built.
+    pub fn build_horizons(&self) -> Horizons {
+        Horizons::build(&self.body, &self.accel.body, self.accel.boulders.as_ref(), self.ray_offset_km)
+    }
+
+    /// Attaches horizons built for this scene before ([`Self::build_horizons`]).
+    pub fn with_built_horizons(mut self, horizons: Horizons) -> Self {
+        self.horizons = horizons;
         self
     }
 

@@ -12,7 +12,7 @@ use serde::Deserialize;
 use crate::error::{Error, Result};
 use crate::imaging::ExposureInfo;
 use crate::scenario::Resolved;
-use crate::sequence::{self, FrameData, Prepared, Rows, TruthWanted};
+use crate::sequence::{self, FrameData, Prepared, Rows, SetupCache, TruthWanted};
 use crate::trajectory::{self, TimeTag, Trajectory, TrajectoryRow, motion};
 
 /// One pose to render, as a caller states it (a Python call's arguments, a request's JSON).
@@ -63,7 +63,13 @@ const SOURCE: &str = "pose";
 impl Simulator {
     /// Builds the body, trees and horizons of `resolved` and fixes the exposure as `regolith
     /// render` would. `threads`: the renderer's worker threads (None: all cores).
+    /// The set-up cache is the command line's default ([`SetupCache::from_env`]).
     pub fn new(resolved: &Resolved, threads: Option<usize>) -> Result<Self> {
+        Self::with_cache(resolved, threads, &SetupCache::from_env())
+    }
+
+    /// [`Self::new`] with the set-up read from and stored in `cache`.
+    pub fn with_cache(resolved: &Resolved, threads: Option<usize>, cache: &SetupCache) -> Result<Self> {
         let pool = match threads {
             None => None,
             Some(0) => return Err(Error::input("threads", "expected at least 1 thread")),
@@ -75,7 +81,7 @@ impl Simulator {
             ),
         };
         let run = || -> Result<(Prepared, ExposureInfo)> {
-            let prepared = sequence::prepare(resolved)?;
+            let prepared = sequence::prepare_with(resolved, cache)?;
             let exposure = prepared.choose_exposure()?;
             Ok((prepared, exposure))
         };

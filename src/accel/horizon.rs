@@ -25,6 +25,9 @@ use crate::geometry::mesh::Mesh;
 pub const NO_BOUND: f32 = 1.0;
 /// Boulder placements gathered for a triangle before it is given no bound.
 const GATHER_LIMIT: usize = 4096;
+/// The build's own version: raise it whenever a change to the build changes a single bound, so
+/// that horizons stored by the set-up cache before the change are never read after it.
+pub const BUILD_VERSION: u32 = 1;
 
 /// The horizon of each body face, by face index (sine of the elevation above the outward facet
 /// plane; [`NO_BOUND`] where there is none).
@@ -51,6 +54,16 @@ impl Horizons {
     /// No bound anywhere (the horizons switched off); holds nothing.
     pub fn none() -> Self {
         Horizons { sin: Vec::new() }
+    }
+
+    /// Horizons built before (the set-up cache's), by face index.
+    pub fn from_sines(sin: Vec<f32>) -> Self {
+        Horizons { sin }
+    }
+
+    /// The sine of each face's horizon, by face index (empty when none were built).
+    pub fn sines(&self) -> &[f32] {
+        &self.sin
     }
 
     #[inline]

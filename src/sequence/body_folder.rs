@@ -4,7 +4,7 @@
 
 use std::path::PathBuf;
 
-use super::prepare;
+use super::{SetupCache, prepare_with};
 use crate::body;
 use crate::error::{Error, Result};
 use crate::hash::sha256_hex;
@@ -17,8 +17,8 @@ use crate::truth::landmarks;
 /// km, body frame) and body_faces.npy (u32, m x 3, counter-clockwise from outside), craters.csv, boulders.csv, the rock library as
 /// prototypes/NN.ply (prototype frame, longest extent 1: p_body = q (size p) q* + t), and
 /// body.json (scenario, body summary, SHA-256 of every file).
-pub fn write_body(resolved: &Resolved, force: bool) -> Result<PathBuf> {
-    let p = prepare(resolved)?;
+pub fn write_body(resolved: &Resolved, force: bool, cache: &SetupCache) -> Result<PathBuf> {
+    let p = prepare_with(resolved, cache)?;
     let out = PathBuf::from(&p.scenario.output.dir);
     let non_empty = std::fs::read_dir(&out).map(|mut d| d.next().is_some()).unwrap_or(false);
     if non_empty && !force {

@@ -15,10 +15,12 @@ mod body_folder;
 mod frame;
 mod out_dir;
 mod prepare;
+pub mod setup_cache;
 
 pub use body_folder::write_body;
 pub use frame::{FrameData, Rows, TruthWanted, render_frame_data, view};
-pub use prepare::{Prepared, check_against_body, prepare};
+pub use prepare::{Prepared, check_against_body, horizons_key, prepare, prepare_with};
+pub use setup_cache::SetupCache;
 
 use std::collections::{BTreeSet, VecDeque};
 use std::io::IsTerminal;
@@ -48,6 +50,8 @@ pub struct RunOptions {
     pub resume: bool,
     /// Print nothing but errors.
     pub quiet: bool,
+    /// The set-up cache (default: none).
+    pub cache: SetupCache,
 }
 
 /// What a finished run did.
@@ -96,7 +100,7 @@ pub fn select(traj: &Trajectory, opts: &RunOptions) -> Result<Vec<usize>> {
 pub fn run(resolved: &Resolved, opts: &RunOptions) -> Result<RunSummary> {
     let start = Instant::now();
     let lease = claim::lease_from_env()?;
-    let p = prepare(resolved)?;
+    let p = prepare_with(resolved, &opts.cache)?;
     let chosen = select(&p.trajectory, opts)?;
     let selection = select(&p.trajectory, &RunOptions { shard: None, ..opts.clone() })?;
     // Before anything is written: auto exposure may find nothing to expose for.
@@ -143,6 +147,9 @@ pub fn run(resolved: &Resolved, opts: &RunOptions) -> Result<RunSummary> {
             eprintln!("{msg}");
         }
     };
+    if p.horizons != setup_cache::CacheUse::NotNeeded {
+        log(format!("regolith: set-up {setup_seconds:.2} s; per-face horizons {}", p.horizons.describe()));
+    }
     log(format!(
         "regolith: {} frame(s) to render into {} ({} already done), {}x{} px, {} spp, exposure {} full scale {:.6e} W m^-2 sr^-1",
         todo.len(),

@@ -6,6 +6,8 @@
 use std::path::Path;
 use std::time::Instant;
 
+use super::setup_cache::{self, CacheUse, EntryKind, SetupCache};
+use crate::accel::horizon::{self, Horizons};
 use crate::body::boulders::Boulder;
 use crate::body::craters::Crater;
 use crate::body::{self, Body, BodyInfo};
@@ -39,8 +41,10 @@ pub struct Prepared {
     pub imaging: Imaging,
     /// Row times (s), when motion blur needs them.
     pub times: Option<Vec<f64>>,
-    /// Wall time of the body build (load, refinement, features, trees), s.
+    /// Wall time of the body build (load, refinement, features, trees, horizons), s.
     pub body_seconds: f64,
+    /// Where the per-face horizons came from.
+    pub horizons: CacheUse,
 }
 
 impl Prepared {
@@ -77,8 +81,13 @@ fn closest_pixel_km(traj: &Trajectory, radius_km: f64, k: &Intrinsics) -> f32 {
 }
 
 /// Loads the body and the trajectory, builds the procedural features, and checks every row
-/// against the finished body.
+/// against the finished body; no set-up cache ([`prepare_with`]).
 pub fn prepare(resolved: &Resolved) -> Result<Prepared> {
+    prepare_with(resolved, &SetupCache::Off)
+}
+
+/// [`prepare`], reading what `cache` holds of the set-up and storing what it builds.
+pub fn prepare_with(resolved: &Resolved, cache: &SetupCache) -> Result<Prepared> {
     let start = Instant::now();
     let s = resolved.scenario.clone();
     let photometry = s.photometry.resolve().map_err(|(k, m)| resolved.bad(&k, m))?;
@@ -97,15 +106,18 @@ pub fn prepare(resolved: &Resolved) -> Result<Prepared> {
     let preview = s.render.quality == "preview";
     let samples =
         trajectory.rows.len() as u64 * intrinsics.width as u64 * intrinsics.height as u64 * s.render.spp as u64;
-    let horizons = !preview && scene.horizons_pay(&s.render.horizons, samples);
-    let scene = if horizons { scene.with_horizons() } else { scene };
+    let pays = !preview && scene.horizons_pay(&s.render.horizons, samples);
+    // With a cache the build is paid once, so `auto` takes them for a short run as well (they
+    // change no pixel; the first-bounce rays below follow `pays` alone, as without a cache).
+    let cheap = !preview && cache.is_on() && scene.horizons_pay(&s.render.horizons, u64::MAX);
+    let (scene, horizons) = if pays || cheap { attach_horizons(scene, cache) } else { (scene, CacheUse::NotNeeded) };
     check_against_body(&trajectory, &scene, &s)?;
     let settings = RenderSettings {
         spp: if preview { 1 } else { s.render.spp },
         max_bounces: if preview { 0 } else { s.render.max_bounces },
         seed: s.seed,
         pixel_culling: s.render.pixel_culling,
-        first_bounce_rays: scene.first_bounce_rays(s.render.first_bounce_rays),
+        first_bounce_rays: Scene::first_bounce_rays_with(s.render.first_bounce_rays, pays),
     };
     let imaging = Imaging::new(&s, &intrinsics)?;
     let times = if s.motion.enabled {
@@ -130,6 +142,41 @@ pub fn prepare(resolved: &Resolved) -> Result<Prepared> {
         intrinsics,
         settings,
         body_seconds,
+        horizons,
+    })
+}
+
+/// The scene with its per-face horizons, read from `cache` when it holds them for this very
+/// body (mesh, boulders, ray offset and the build's version: [`horizons_key`]), else built.
+fn attach_horizons(scene: Scene, cache: &SetupCache) -> (Scene, CacheUse) {
+    let key = horizons_key(&scene);
+    let faces = scene.body.face_count();
+    let decode = |b: &[u8]| {
+        (b.len() == 4 * faces)
+            .then(|| Horizons::from_sines(b.chunks_exact(4).map(|c| f32::from_le_bytes(c.try_into().unwrap())).collect()))
+    };
+    let encode = |h: &Horizons| h.sines().iter().flat_map(|x| x.to_le_bytes()).collect();
+    let (h, used) = cache.get_or_build(EntryKind::Horizons, &key, decode, || scene.build_horizons(), encode);
+    (scene.with_built_horizons(h), used)
+}
+
+/// Every input of the horizon build: the body mesh as refined (so the model file, the family,
+/// its seed and subdivision are all in it), the boulders' boxes, the ray offset, and the
+/// build's version ([`horizon::BUILD_VERSION`]); with the program's version.
+pub fn horizons_key(scene: &Scene) -> [u8; 32] {
+    let m = &scene.body;
+    let positions: Vec<f32> = m.positions.iter().flat_map(|p| p.to_array()).collect();
+    let faces: Vec<u32> = m.triangles.iter().flatten().copied().collect();
+    let boxes: Vec<f32> = scene.accel.boulders.as_ref().map_or_else(Vec::new, |f| {
+        (0..f.len() as u32).flat_map(|i| { let (lo, hi) = f.placement_box(i); [lo, hi] }).flat_map(|v| v.to_array()).collect()
+    });
+    setup_cache::key(EntryKind::Horizons, |h| {
+        h.u64(horizon::BUILD_VERSION as u64)
+            .u64(scene.ray_offset_km.to_bits() as u64)
+            .f32s(&positions)
+            .u32s(&faces)
+            .u64(scene.accel.boulders.is_some() as u64)
+            .f32s(&boxes)
     })
 }
 
