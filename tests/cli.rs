@@ -105,6 +105,7 @@ fn a_killed_run_resumed_gives_the_files_of_an_uninterrupted_run() {
     let mut child = Command::new(env!("CARGO_BIN_EXE_regolith"))
         .args(["render", "--out", cut.to_str().unwrap()])
         .args(args)
+        .env("REGOLITH_CACHE", "off")
         .spawn()
         .unwrap();
     let marker = cut.join(".regolith/frames/000002.json");

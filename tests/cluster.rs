@@ -60,7 +60,7 @@ const SCHEDULER_VARS: &[&str] = &[
 
 fn command(args: &[&str], env: &[(&str, &str)]) -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_regolith"));
-    c.args(args);
+    c.args(args).env("REGOLITH_CACHE", "off");
     for v in SCHEDULER_VARS {
         c.env_remove(v);
     }

@@ -152,8 +152,9 @@ fn attach_horizons(scene: Scene, cache: &SetupCache) -> (Scene, CacheUse) {
     let key = horizons_key(&scene);
     let faces = scene.body.face_count();
     let decode = |b: &[u8]| {
-        (b.len() == 4 * faces)
-            .then(|| Horizons::from_sines(b.chunks_exact(4).map(|c| f32::from_le_bytes(c.try_into().unwrap())).collect()))
+        (b.len() == 4 * faces).then(|| {
+            Horizons::from_sines(b.chunks_exact(4).map(|c| f32::from_le_bytes(c.try_into().unwrap())).collect())
+        })
     };
     let encode = |h: &Horizons| h.sines().iter().flat_map(|x| x.to_le_bytes()).collect();
     let (h, used) = cache.get_or_build(EntryKind::Horizons, &key, decode, || scene.build_horizons(), encode);
@@ -168,7 +169,13 @@ pub fn horizons_key(scene: &Scene) -> [u8; 32] {
     let positions: Vec<f32> = m.positions.iter().flat_map(|p| p.to_array()).collect();
     let faces: Vec<u32> = m.triangles.iter().flatten().copied().collect();
     let boxes: Vec<f32> = scene.accel.boulders.as_ref().map_or_else(Vec::new, |f| {
-        (0..f.len() as u32).flat_map(|i| { let (lo, hi) = f.placement_box(i); [lo, hi] }).flat_map(|v| v.to_array()).collect()
+        (0..f.len() as u32)
+            .flat_map(|i| {
+                let (lo, hi) = f.placement_box(i);
+                [lo, hi]
+            })
+            .flat_map(|v| v.to_array())
+            .collect()
     });
     setup_cache::key(EntryKind::Horizons, |h| {
         h.u64(horizon::BUILD_VERSION as u64)

@@ -159,7 +159,10 @@ impl SetupCache {
             Ok(bytes) => match decode_entry(&bytes, kind, key).map(decode) {
                 Ok(Some(value)) => {
                     // Recently used: the size bound removes the oldest first.
-                    let _ = std::fs::File::options().append(true).open(&path).and_then(|f| f.set_modified(SystemTime::now()));
+                    let _ = std::fs::File::options()
+                        .append(true)
+                        .open(&path)
+                        .and_then(|f| f.set_modified(SystemTime::now()));
                     return (value, CacheUse::Hit(path));
                 }
                 Ok(None) => Some("of the wrong size for this body".to_string()),
@@ -185,7 +188,10 @@ impl SetupCache {
 
 /// The size bound from [`MAX_BYTES_VAR`], else [`DEFAULT_MAX_BYTES`].
 fn max_bytes() -> u64 {
-    std::env::var(MAX_BYTES_VAR).ok().and_then(|v| v.trim().parse::<u64>().ok()).map_or(DEFAULT_MAX_BYTES, |mb| mb << 20)
+    std::env::var(MAX_BYTES_VAR)
+        .ok()
+        .and_then(|v| v.trim().parse::<u64>().ok())
+        .map_or(DEFAULT_MAX_BYTES, |mb| mb << 20)
 }
 
 /// The key of a build: its kind, the program's version, the entry format, and the caller's

@@ -42,9 +42,14 @@ pub fn film(p: &Prepared, i: usize) -> Film {
     render::render_frame(&p.scene, &sequence::view(p, i), &p.settings, Stream::Image, true, &|_| {})
 }
 
-/// Runs the regolith binary.
+/// Runs the regolith binary, with the set-up cache off (the suite's default: no test writes
+/// into ~/.cache; tests/cache.rs gives its runs a cache folder of their own).
 pub fn regolith(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_regolith")).args(args).output().expect("the binary runs")
+    Command::new(env!("CARGO_BIN_EXE_regolith"))
+        .args(args)
+        .env("REGOLITH_CACHE", "off")
+        .output()
+        .expect("the binary runs")
 }
 
 pub fn stderr(o: &Output) -> String {
