@@ -25,13 +25,9 @@ use crate::geometry::mesh::Mesh;
 pub const NO_BOUND: f32 = 1.0;
 /// Boulder placements gathered for a triangle before it is given no bound.
 const GATHER_LIMIT: usize = 4096;
-/// The least bound stored. Proving a lower one walks every box above the face's plane out to
-/// the far side of the body (a floor near 0 drops none of them), for at most MIN_SIN^2 more of
-/// the cosine-weighted bounce directions to skip; raising a bound is always safe.
-pub const MIN_SIN: f64 = 0.05;
 /// The build's own version: raise it whenever a change to the build changes a single bound, so
 /// that horizons stored by the set-up cache before the change are never read after it.
-pub const BUILD_VERSION: u32 = 2;
+pub const BUILD_VERSION: u32 = 1;
 
 /// The horizon of each body face, by face index (sine of the elevation above the outward facet
 /// plane; [`NO_BOUND`] where there is none).
@@ -44,32 +40,14 @@ impl Horizons {
     /// Bounds every face of `mesh` (whose tree is `tree`) against the mesh and the boulders;
     /// `offset_km`: how far rays leave a surface along its facet normal.
     pub fn build(mesh: &Mesh, tree: &MeshBvh, boulders: Option<&InstanceField>, offset_km: f32) -> Self {
-        Self::build_above(mesh, tree, boulders, offset_km, MIN_SIN, true)
-    }
-
-    /// [`Self::build`] with every bound raised to at least `min_sin` (0: the exact bounds).
-    fn build_above(
-        mesh: &Mesh,
-        tree: &MeshBvh,
-        boulders: Option<&InstanceField>,
-        offset_km: f32,
-        min_sin: f64,
-        slot_order: bool,
-    ) -> Self {
-        let one = |f: usize| {
-            let v = mesh.triangles[f].map(|i| mesh.positions[i as usize].as_dvec3());
-            face_horizon(v, tree, boulders, offset_km as f64, min_sin)
-        };
-        if !slot_order {
-            return Horizons { sin: (0..mesh.triangles.len()).into_par_iter().map(one).collect() };
-        }
-        // Faces in the tree's leaf order: neighbours in turn walk the same nodes, warm in cache.
-        let slots = &tree.tree().slots;
-        let by_slot: Vec<f32> = slots.par_iter().map(|&f| one(f as usize)).collect();
-        let mut sin = vec![NO_BOUND; mesh.triangles.len()];
-        for (&f, s) in slots.iter().zip(by_slot) {
-            sin[f as usize] = s;
-        }
+        let sin = (0..mesh.triangles.len())
+            .into_par_iter()
+            .map(|f| {
+                let t = mesh.triangles[f];
+                let v = t.map(|i| mesh.positions[i as usize].as_dvec3());
+                face_horizon(v, tree, boulders, offset_km as f64)
+            })
+            .collect();
         Horizons { sin }
     }
 
@@ -128,11 +106,11 @@ struct Source {
     hi: Vec3A,
 }
 
-fn face_horizon(v: [DVec3; 3], tree: &MeshBvh, boulders: Option<&InstanceField>, offset: f64, min_sin: f64) -> f32 {
+fn face_horizon(v: [DVec3; 3], tree: &MeshBvh, boulders: Option<&InstanceField>, offset: f64) -> f32 {
     let Some(src) = Source::new(v, offset) else { return NO_BOUND };
     // One walk of the tree, nearest boxes first: the neighbours, which set the bound, come in
     // first, and the floor they raise drops every far box that cannot beat it.
-    let floor = std::cell::Cell::new(min_sin);
+    let floor = std::cell::Cell::new(0.0f64);
     tree.tree().visit_nearest(
         |b| src.keep(b, floor.get() as f32),
         |s| {
@@ -427,42 +405,15 @@ mod tests {
         let tree = MeshBvh::build(&mesh);
         let offset = 4e-6 * mesh.bounding_radius();
         let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
-        for (min_sin, slot_order) in [(0.0, false), (0.0, true), (0.02, true), (MIN_SIN, false), (MIN_SIN, true)] {
-            let (t, cpu) = (std::time::Instant::now(), cpu_seconds());
-            let h = pool.install(|| Horizons::build_above(&mesh, &tree, None, offset, min_sin, slot_order));
-            let (bounded, band) = h.summary();
-            eprintln!(
-                "min_sin {min_sin}, slot order {slot_order}: {:.3} s, {:.3} CPU-s for {} faces (bounded {bounded:.4}, band {band:.4})",
-                t.elapsed().as_secs_f64(),
-                cpu_seconds() - cpu,
-                mesh.face_count()
-            );
-        }
-    }
-
-    /// Regression test (the truth is the same build with no least bound, which the ray tests
-    /// above hold to the geometry): the least bound raises each horizon to at least MIN_SIN and
-    /// changes nothing else, bit for bit, in either face order, with and without boulders.
-    #[test]
-    fn the_least_bound_raises_low_horizons_and_changes_nothing_else() {
-        let mut m = icosphere(1.0, 4);
-        for p in &mut m.positions {
-            *p *= 1.0 + 0.03 * (7.0 * p.x).sin() * (5.0 * p.y).cos();
-        }
-        let tree = MeshBvh::build(&m);
-        let offset = 4e-6 * m.bounding_radius();
-        let mut rng = crate::hash::Rng::new(7);
-        let field = super::super::instances::scattered_on_unit_sphere(400, 0.01, 0.05, &mut rng);
-        let floor = (MIN_SIN + 1e-6) as f32;
-        for boulders in [None, Some(&field)] {
-            let exact = Horizons::build_above(&m, &tree, boulders, offset, 0.0, false);
-            let raised = Horizons::build(&m, &tree, boulders, offset);
-            let low = exact.sin.iter().filter(|&&s| s < floor).count();
-            assert!(low > 100, "{low} faces below the least bound: the test would show nothing");
-            for (f, (&e, &r)) in exact.sin.iter().zip(&raised.sin).enumerate() {
-                assert_eq!(r.to_bits(), e.max(floor).to_bits(), "face {f}: exact {e}, built {r}");
-            }
-        }
+        let (t, cpu) = (std::time::Instant::now(), cpu_seconds());
+        let h = pool.install(|| Horizons::build(&mesh, &tree, None, offset));
+        let (bounded, band) = h.summary();
+        eprintln!(
+            "horizons of {} faces on 2 threads: {:.3} s, {:.3} CPU-s (bounded {bounded:.4}, band {band:.4})",
+            mesh.face_count(),
+            t.elapsed().as_secs_f64(),
+            cpu_seconds() - cpu
+        );
     }
 
     #[test]
