@@ -257,7 +257,7 @@ fn prune(dir: &Path, max: u64) {
                 stack.push(path);
             } else {
                 let when = meta.modified().unwrap_or(SystemTime::UNIX_EPOCH);
-                let partial = !path.extension().is_some_and(|x| x == "bin");
+                let partial = path.extension().is_none_or(|x| x != "bin");
                 let stale = when.elapsed().is_ok_and(|a| a.as_secs() > 3600);
                 if partial && stale {
                     let _ = std::fs::remove_file(&path);
