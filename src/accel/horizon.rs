@@ -25,6 +25,9 @@ use crate::geometry::mesh::Mesh;
 pub const NO_BOUND: f32 = 1.0;
 /// Boulder placements gathered for a triangle before it is given no bound.
 const GATHER_LIMIT: usize = 4096;
+/// The build's own version: raise it whenever a change to the build changes a single bound, so
+/// that horizons stored by the set-up cache before the change are never read after it.
+pub const BUILD_VERSION: u32 = 1;
 
 /// The horizon of each body face, by face index (sine of the elevation above the outward facet
 /// plane; [`NO_BOUND`] where there is none).
@@ -51,6 +54,16 @@ impl Horizons {
     /// No bound anywhere (the horizons switched off); holds nothing.
     pub fn none() -> Self {
         Horizons { sin: Vec::new() }
+    }
+
+    /// Horizons built before (the set-up cache's), by face index.
+    pub fn from_sines(sin: Vec<f32>) -> Self {
+        Horizons { sin }
+    }
+
+    /// The sine of each face's horizon, by face index (empty when none were built).
+    pub fn sines(&self) -> &[f32] {
+        &self.sin
     }
 
     #[inline]
@@ -371,11 +384,41 @@ mod tests {
         assert!(bounded > 0.09 && bounded < 0.99, "{bounded}");
     }
 
+    fn bennu() -> Mesh {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models/bennu.ply");
+        crate::geometry::load::load_mesh(&path).expect("models/bennu.ply").0
+    }
+
+    /// CPU seconds of this process (user and system), for the timing below.
+    fn cpu_seconds() -> f64 {
+        // SAFETY: rusage is plain data that getrusage fills.
+        let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
+        unsafe { libc::getrusage(libc::RUSAGE_SELF, &mut usage) };
+        let s = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
+        s(usage.ru_utime) + s(usage.ru_stime)
+    }
+
+    #[test]
+    #[ignore = "a timing, not a check: cargo test --release --lib horizon_build_time -- --ignored --nocapture"]
+    fn horizon_build_time_on_bennu_with_two_threads() {
+        let mesh = bennu();
+        let tree = MeshBvh::build(&mesh);
+        let offset = 4e-6 * mesh.bounding_radius();
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+        let (t, cpu) = (std::time::Instant::now(), cpu_seconds());
+        let h = pool.install(|| Horizons::build(&mesh, &tree, None, offset));
+        let (bounded, band) = h.summary();
+        eprintln!(
+            "horizons of {} faces on 2 threads: {:.3} s, {:.3} CPU-s (bounded {bounded:.4}, band {band:.4})",
+            mesh.face_count(),
+            t.elapsed().as_secs_f64(),
+            cpu_seconds() - cpu
+        );
+    }
+
     #[test]
     fn no_ray_above_a_horizon_meets_bennu() {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models/bennu.ply");
-        let (mesh, _) = crate::geometry::load::load_mesh(&path).expect("models/bennu.ply");
-        let (bounded, band) = escapes_above_every_horizon(&mesh, None);
+        let (bounded, band) = escapes_above_every_horizon(&bennu(), None);
         // The README's figures: every face bounded (to 1e-4), mean band 0.090 (held at 2x).
         assert!(bounded > 0.95 && band < 0.18, "{bounded} {band}");
     }
