@@ -21,6 +21,8 @@ pub enum InstrumentId {
     RosettaOsirisNac,
     NearMsi,
     OrexMapcam,
+    OrexPolycam,
+    OrexSamcam,
     Other(String),
 }
 
@@ -31,7 +33,10 @@ impl InstrumentId {
             InstrumentId::RosettaNavcam => Some("rosetta-navcam"),
             InstrumentId::NearMsi => Some("near-msi"),
             InstrumentId::OrexMapcam => Some("osirisrex-mapcam"),
-            InstrumentId::RosettaOsirisNac | InstrumentId::Other(_) => None,
+            InstrumentId::RosettaOsirisNac
+            | InstrumentId::OrexPolycam
+            | InstrumentId::OrexSamcam
+            | InstrumentId::Other(_) => None,
         }
     }
 
@@ -41,6 +46,8 @@ impl InstrumentId {
             InstrumentId::RosettaOsirisNac => "Rosetta OSIRIS NAC".into(),
             InstrumentId::NearMsi => "NEAR MSI".into(),
             InstrumentId::OrexMapcam => "OSIRIS-REx MapCam".into(),
+            InstrumentId::OrexPolycam => "OSIRIS-REx PolyCam".into(),
+            InstrumentId::OrexSamcam => "OSIRIS-REx SamCam".into(),
             InstrumentId::Other(s) => s.clone(),
         }
     }
@@ -59,16 +66,118 @@ pub type Camera = Intrinsics;
 /// The same optics binned `n x n` (whole bins only, as [`RealImage::binned`]; pixel edges
 /// scale, so the principal point moves with them).
 pub fn binned(k: &Camera, n: u32) -> Camera {
-    let s = 1.0 / n as f64;
-    Intrinsics {
-        width: k.width / n,
-        height: k.height / n,
-        fx: k.fx * s,
-        fy: k.fy * s,
-        cx: (k.cx + 0.5) * s - 0.5,
-        cy: (k.cy + 0.5) * s - 0.5,
-        distortion: k.distortion,
+    PixelGrid::Binned { n }.camera(k, k.width / n, k.height / n)
+}
+
+/// How the pixel grid a product stores relates to its detector's (px, display order): the
+/// camera of the stored grid is the detector's camera through [`PixelGrid::camera`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum PixelGrid {
+    /// The detector's own pixels.
+    Native,
+    /// A window of the detector whose first pixel is detector pixel (x0, y0).
+    Window { x0: f64, y0: f64 },
+    /// Whole `n x n` bins of the detector.
+    Binned { n: u32 },
+    /// Resampled: stored px per detector px along (samples, lines), e.g. NEAR MSI's
+    /// square-pixel products (537 x 412 from the 537 x 244 detector).
+    Resampled { scale: [f64; 2] },
+}
+
+impl PixelGrid {
+    /// The camera of a `width x height` stored grid from the detector's camera `detector`
+    /// (pixel edges scale, so the principal point moves with them).
+    pub fn camera(&self, detector: &Camera, width: u32, height: u32) -> Camera {
+        let (sx, sy, x0, y0) = match *self {
+            PixelGrid::Native => (1.0, 1.0, 0.0, 0.0),
+            PixelGrid::Window { x0, y0 } => (1.0, 1.0, x0, y0),
+            PixelGrid::Binned { n } => (1.0 / n as f64, 1.0 / n as f64, 0.0, 0.0),
+            PixelGrid::Resampled { scale } => (scale[0], scale[1], 0.0, 0.0),
+        };
+        Intrinsics {
+            width,
+            height,
+            fx: detector.fx * sx,
+            fy: detector.fy * sy,
+            cx: (detector.cx - x0 + 0.5) * sx - 0.5,
+            cy: (detector.cy - y0 + 0.5) * sy - 0.5,
+            distortion: detector.distortion,
+        }
     }
+
+    /// The grid in words, for the record.
+    pub fn describe(&self) -> String {
+        match *self {
+            PixelGrid::Native => "the detector's own pixels".into(),
+            PixelGrid::Window { x0, y0 } => format!("a window of the detector from detector pixel ({x0}, {y0})"),
+            PixelGrid::Binned { n } => format!("{n} x {n} bins of the detector"),
+            PixelGrid::Resampled { scale } => format!(
+                "resampled from the detector: {} x {} stored px per detector px (samples x lines)",
+                scale[0], scale[1]
+            ),
+        }
+    }
+}
+
+/// The grid of a product's pixels: its size, the detector's, and how they relate.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StoredGrid {
+    pub kind: PixelGrid,
+    /// The detector, px (samples, lines).
+    pub detector: [u32; 2],
+    /// The keywords that tell it.
+    pub evidence: String,
+}
+
+/// What a [`SurfaceCheck`] compares, at a point of the surface.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SurfaceQuantity {
+    /// Sun - point - spacecraft, deg.
+    Phase,
+    /// Sun from the surface normal, deg.
+    Incidence,
+    /// Spacecraft from the surface normal, deg.
+    Emission,
+    /// Spacecraft to the point, km.
+    SlantDistance,
+    /// Planetocentric latitude of the point, deg.
+    Latitude,
+    /// West longitude of the point (360 - east), deg: NEAR's `CENTER_LONGITUDE`.
+    WestLongitude,
+}
+
+impl SurfaceQuantity {
+    pub fn name(&self) -> &'static str {
+        match self {
+            SurfaceQuantity::Phase => "phase",
+            SurfaceQuantity::Incidence => "incidence",
+            SurfaceQuantity::Emission => "emission",
+            SurfaceQuantity::SlantDistance => "slant distance",
+            SurfaceQuantity::Latitude => "latitude",
+            SurfaceQuantity::WestLongitude => "west longitude",
+        }
+    }
+
+    pub fn unit(&self) -> &'static str {
+        if *self == SurfaceQuantity::SlantDistance { "km" } else { "deg" }
+    }
+}
+
+/// A redundant value a product states at the boresight's intersection with the surface (as
+/// its own definition says): computed by the importer once the body-frame geometry is known,
+/// through the shape model given with `--model`; without one, only what the body centre
+/// approximates (the phase) is checked there, and said so.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SurfaceCheck {
+    pub quantity: SurfaceQuantity,
+    /// The product's keyword.
+    pub keyword: &'static str,
+    pub stated: f64,
+    /// The agreement expected through the shape model, and why.
+    pub tolerance: f64,
+    pub note: &'static str,
+    /// The tolerance at the body centre (no model), and why; None: not checked without a model.
+    pub centre: Option<(f64, &'static str)>,
 }
 
 /// One of a product's own redundant values against the same quantity computed from the
@@ -165,6 +274,10 @@ pub struct Observation {
     /// Spacecraft to target direction, J2000, where the product gives it without a range.
     pub target_dir_j2000: Option<DVec3>,
     pub checks: Vec<Check>,
+    /// Redundant values stated at the boresight's surface point, checked by the importer.
+    pub surface_checks: Vec<SurfaceCheck>,
+    /// The stored pixel grid against the detector's, where the instrument knows it.
+    pub grid: Option<StoredGrid>,
     pub image: Option<RealImage>,
     /// Facts about the geometry worth carrying into the output (conventions assumed).
     pub notes: Vec<String>,
@@ -189,6 +302,8 @@ impl Observation {
             body_from_j2000: None,
             target_dir_j2000: None,
             checks: Vec::new(),
+            surface_checks: Vec::new(),
+            grid: None,
             image: None,
             notes: Vec::new(),
         }

@@ -20,6 +20,7 @@
 
 mod record;
 mod scenario_fragment;
+pub mod surface;
 
 use std::path::{Path, PathBuf};
 
@@ -67,6 +68,9 @@ pub struct ImportOptions {
     pub bin: u32,
     /// Instrument kernels (`--kernel`) for products whose camera is in one (ISIS cubes).
     pub kernels: Vec<PathBuf>,
+    /// The target's shape model (body frame, km) for the checks a product states at the
+    /// boresight's surface point.
+    pub model: Option<PathBuf>,
     pub quiet: bool,
 }
 
@@ -118,9 +122,10 @@ pub fn build(opts: &ImportOptions) -> Result<Vec<ImportedFrame>> {
         observations.push(registry::read_product(f, &opts.kernels)?);
     }
     let observations = join_companions(observations);
+    let model = opts.model.as_deref().map(surface::ShapeModel::load).transpose()?;
     let mut frames = Vec::new();
     for obs in observations {
-        frames.push(to_frame(obs, opts)?);
+        frames.push(to_frame(obs, opts, model.as_ref())?);
     }
     frames.sort_by(|a, b| a.obs.et_s.partial_cmp(&b.obs.et_s).unwrap_or(std::cmp::Ordering::Equal));
     for (i, f) in frames.iter_mut().enumerate() {
@@ -152,7 +157,7 @@ fn rotation_for(o: &Observation, opts: &ImportOptions) -> Result<RotationModel> 
     })
 }
 
-fn to_frame(mut obs: Observation, opts: &ImportOptions) -> Result<ImportedFrame> {
+fn to_frame(mut obs: Observation, opts: &ImportOptions, model: Option<&surface::ShapeModel>) -> Result<ImportedFrame> {
     if obs.sc_to_target_km.is_none() && obs.target_dir_j2000.is_some() {
         return Err(Error::input(
             obs.sources.join(" + "),
@@ -217,6 +222,16 @@ fn to_frame(mut obs: Observation, opts: &ImportOptions) -> Result<ImportedFrame>
             }
         }
     };
+    let body_from_frame = match obs.frame {
+        Frame::Body => DMat3::IDENTITY,
+        Frame::J2000 => body_from_j2000.expect("J2000 products always get an attitude"),
+    };
+    let view = surface::BodyView {
+        cam_km: body_from_frame * -sc_target,
+        sun_km: body_from_frame * (sc_sun - sc_target),
+        cam_from_body: cam_from_frame * body_from_frame.transpose(),
+    };
+    surface::check_surface(&mut obs, &view, model);
     let (cam_w, sun_w, cam_from_w, body_from_w) = match (obs.frame, opts.frame) {
         (Frame::J2000, RowFrame::J2000) => (-sc_target, sc_sun - sc_target, cam_from_frame, body_from_j2000),
         (Frame::J2000, RowFrame::Body) => {
@@ -440,6 +455,11 @@ pub struct ImportArgs {
     /// kernels override earlier ones.
     #[arg(long = "kernel")]
     pub kernels: Vec<PathBuf>,
+    /// The target's shape model (OBJ or PLY, body frame, km): the checks a product states at
+    /// the boresight's surface point (NEAR MSI's phase, incidence, emission, slant distance)
+    /// are computed there; without it the phase is checked at the body centre.
+    #[arg(long)]
+    pub model: Option<PathBuf>,
     /// Print nothing but errors.
     #[arg(long, short)]
     pub quiet: bool,
@@ -460,6 +480,7 @@ impl ImportArgs {
             image_out: self.image_out.clone(),
             bin: self.bin,
             kernels: self.kernels.clone(),
+            model: self.model.clone(),
             quiet: self.quiet,
         };
         run(&opts).map(|_| ())

@@ -2,11 +2,14 @@
 //! software, the rows' frame and bin, the SHA-256 of every source file, and per frame its
 //! sources, instrument, time (UTC as the product writes it; `et`, s past J2000 TDB), the body
 //! attitude used (`body_from_j2000_wxyz`), range (km) and phase (deg), the camera (px,
-//! display order) and every redundant check with its tolerance.
+//! display order), the grid the product stores against its detector's (`grid`: `native`,
+//! `window`, `binned` or `resampled`, and how) and every redundant check with its tolerance.
 
 use std::collections::BTreeMap;
 
 use glam::DQuat;
+
+use crate::mission::observation::PixelGrid;
 
 use super::{Attitude, ImportOptions, ImportedFrame, RowFrame, phase_deg};
 use crate::hash::sha256_hex;
@@ -46,6 +49,17 @@ pub fn import_record(frames: &[ImportedFrame], opts: &ImportOptions) -> Vec<u8> 
                 "phase_deg": phase_deg(f),
                 "camera": {"width": f.camera.width, "height": f.camera.height, "fx": f.camera.fx, "fy": f.camera.fy,
                            "cx": f.camera.cx, "cy": f.camera.cy, "distortion": f.camera.distortion},
+                "grid": f.obs.grid.as_ref().map(|g| serde_json::json!({
+                    "kind": match g.kind {
+                        PixelGrid::Native => "native", PixelGrid::Window { .. } => "window",
+                        PixelGrid::Binned { .. } => "binned", PixelGrid::Resampled { .. } => "resampled",
+                    },
+                    "stored": [f.obs.camera.map(|c| c.width), f.obs.camera.map(|c| c.height)],
+                    "detector": g.detector,
+                    "relation": g.kind.describe(),
+                    "evidence": g.evidence,
+                    "import_bin": opts.bin,
+                })),
                 "checks": f.obs.checks.iter().map(|c| serde_json::json!({
                     "name": c.name, "stated": c.stated, "computed": c.computed, "difference": c.difference(),
                     "unit": c.unit, "tolerance": c.tolerance, "passes": c.passes(), "note": c.note,

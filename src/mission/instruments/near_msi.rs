@@ -9,7 +9,11 @@
 //!   spacecraft's (`NEAR-023..025`) and the Sun's (`NEAR-031..033`).
 //! - Pixels: `^IMAGE` in that FITS file, `IEEE_REAL`; the label's lines-UP display is a mirror
 //!   of the sky, so the rows are used top down (see the orientation test).
-//! - Camera: the `near-msi` preset's optics ([`MSI_SIZE`], [`MSI_IFOV_RAD`]).
+//! - Camera: the `near-msi` preset's optics ([`MSI_SIZE`], [`MSI_IFOV_RAD`]) on the grid the
+//!   product stores: the detector's 537 x 244 rectangular pixels, or its lines resampled to
+//!   square pixels (537 x 412: fy scaled by 412 / 244), or whole bins.
+//! - Redundant values at the boresight's surface point (`PHASE_ANGLE`, `INCIDENCE_ANGLE`,
+//!   `EMISSION_ANGLE`, `SLANT_DISTANCE`, `CENTER_LATITUDE/LONGITUDE`): [`SurfaceCheck`]s.
 
 use std::path::Path;
 
@@ -23,7 +27,9 @@ use crate::mission::formats::odl::{self, Label};
 use crate::mission::formats::pds3::{
     duration_s, instrument_id, lines_display_up, pointed_file, pointer, read_image, start_time,
 };
-use crate::mission::observation::{Check, Frame, InstrumentId, Observation};
+use crate::mission::observation::{
+    Check, Frame, InstrumentId, Observation, PixelGrid, RealImage, StoredGrid, SurfaceCheck, SurfaceQuantity,
+};
 use crate::mission::pointing::{angle_deg, clock_angle_deg};
 use crate::mission::rotation::{from_rows, radec_unit};
 
@@ -89,15 +95,26 @@ fn from_label(path: &Path, label: &Label) -> Result<Observation> {
     let turn = glam::DQuat::from_rotation_arc(cam_q.row(2), bore);
     let cam_from_j2000 = cam_q * DMat3::from_quat(turn).transpose();
     o.cam_from_frame = Some(cam_from_j2000);
-    o.camera = Some(Intrinsics {
-        width: MSI_SIZE[0],
-        height: MSI_SIZE[1],
-        fx: 1.0 / MSI_IFOV_RAD[0],
-        fy: 1.0 / MSI_IFOV_RAD[1],
-        cx: (MSI_SIZE[0] as f64 - 1.0) / 2.0,
-        cy: (MSI_SIZE[1] as f64 - 1.0) / 2.0,
-        distortion: [0.0; 5],
-    });
+    let (ifile, ioff) = pointer(label, "^IMAGE")?;
+    let ipath = match ifile {
+        Some(f) => pointed_file(label, path, "^IMAGE", &f)?,
+        None => path.to_path_buf(),
+    };
+    let ibytes = if ipath == hpath { hbytes } else { std::fs::read(&ipath).map_err(|e| Error::read(&ipath, e))? };
+    let unit = header.opt_text("BUNIT").unwrap_or_else(|| "DN".into());
+    // The label says LINE_DISPLAY_DIRECTION = UP, but that display is the mirror of the sky
+    // the quaternion and the clock angle describe (its clock angle is measured in it): the
+    // camera's view is the FITS rows top-down. The orientation test renders Eros to show it.
+    if lines_display_up(label) {
+        o.notes.push(
+            "NEAR MSI: LINE_DISPLAY_DIRECTION = UP is a mirrored view; the frame is used first row at the top".into(),
+        );
+    }
+    let image = read_image(label, &ibytes, ioff, &unit, false)?;
+    let (grid, camera) = stored_grid(label, &header, &image)?;
+    o.camera = Some(camera);
+    o.grid = Some(grid);
+    o.image = Some(image);
 
     // Redundant values.
     let range = label.f64("TARGET_CENTER_DISTANCE")?;
@@ -137,50 +154,95 @@ fn from_label(path: &Path, label: &Label) -> Result<Observation> {
         0.01,
         "the label's clock angle is measured in its lines-UP display, the mirror of the camera's view (the render test shows which)",
     ));
+    // The label's pixel scales (km at TARGET_CENTER_DISTANCE) against the stored grid's.
     let h_scale = label.f64("HORIZONTAL_PIXEL_SCALE")? / range * 1e6;
     let v_scale = label.f64("VERTICAL_PIXEL_SCALE")? / range * 1e6;
     o.checks.push(Check::new(
-        "sample IFOV: HORIZONTAL_PIXEL_SCALE / range vs preset",
+        "sample IFOV: HORIZONTAL_PIXEL_SCALE / range vs the stored grid's",
         h_scale,
-        MSI_IFOV_RAD[0] * 1e6,
+        1e6 / camera.fx,
         "urad",
         0.5,
         "label scales are given to 1 m at 363 km",
     ));
     o.checks.push(Check::new(
-        "line IFOV: VERTICAL_PIXEL_SCALE / range vs preset",
+        "line IFOV: VERTICAL_PIXEL_SCALE / range vs the stored grid's",
         v_scale,
-        MSI_IFOV_RAD[1] * 1e6,
+        1e6 / camera.fy,
         "urad",
         0.5,
         "",
     ));
-    let phase = angle_deg(sun - target, sc - target);
-    o.checks.push(Check::new(
-        "phase at the body centre vs PHASE_ANGLE",
-        label.f64("PHASE_ANGLE")?,
-        phase,
-        "deg",
-        1.0,
-        "the label's phase is averaged over the plates in the field of view, not at a point: it differs from the centre's by the spread over the body (~1 deg at 363 km)",
-    ));
+    // The label's angles and distances are those of the boresight's intersection with the
+    // shape model (CENTER_LATITUDE/LONGITUDE, SLANT_DISTANCE name that point): the importer
+    // computes them there through `--model`, else the phase at the body centre.
+    for (quantity, keyword, tolerance, note) in [
+        (SurfaceQuantity::Phase, "PHASE_ANGLE", 0.05, PHASE_NOTE),
+        (SurfaceQuantity::Incidence, "INCIDENCE_ANGLE", 6.0, FACET_NOTE),
+        (SurfaceQuantity::Emission, "EMISSION_ANGLE", 6.0, FACET_NOTE),
+        (SurfaceQuantity::SlantDistance, "SLANT_DISTANCE", 0.05, SLANT_NOTE),
+        (SurfaceQuantity::Latitude, "CENTER_LATITUDE", 0.5, POINT_NOTE),
+        (SurfaceQuantity::WestLongitude, "CENTER_LONGITUDE", 0.5, POINT_NOTE),
+    ] {
+        let centre = (quantity == SurfaceQuantity::Phase).then_some((1.0, CENTRE_NOTE));
+        let stated = label.f64(keyword)?;
+        o.surface_checks.push(SurfaceCheck { quantity, keyword, stated, tolerance, note, centre });
+    }
     o.notes.push("NEAR MSI: roll from EMECL_SC_QUATERNION (image right = spacecraft +z, down = -y, lines displayed UP), boresight from RIGHT_ASCENSION/DECLINATION".into());
 
-    let (ifile, ioff) = pointer(label, "^IMAGE")?;
-    let ipath = match ifile {
-        Some(f) => pointed_file(label, path, "^IMAGE", &f)?,
-        None => path.to_path_buf(),
-    };
-    let ibytes = if ipath == hpath { hbytes } else { std::fs::read(&ipath).map_err(|e| Error::read(&ipath, e))? };
-    let unit = header.opt_text("BUNIT").unwrap_or_else(|| "DN".into());
-    // The label says LINE_DISPLAY_DIRECTION = UP, but that display is the mirror of the sky
-    // the quaternion and the clock angle describe (its clock angle is measured in it): the
-    // camera's view is the FITS rows top-down. The orientation test renders Eros to show it.
-    if lines_display_up(label) {
-        o.notes.push(
-            "NEAR MSI: LINE_DISPLAY_DIRECTION = UP is a mirrored view; the frame is used first row at the top".into(),
-        );
-    }
-    o.image = Some(read_image(label, &ibytes, ioff, &unit, false)?);
     Ok(o)
+}
+
+const PHASE_NOTE: &str = "written to 0.01 deg; the point moves with the pointing (a few px) and the model";
+const FACET_NOTE: &str = "the local normal of this model (about 250 m facets) against the label's plate model: the slope at a point differs by degrees between models";
+const SLANT_NOTE: &str = "written to 0.01 km; this model's surface against the label's";
+const POINT_NOTE: &str = "written to 0.01 deg; the point's latitude and longitude move by the model's and the rotation's differences (CENTER_LONGITUDE is west longitude)";
+const CENTRE_NOTE: &str = "PHASE_ANGLE is the phase at the boresight's surface point; at the body centre it differs by up to the angle the body subtends (give --model to check it where the label defines it)";
+
+/// The grid the product stores against the 537 x 244 detector: the detector's own, whole
+/// bins, or resampled in lines to square pixels (the 537 x 412 products); anything else is
+/// refused naming LINES / LINE_SAMPLES. The FITS NAXIS1/2 must agree with the label.
+fn stored_grid(label: &Label, header: &Header, image: &RealImage) -> Result<(StoredGrid, Intrinsics)> {
+    let src = &label.source;
+    let (w, h) = (image.width as u32, image.height as u32);
+    for (key, n) in [("NAXIS1", w), ("NAXIS2", h)] {
+        let v = header.int(key)?;
+        if v != n as i64 {
+            return Err(Error::input_at(
+                &header.source,
+                format!("keyword {key}"),
+                format!("{v}, but the label's IMAGE object says {w} x {h} (LINE_SAMPLES x LINES)"),
+            ));
+        }
+    }
+    let [dw, dh] = MSI_SIZE;
+    let detector = Intrinsics {
+        width: dw,
+        height: dh,
+        fx: 1.0 / MSI_IFOV_RAD[0],
+        fy: 1.0 / MSI_IFOV_RAD[1],
+        cx: (dw as f64 - 1.0) / 2.0,
+        cy: (dh as f64 - 1.0) / 2.0,
+        distortion: [0.0; 5],
+    };
+    let kind = if (w, h) == (dw, dh) {
+        PixelGrid::Native
+    } else if w == dw && h > dh {
+        PixelGrid::Resampled { scale: [1.0, h as f64 / dh as f64] }
+    } else if dw % w == 0 && dh % h == 0 && dw / w == dh / h {
+        PixelGrid::Binned { n: dw / w }
+    } else {
+        return Err(Error::input_at(
+            src,
+            "IMAGE keyword LINES / LINE_SAMPLES",
+            format!(
+                "{w} x {h}: not the MSI's {dw} x {dh} detector, whole bins of it, or its lines resampled to square pixels ({dw} x more than {dh}); a cropped MSI product is not supported"
+            ),
+        ));
+    };
+    let camera = kind.camera(&detector, w, h);
+    let flag = label.text("PIXEL_GEOMETRY_CORRECTION_FLAG").unwrap_or_else(|_| "absent".into());
+    let evidence =
+        format!("LINE_SAMPLES x LINES = NAXIS1 x NAXIS2 = {w} x {h}; PIXEL_GEOMETRY_CORRECTION_FLAG = {flag}");
+    Ok((StoredGrid { kind, detector: MSI_SIZE, evidence }, camera))
 }
