@@ -1,8 +1,10 @@
-//! OSIRIS-REx OCAMS (MapCam) products converted for display: PNGs that keep the FITS header
-//! in their text chunks ([`png_text`]). The pixels are the PNG's, in its own row order (top
-//! row first: the display the header's `DISPORNT` describes). Recognised by the `fits:` text
-//! chunks (OCAMS's are the only such PNGs the importer knows); `INSTRUME` (OCAMS) with
-//! `CAMERAID` 0 names MapCam, another `INSTRUME` is carried as given.
+//! OSIRIS-REx OCAMS (MapCam, SamCam, PolyCam) products converted for display: PNGs that keep
+//! the FITS header in their text chunks ([`png_text`]). The pixels are the PNG's, in its own
+//! row order (top row first: the display the header's `DISPORNT` describes). Recognised by
+//! the `fits:` text chunks (OCAMS's are the only such PNGs the importer knows); `INSTRUME`
+//! (OCAMS) with `CAMERAID` names the camera as the header's own comment defines it ("0- Map,
+//! 1-Sam, 2-Poly"); another `CAMERAID` is refused, another `INSTRUME` carried as given. The
+//! camera (K) is the WCS's, so each of the three gets its own.
 //!
 //! Read: `MIDOBS` (mid-exposure UTC), `EXPOSEC` (s), the WCS (`CRVAL1/2`, `CRPIX1/2`, `CD*`:
 //! the camera attitude in J2000), `SC_QA..QZ` (spacecraft to J2000) with `SUNSCUVX..Z` (unit
@@ -23,7 +25,7 @@ pub struct OrexMapcam;
 
 impl Instrument for OrexMapcam {
     fn name(&self) -> &'static str {
-        "OSIRIS-REx MapCam (PNG with FITS text chunks; with its SUMFILE for the range)"
+        "OSIRIS-REx MapCam, SamCam, PolyCam (PNG with FITS text chunks; with its SUMFILE for the range)"
     }
 
     fn detect(&self, product: &ProductFile) -> bool {
@@ -38,7 +40,19 @@ impl Instrument for OrexMapcam {
 fn from_png(src: &str, bytes: &[u8]) -> Result<Observation> {
     let (h, image) = png_text::read(src, bytes)?;
     let instrument = match h.opt_text("INSTRUME").map(|s| s.to_ascii_uppercase()) {
-        Some(i) if i.contains("OCAMS") && h.f64("CAMERAID").ok() == Some(0.0) => InstrumentId::OrexMapcam,
+        Some(i) if i.contains("OCAMS") => match h.f64("CAMERAID") {
+            Ok(0.0) => InstrumentId::OrexMapcam,
+            Ok(1.0) => InstrumentId::OrexSamcam,
+            Ok(2.0) => InstrumentId::OrexPolycam,
+            Ok(v) => {
+                return Err(Error::input_at(
+                    src,
+                    "keyword CAMERAID",
+                    format!("{v}: expected 0 (MapCam), 1 (SamCam) or 2 (PolyCam)"),
+                ));
+            }
+            Err(e) => return Err(e),
+        },
         Some(i) => InstrumentId::Other(i),
         None => return Err(Error::input_at(src, "keyword INSTRUME", "missing; expected the instrument")),
     };
@@ -86,7 +100,7 @@ fn from_png(src: &str, bytes: &[u8]) -> Result<Observation> {
     o.sc_to_sun_km = Some(sun_dir * h.f64("SUNSCRNG")?);
     o.target_dir_j2000 = Some(radec_unit(h.f64("BENNURA")?, h.f64("BENNUDEC")?));
     if let Some(d) = h.opt_text("DISPORNT") {
-        o.notes.push(format!("MapCam: DISPORNT '{d}': the PNG rows are the display's (top row first)"));
+        o.notes.push(format!("OCAMS: DISPORNT '{d}': the PNG rows are the display's (top row first)"));
     }
     o.image = Some(image);
     Ok(o)

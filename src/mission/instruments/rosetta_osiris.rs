@@ -1,12 +1,17 @@
-//! Rosetta OSIRIS NAC/WAC products: a PDS3 label attached to its data (`.IMG`). Recognised
-//! by the label's `INSTRUMENT_ID` (`OSINAC*`, `OSIWAC*`).
+//! Rosetta OSIRIS NAC products: a PDS3 label attached to its data (`.IMG`). Recognised by
+//! the label's `INSTRUMENT_ID` (`OSINAC*`, and `OSIWAC*` to refuse it by name: the WAC is an
+//! off-axis, unobstructed design whose distortion, mostly anamorphism, is large (Naletto et
+//! al., "Distortion calculation and removal for an off-axis and wide angle camera", on the
+//! OSIRIS WAC); the label does not carry it and OpenCV's radial-tangential model is not it, so
+//! a WAC frame read as a pinhole camera would put its pixels in the wrong place).
 //!
 //! - `SC_TARGET_POSITION_VECTOR`, `SC_SUN_POSITION_VECTOR` (EME J2000, km, at `START_TIME`),
 //!   `EXPOSURE_DURATION`.
 //! - Camera attitude: boresight `RIGHT_ASCENSION`/`DECLINATION` and `NORTH_AZIMUTH` (clockwise
 //!   in the displayed image from the 3 o'clock line to celestial north).
 //! - Camera: `TELESCOPE_FOCAL_LENGTH` over `DETECTOR_PIXEL_WIDTH`, cut to the readout window
-//!   (`ROSETTA:X_START`, `Y_START`) of the 2048 x 2048 detector.
+//!   (`ROSETTA:X_START`, `Y_START`, checked against `X_END`) of the 2048 x 2048 detector;
+//!   a binned product (`ROSETTA:HARDWARE_BINNING_ID` not `1x1`) is refused.
 //! - Sub-spacecraft point: in the label's own older IAU_67P frame, so checked, not used.
 //! - Redundant: `TARGET_CENTER_DISTANCE`, `SPACECRAFT_SOLAR_DISTANCE`, `PHASE_ANGLE`,
 //!   `SOLAR_ELONGATION`.
@@ -18,12 +23,12 @@ use glam::DVec3;
 
 use super::{Instrument, ProductFile};
 use crate::camera::Intrinsics;
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::mission::formats::odl::{self, Label};
 use crate::mission::formats::pds3::{
     duration_s, instrument_id, lines_display_up, pointed_file, pointer, read_image, start_time,
 };
-use crate::mission::observation::{Check, Frame, InstrumentId, Observation};
+use crate::mission::observation::{Check, Frame, InstrumentId, Observation, PixelGrid, StoredGrid};
 use crate::mission::pointing::{angle_deg, camera_from_clock_angle};
 
 pub struct RosettaOsiris;
@@ -40,6 +45,17 @@ impl Instrument for RosettaOsiris {
     }
 
     fn read(&self, product: &ProductFile) -> Result<Observation> {
+        let src = product.source();
+        let id = instrument_id(&odl::parse_prefix(&product.bytes, &src))?;
+        if id.starts_with("OSIWAC") {
+            return Err(Error::input_at(
+                &src,
+                "keyword INSTRUMENT_ID",
+                format!(
+                    "`{id}` (OSIRIS Wide Angle Camera) is not supported: its off-axis optics have a large distortion (mostly anamorphism) that the label does not carry and OpenCV's model does not describe; read as a pinhole camera its pixels would be misplaced. The importer reads OSIRIS NAC products"
+                ),
+            ));
+        }
         from_label(&product.path, &product.bytes, &odl::parse(&product.bytes, &product.source())?)
     }
 }
@@ -72,19 +88,41 @@ fn from_label(path: &Path, bytes: &[u8], label: &Label) -> Result<Observation> {
     let f_px = focal_m / pitch_m;
     let x0 = label.f64("ROSETTA:X_START").unwrap_or(0.0);
     let y0 = label.f64("ROSETTA:Y_START").unwrap_or(0.0);
+    if let Ok(b) = label.text("ROSETTA:HARDWARE_BINNING_ID")
+        && b != "1x1"
+    {
+        return Err(Error::input_at(
+            &src,
+            "keyword ROSETTA:HARDWARE_BINNING_ID",
+            format!("`{b}`: binned OSIRIS products are not supported (the window keywords' binning is not defined here); expected 1x1"),
+        ));
+    }
     let (ioff_file, ioff) = pointer(label, "^IMAGE")?;
     if let Some(f) = &ioff_file {
         pointed_file(label, path, "^IMAGE", f)?;
     }
     let img = read_image(label, bytes, ioff, "W m^-2 sr^-1 nm^-1", lines_display_up(label))?;
-    o.camera = Some(Intrinsics {
-        width: img.width as u32,
-        height: img.height as u32,
-        fx: f_px,
-        fy: f_px,
-        cx: 1023.5 - x0,
-        cy: 1023.5 - y0,
-        distortion: [0.0; 5],
+    if let Ok(x1) = label.f64("ROSETTA:X_END")
+        && x1 - x0 != img.width as f64
+    {
+        return Err(Error::input_at(
+            &src,
+            "keyword ROSETTA:X_END",
+            format!("the window X_START..X_END = {x0}..{x1} is not the image's {} samples", img.width),
+        ));
+    }
+    let detector =
+        Intrinsics { width: 2048, height: 2048, fx: f_px, fy: f_px, cx: 1023.5, cy: 1023.5, distortion: [0.0; 5] };
+    let kind = if (x0, y0) == (0.0, 0.0) && (img.width, img.height) == (2048, 2048) {
+        PixelGrid::Native
+    } else {
+        PixelGrid::Window { x0, y0 }
+    };
+    o.camera = Some(kind.camera(&detector, img.width as u32, img.height as u32));
+    o.grid = Some(StoredGrid {
+        kind,
+        detector: [2048, 2048],
+        evidence: format!("ROSETTA:X_START, Y_START = {x0}, {y0}; LINE_SAMPLES x LINES = {} x {}", img.width, img.height),
     });
     o.image = Some(img);
 
