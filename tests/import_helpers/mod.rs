@@ -70,4 +70,3 @@ pub fn refused(name: &str, files: &[PathBuf], needles: &[&str]) {
         "{name}: something was written"
     );
 }
-

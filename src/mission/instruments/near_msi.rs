@@ -173,6 +173,16 @@ fn from_label(path: &Path, label: &Label) -> Result<Observation> {
         0.5,
         "",
     ));
+    if let Some(StoredGrid { kind: PixelGrid::Resampled { .. }, .. }) = &o.grid {
+        o.checks.push(Check::new(
+            "stored pixel aspect fy / fx = 1 (lines resampled to square pixels)",
+            1.0,
+            camera.fy / camera.fx,
+            "",
+            0.005,
+            "the detector's 95.0 x 161.0 urad pixels (Hawkins et al. 1997 give 96 x 162) stretched by LINES / 244",
+        ));
+    }
     // The label's angles and distances are those of the boresight's intersection with the
     // shape model (CENTER_LATITUDE/LONGITUDE, SLANT_DISTANCE name that point): the importer
     // computes them there through `--model`, else the phase at the body centre.

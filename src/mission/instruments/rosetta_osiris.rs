@@ -94,7 +94,9 @@ fn from_label(path: &Path, bytes: &[u8], label: &Label) -> Result<Observation> {
         return Err(Error::input_at(
             &src,
             "keyword ROSETTA:HARDWARE_BINNING_ID",
-            format!("`{b}`: binned OSIRIS products are not supported (the window keywords' binning is not defined here); expected 1x1"),
+            format!(
+                "`{b}`: binned OSIRIS products are not supported (the window keywords' binning is not defined here); expected 1x1"
+            ),
         ));
     }
     let (ioff_file, ioff) = pointer(label, "^IMAGE")?;
@@ -122,7 +124,10 @@ fn from_label(path: &Path, bytes: &[u8], label: &Label) -> Result<Observation> {
     o.grid = Some(StoredGrid {
         kind,
         detector: [2048, 2048],
-        evidence: format!("ROSETTA:X_START, Y_START = {x0}, {y0}; LINE_SAMPLES x LINES = {} x {}", img.width, img.height),
+        evidence: format!(
+            "ROSETTA:X_START, Y_START = {x0}, {y0}; LINE_SAMPLES x LINES = {} x {}",
+            img.width, img.height
+        ),
     });
     o.image = Some(img);
 
