@@ -139,6 +139,9 @@ def add_parsers(sub) -> None:
                          help="a peer tool's render of the same view (repeatable): scored against the real "
                               "frame and against DIR's frame, same rules (shadow IoU by the rule on both); "
                               "written to DIR/compare/peer.csv and the summary")
+    compare.add_argument("--allow-aspect-change", action="store_true",
+                         help="resample a real frame whose aspect ratio is not the render's (default: refused, "
+                              "exit 2; a frame of another size but the same aspect is resampled and said so)")
     compare.add_argument("--out", metavar="OUTDIR", help="output folder (default DIR/compare)")
     compare.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors and the last line")
 
@@ -210,7 +213,8 @@ def run_compare(args, argv: list[str]) -> int:
     opts = compare.CompareOptions(motion=args.motion, register=not args.no_register,
                                   shadow_fraction=args.shadow_fraction, orientation=args.orientation,
                                   real_unit=args.real_unit, match_px=args.match_px, figures=not args.no_figures,
-                                  match_noise=not args.no_noise_match)
+                                  match_noise=not args.no_noise_match,
+                                  allow_aspect_change=args.allow_aspect_change)
     peers = [Path(x) for x in args.peer]
     missing = [str(x) for x in peers if not x.is_file()]
     if missing:

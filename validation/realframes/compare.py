@@ -3,8 +3,12 @@
 Per pair (REAL k against the k-th selected frame of DIR, or `--frames`), on the real frame's
 pixel grid, (u, v) = (column, row) px:
 1. The real frame is read (reader.py: a raster, e.g. the DIR/NNNNNN.exr of `regolith import
-   --image-out`) and, if its size differs, resampled to the render's. The render is taken in
-   I/F (render_folder.Render.i_over_f).
+   --image-out`) and, if its size differs, resampled to the render's, which is printed and
+   recorded (`real_size`, `resampled` in the report, a note in the summary). A resampling
+   that changes the aspect ratio (the two axes scaled by factors more than a pixel apart, as
+   a render of another camera's grid) is refused (exit 2) unless `--allow-aspect-change`:
+   `regolith import` writes the camera of the grid the product stores, so a render of its
+   fragment has the real frame's size. The render is taken in I/F (render_folder.Render.i_over_f).
 2. evaluate() (evaluate.py, the same as refine's): registration, the segmentation rule on both
    images, the one region, the brightness fit and the scores. Report columns:
    - `shift_u_px`, `shift_v_px`, `shift_px`, `shift_deg` (and per axis), `rotation_deg`, `scale`:
@@ -61,6 +65,7 @@ class CompareOptions:
     match_px: float = 2.0
     figures: bool = True
     match_noise: bool = True            # raise the render's noise to the real frame's for the texture
+    allow_aspect_change: bool = False   # resample a real frame of another aspect ratio to the render's
 
     def evaluation(self) -> EvaluationOptions:
         return EvaluationOptions(motion=self.motion, register=self.register, shadow_fraction=self.shadow_fraction)
@@ -94,11 +99,29 @@ def render_images(render: Render, frame: int, notes: list[str]) -> RenderImages:
     return RenderImages(image, (render.K[0, 2], render.K[1, 2]), None if classes is None else classes > 0, shadow)
 
 
-def real_on_render_grid(real: np.ndarray, width: int, height: int, notes: list[str] | None = None) -> np.ndarray:
-    """The real frame at the render's size, its non-finite pixels set to its median."""
+def aspect_changes(shape: tuple[int, int], width: int, height: int) -> bool:
+    """Whether resampling a (rows, columns) image to width x height scales its two axes by
+    factors more than a pixel apart (whole bins, 537 x 244 to 268 x 122, do not)."""
+    sx, sy = width / shape[1], height / shape[0]
+    return abs(sx / sy - 1.0) > 1.0 / min(width, height, shape[0], shape[1]) + 1e-12
+
+
+def real_on_render_grid(real: np.ndarray, width: int, height: int, notes: list[str] | None = None,
+                        allow_aspect_change: bool = True, what: str = "real frame") -> np.ndarray:
+    """The real frame at the render's size, its non-finite pixels set to its median. A
+    resampling is said in `notes`; one that changes the aspect ratio raises BadRealFrame
+    unless `allow_aspect_change`."""
     if real.shape != (height, width):
+        change = aspect_changes(real.shape, width, height)
+        if change and not allow_aspect_change:
+            raise reader.BadRealFrame(
+                f"{what} is {real.shape[1]} x {real.shape[0]} px, the render {width} x {height}: resampling it "
+                f"would change the aspect ratio ({real.shape[1] / real.shape[0]:.4f} to {width / height:.4f}), "
+                "i.e. compare it on another camera's grid. Render the camera of the grid the frame stores "
+                "(the fragment regolith import writes beside its CSV), or give --allow-aspect-change")
         if notes is not None:
-            notes.append(f"real frame {real.shape[1]} x {real.shape[0]} resampled to the render's {width} x {height}")
+            notes.append(f"{what} {real.shape[1]} x {real.shape[0]} resampled to the render's {width} x {height}"
+                         + (" (aspect ratio changed: --allow-aspect-change)" if change else ""))
         real = reader.resample_to(real, width, height)
     return np.where(np.isfinite(real), real, np.nanmedian(real))
 
@@ -107,7 +130,9 @@ def compare_frame(real: reader.RealFrame, render: Render, frame: int, opts: Comp
     notes = list(real.notes)
     images = render_images(render, frame, notes)
     height, width = images.image.shape
-    real_image = real_on_render_grid(real.image, width, height, notes)
+    real_image = real_on_render_grid(real.image, width, height, notes, opts.allow_aspect_change,
+                                     f"real frame {real.path.name}")
+    resampled = real.image.shape != (height, width)
     ev = evaluate(real_image, images, opts.evaluation())
     reg = ev.registration
     if reg.note:
@@ -116,6 +141,7 @@ def compare_frame(real: reader.RealFrame, render: Render, frame: int, opts: Comp
     frame_row = render.row(frame)
     row = {
         "frame": int(frame), "real": real.path.name, "real_unit": real.unit, "orientation": real.orientation,
+        "real_size": f"{real.image.shape[1]}x{real.image.shape[0]}", "resampled": bool(resampled),
         "phase_deg": float(frame_row["phase_deg"]), "range_km": float(frame_row["range_km"]),
         "shift_u_px": reg.shift_u_px, "shift_v_px": reg.shift_v_px,
         "shift_px": float(np.hypot(reg.shift_u_px, reg.shift_v_px)),
@@ -180,7 +206,7 @@ def _limb(comparison: FrameComparison, render: Render, frame: int, opts: Compare
         row["limb_dist_px"] = float(np.median(np.abs(dist[np.isfinite(dist)])))
 
 
-COLUMNS = ["frame", "real", "shift_u_px", "shift_v_px", "shift_px", "shift_u_deg", "shift_v_deg", "shift_deg",
+COLUMNS = ["frame", "real", "real_size", "resampled", "shift_u_px", "shift_v_px", "shift_px", "shift_u_deg", "shift_v_deg", "shift_deg",
            "rotation_deg", "scale", "iou", "iou_truth", "lit_iou", "shadow_iou", "shadow_iou_rule", "ncc", "ssim",
            "gain", "offset", "fit_rms", "limb_points", "limb_matched", "limb_bias_px", "limb_sigma_px",
            "limb_dist_px", "shadow_fraction_real", "shadow_fraction_render", "shadow_fraction_render_rule",
@@ -275,6 +301,9 @@ def run(reals: list[Path], render: Render, frames: list[int] | None, opts: Compa
             cache[real_path] = reader.read(real_path, opts.orientation, opts.real_unit)
         log(f"comparing {real_path.name} with frame {f} ...")
         comparison = compare_frame(cache[real_path], render, f, opts)
+        for n in comparison.notes:
+            if " resampled to the render's " in n:
+                log(f"  {n}")
         rows.append(comparison.row)
         notes.extend(comparison.notes)
         if opts.figures:
@@ -297,13 +326,14 @@ def run(reals: list[Path], render: Render, frames: list[int] | None, opts: Compa
 
 
 # --- a peer's render of the same view -------------------------------------------------------------
-def compare_images(real: np.ndarray, other: np.ndarray, centre_uv, opts: CompareOptions) -> dict:
+def compare_images(real: np.ndarray, other: np.ndarray, centre_uv, opts: CompareOptions,
+                   what: str = "peer image") -> dict:
     """Two images with no truth behind either (a peer's render against the real frame):
     evaluate() as for compare_frame, with the shadows scored by the rule on both images
     (`shadow_iou_rule`) within the union of the two silhouettes."""
     height, width = real.shape
     real = np.where(np.isfinite(real), real, np.nanmedian(real))
-    other = real_on_render_grid(other, width, height)
+    other = real_on_render_grid(other, width, height, None, opts.allow_aspect_change, what)
     ev = evaluate(real, RenderImages(other, tuple(centre_uv)), opts.evaluation())
     reg = ev.registration
     return {"shift_u_px": reg.shift_u_px, "shift_v_px": reg.shift_v_px,
@@ -322,11 +352,12 @@ def peer_rows(reals: list[Path], peers: list[Path], render: Render, frames: list
     render_image = render.image(f) if render_image is None else render_image
     height, width = render_image.shape
     centre = (render.K[0, 2], render.K[1, 2])
-    real = reader.resample_to(real, width, height)
+    real = real_on_render_grid(real, width, height, None, opts.allow_aspect_change, f"real frame {real_path.name}")
     rows = []
     for p in peers:
         peer = reader.read(p, opts.orientation).image
-        rows.append({"peer": p.name, "against": real_path.name, **compare_images(real, peer, centre, opts)})
-        rows.append({"peer": p.name, "against": f"render frame {f}",
-                     **compare_images(reader.resample_to(peer, width, height), render_image, centre, opts)})
+        rows.append({"peer": p.name, "against": real_path.name,
+                     **compare_images(real, peer, centre, opts, f"peer {p.name}")})
+        peer = real_on_render_grid(peer, width, height, None, opts.allow_aspect_change, f"peer {p.name}")
+        rows.append({"peer": p.name, "against": f"render frame {f}", **compare_images(peer, render_image, centre, opts)})
     return pd.DataFrame(rows)
