@@ -90,10 +90,11 @@ pub fn check_surface(obs: &mut Observation, view: &BodyView, model: Option<&Shap
             names(&pending)
         )),
         None => {
-            let mut unchecked = Vec::new();
+            let (mut centre, mut unchecked) = (Vec::new(), Vec::new());
             for c in &pending {
                 match c.centre {
                     Some((tolerance, note)) if c.quantity == SurfaceQuantity::Phase => {
+                        centre.push(c.keyword);
                         obs.checks.push(Check::new(
                             &format!(
                                 "phase at the body centre (no --model; {} is at the boresight's surface point)",
@@ -109,11 +110,17 @@ pub fn check_surface(obs: &mut Observation, view: &BodyView, model: Option<&Shap
                     _ => unchecked.push(c.keyword),
                 }
             }
-            obs.notes.push(format!(
-                "surface checks: no shape model (--model): the product states {} at the boresight's surface point; the phase is checked at the body centre instead{}",
-                names(&pending),
-                if unchecked.is_empty() { String::new() } else { format!(", {} not checked", unchecked.join(", ")) }
-            ));
+            let mut said = vec![format!(
+                "surface checks: no shape model (--model): the product states {} at the boresight's surface point",
+                names(&pending)
+            )];
+            if !centre.is_empty() {
+                said.push(format!("{} checked at the body centre instead", centre.join(", ")));
+            }
+            if !unchecked.is_empty() {
+                said.push(format!("{} not checked", unchecked.join(", ")));
+            }
+            obs.notes.push(said.join("; "));
         }
     }
 }

@@ -149,12 +149,12 @@ fn from_label(path: &Path, bytes: &[u8], label: &Label) -> Result<Observation> {
         "",
     ));
     o.checks.push(Check::new(
-        "phase (Sun-target-spacecraft) = PHASE_ANGLE",
+        "phase (Sun-target-spacecraft) at the body centre = PHASE_ANGLE",
         label.f64("PHASE_ANGLE")?,
         angle_deg(sc_sun - tgt, -tgt),
         "deg",
         0.001,
-        "written to 1e-4 deg",
+        "written to 1e-4 deg; defined at the target's centre (67P is 0.0001 deg across from 5e6 km: no point of its surface differs)",
     ));
     o.checks.push(Check::new(
         "solar elongation (Sun-spacecraft-target) = SOLAR_ELONGATION",
