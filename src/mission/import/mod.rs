@@ -401,6 +401,9 @@ fn print_report(frames: &[ImportedFrame], opts: &ImportOptions) {
             phase_deg(f),
             describe(&f.attitude)
         );
+        if let Some(g) = &f.obs.grid {
+            println!("  grid: {}", grid_words(g, f, opts.bin));
+        }
         for c in &f.obs.checks {
             println!(
                 "  check {:<48} stated {:>14.6} computed {:>14.6} diff {:>+11.6} {} {}",
@@ -420,6 +423,17 @@ fn print_report(frames: &[ImportedFrame], opts: &ImportOptions) {
         opts.out.with_extension("toml").display(),
         opts.image_out.as_ref().map_or(String::new(), |d| format!(", real frames in {}", d.display()))
     );
+}
+
+/// The stored grid in words, and the import's own binning of it.
+fn grid_words(g: &super::observation::StoredGrid, f: &ImportedFrame, bin: u32) -> String {
+    let stored = f.obs.camera.map_or(String::new(), |c| format!("{} x {} px, ", c.width, c.height));
+    let binned = if bin > 1 {
+        format!("; imported binned {bin} x {bin} to {} x {}", f.camera.width, f.camera.height)
+    } else {
+        String::new()
+    };
+    format!("{stored}{} ({}){binned}", g.kind.describe(), g.evidence)
 }
 
 /// `regolith import` on the command line.

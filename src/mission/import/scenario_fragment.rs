@@ -27,6 +27,9 @@ pub fn scenario_fragment(frames: &[ImportedFrame], opts: &ImportOptions) -> Stri
     }
     s.push_str("# Render it with the shape model:  regolith render THIS.toml --model MODEL.ply --out DIR\n");
     s.push_str("# The camera is the product's own: size and K in display order (row 0 at the top).\n");
+    if let Some(g) = &f.obs.grid {
+        s.push_str(&format!("# The product's pixel grid: {}.\n", super::grid_words(g, f, opts.bin)));
+    }
     let target = f.obs.target.clone().unwrap_or_default();
     s.push_str(&format!("name = \"import {}\"\n\n", target.replace('"', "'")));
     s.push_str(&format!("[trajectory]\nfile = \"{csv_name}\"\n\n"));
