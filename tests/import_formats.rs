@@ -541,3 +541,46 @@ fn label_units_are_converted_or_refused_through_the_import() {
     assert_eq!(c, Some(2), "{e}");
     assert!(e.contains("EXPOSURE_DURATION") && e.contains("<q>"), "{e}");
 }
+
+#[test]
+fn pixel_pitch_and_focal_length_are_read_in_their_units() {
+    // OSIRIS NAC: 13.5 <MICRON> written as 0.0135 <mm> and 0.7168 <m> as 716.8 <mm> (the same
+    // lengths, the same label size) give the same camera; a pitch in seconds is refused.
+    let dir = scratch("formats-lengths");
+    let original = std::fs::read(real("N20140320T204855543ID20F22.IMG")).unwrap();
+    let replace = |img: &mut Vec<u8>, from: &[u8], to: &[u8]| {
+        assert_eq!(from.len(), to.len());
+        let at = img.windows(from.len()).position(|w| w == from).unwrap();
+        img[at..at + from.len()].copy_from_slice(to);
+    };
+    let run = |img: &[u8], name: &str| {
+        let d = dir.join(name);
+        std::fs::create_dir_all(&d).unwrap();
+        let p = d.join("N20140320T204855543ID20F22.IMG");
+        std::fs::write(&p, img).unwrap();
+        let (c, e, _) = import(&d, &p);
+        let toml = std::fs::read_to_string(d.join("t.toml")).unwrap_or_default();
+        (
+            c,
+            e,
+            toml.lines()
+                .filter(|l| l.starts_with("focal_px") || l.starts_with("principal_point"))
+                .map(String::from)
+                .collect::<Vec<_>>(),
+        )
+    };
+    let (c0, e0, k0) = run(&original, "as-shipped");
+    assert_eq!(c0, Some(0), "{e0}");
+    assert_eq!(k0.len(), 2, "{k0:?}");
+    let mut mm = original.clone();
+    replace(&mut mm, b"13.5 <MICRON>", b"0.0135 <mm>  ");
+    replace(&mut mm, b"0.7168 <m>", b"716.8 <mm>");
+    let (c1, e1, k1) = run(&mm, "in-mm");
+    assert_eq!(c1, Some(0), "{e1}");
+    assert_eq!(k1, k0, "the same camera from the same lengths in mm");
+    let mut bad = original.clone();
+    replace(&mut bad, b"13.5 <MICRON>", b"13.5 <s>     ");
+    let (c2, e2, _) = run(&bad, "in-seconds");
+    assert_eq!(c2, Some(2), "{e2}");
+    assert!(e2.contains("DETECTOR_PIXEL_WIDTH") && e2.contains("<s>"), "{e2}");
+}

@@ -23,7 +23,7 @@ use super::{Instrument, ProductFile};
 use crate::camera::Intrinsics;
 use crate::error::{Error, Result};
 use crate::mission::formats::fits::Header;
-use crate::mission::formats::odl::{self, Label};
+use crate::mission::formats::odl::{self, Label, Unit};
 use crate::mission::formats::pds3::{
     duration_s, instrument_id, lines_display_up, pointed_file, pointer, read_image, start_time,
 };
@@ -79,8 +79,8 @@ fn from_label(path: &Path, label: &Label) -> Result<Observation> {
     o.sc_to_sun_km = Some(sun - sc);
     o.sources.push(hpath.display().to_string());
 
-    let (ra, dec) = (label.f64("RIGHT_ASCENSION")?, label.f64("DECLINATION")?);
-    let clock = label.f64("CELESTIAL_NORTH_CLOCK_ANGLE")?;
+    let (ra, dec) = (label.f64_in("RIGHT_ASCENSION", Unit::Degrees)?, label.f64_in("DECLINATION", Unit::Degrees)?);
+    let clock = label.f64_in("CELESTIAL_NORTH_CLOCK_ANGLE", Unit::Degrees)?;
     let q = label.vec4("EMECL_SC_QUATERNION")?;
     // NEAR's quaternion rotates J2000 vectors into the spacecraft frame; +x is the MSI boresight.
     let sc_from_j2000 = DMat3::from_quat(glam::DQuat::from_xyzw(q[1], q[2], q[3], q[0]).normalize());
@@ -117,7 +117,7 @@ fn from_label(path: &Path, label: &Label) -> Result<Observation> {
     o.image = Some(image);
 
     // Redundant values.
-    let range = label.f64("TARGET_CENTER_DISTANCE")?;
+    let range = label.f64_in("TARGET_CENTER_DISTANCE", Unit::Kilometres)?;
     o.checks.push(Check::new(
         "|target - spacecraft| = TARGET_CENTER_DISTANCE",
         range,
@@ -126,7 +126,7 @@ fn from_label(path: &Path, label: &Label) -> Result<Observation> {
         0.05,
         "written to 0.1 km",
     ));
-    let sun_sc = DVec3::from_array(label.vec3("SUN_SC_POSITION_VECTOR")?);
+    let sun_sc = DVec3::from_array(label.vec3_in("SUN_SC_POSITION_VECTOR", Unit::Kilometres)?);
     o.checks.push(Check::new(
         "SUN_SC_POSITION_VECTOR = NEAR-023..025 (distance apart)",
         0.0,
@@ -155,8 +155,8 @@ fn from_label(path: &Path, label: &Label) -> Result<Observation> {
         "the label's clock angle is measured in its lines-UP display, the mirror of the camera's view (the render test shows which)",
     ));
     // The label's pixel scales (km at TARGET_CENTER_DISTANCE) against the stored grid's.
-    let h_scale = label.f64("HORIZONTAL_PIXEL_SCALE")? / range * 1e6;
-    let v_scale = label.f64("VERTICAL_PIXEL_SCALE")? / range * 1e6;
+    let h_scale = label.f64_in("HORIZONTAL_PIXEL_SCALE", Unit::Kilometres)? / range * 1e6;
+    let v_scale = label.f64_in("VERTICAL_PIXEL_SCALE", Unit::Kilometres)? / range * 1e6;
     o.checks.push(Check::new(
         "sample IFOV: HORIZONTAL_PIXEL_SCALE / range vs the stored grid's",
         h_scale,
@@ -195,7 +195,8 @@ fn from_label(path: &Path, label: &Label) -> Result<Observation> {
         (SurfaceQuantity::WestLongitude, "CENTER_LONGITUDE", 0.5, POINT_NOTE),
     ] {
         let centre = (quantity == SurfaceQuantity::Phase).then_some((1.0, CENTRE_NOTE));
-        let stated = label.f64(keyword)?;
+        let unit = if quantity == SurfaceQuantity::SlantDistance { Unit::Kilometres } else { Unit::Degrees };
+        let stated = label.f64_in(keyword, unit)?;
         o.surface_checks.push(SurfaceCheck { quantity, keyword, stated, tolerance, note, centre });
     }
     o.notes.push("NEAR MSI: roll from EMECL_SC_QUATERNION (image right = spacecraft +z, down = -y, lines displayed UP), boresight from RIGHT_ASCENSION/DECLINATION".into());

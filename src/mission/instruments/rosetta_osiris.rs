@@ -24,7 +24,7 @@ use glam::DVec3;
 use super::{Instrument, ProductFile};
 use crate::camera::Intrinsics;
 use crate::error::{Error, Result};
-use crate::mission::formats::odl::{self, Label};
+use crate::mission::formats::odl::{self, Label, Unit};
 use crate::mission::formats::pds3::{
     duration_s, instrument_id, lines_display_up, pointed_file, pointer, read_image, start_time,
 };
@@ -68,23 +68,26 @@ fn from_label(path: &Path, bytes: &[u8], label: &Label) -> Result<Observation> {
     o.time_utc = Some(t);
     o.et_s = Some(et);
     o.exposure_s = Some(duration_s(label, "EXPOSURE_DURATION")?);
-    let sc_target = DVec3::from_array(label.vec3("SC_TARGET_POSITION_VECTOR")?);
-    let sc_sun = DVec3::from_array(label.vec3("SC_SUN_POSITION_VECTOR")?);
+    let sc_target = DVec3::from_array(label.vec3_in("SC_TARGET_POSITION_VECTOR", Unit::Kilometres)?);
+    let sc_sun = DVec3::from_array(label.vec3_in("SC_SUN_POSITION_VECTOR", Unit::Kilometres)?);
     o.sc_to_target_km = Some(sc_target);
     o.sc_to_sun_km = Some(sc_sun);
-    let (ra, dec) = (label.f64("RIGHT_ASCENSION")?, label.f64("DECLINATION")?);
+    let (ra, dec) = (label.f64_in("RIGHT_ASCENSION", Unit::Degrees)?, label.f64_in("DECLINATION", Unit::Degrees)?);
     // NORTH_AZIMUTH: clockwise from the 3 o'clock line; the clock angle is from 12 o'clock.
-    let clock = (label.f64("NORTH_AZIMUTH")? + 90.0).rem_euclid(360.0);
+    let clock = (label.f64_in("NORTH_AZIMUTH", Unit::Degrees)? + 90.0).rem_euclid(360.0);
     o.cam_from_frame = Some(camera_from_clock_angle(ra, dec, clock));
-    o.ssp_deg = Some((label.f64("SUB_SPACECRAFT_LATITUDE")?, label.f64("SUB_SPACECRAFT_LONGITUDE")?));
+    o.ssp_deg = Some((
+        label.f64_in("SUB_SPACECRAFT_LATITUDE", Unit::Degrees)?,
+        label.f64_in("SUB_SPACECRAFT_LONGITUDE", Unit::Degrees)?,
+    ));
     // "in the standard planetocentric IAU_<TARGET_NAME> frame" of the label's own kernels: for
     // 67P in 2014 that is the pre-arrival RSOC frame (ROS_CGS_RSOC_V03.TPC), not the Cheops
     // frame of the shape models, so it is checked against the model, not used.
     o.ssp_in_model_frame = false;
 
     // The camera: the full detector's optics, cut to the readout window.
-    let pitch_m = label.f64("DETECTOR_PIXEL_WIDTH")? * 1e-6;
-    let focal_m = label.f64("TELESCOPE_FOCAL_LENGTH")?;
+    let pitch_m = label.f64_in("DETECTOR_PIXEL_WIDTH", Unit::Micrometres)? * 1e-6;
+    let focal_m = label.f64_in("TELESCOPE_FOCAL_LENGTH", Unit::Metres)?;
     let f_px = focal_m / pitch_m;
     let x0 = label.f64("ROSETTA:X_START").unwrap_or(0.0);
     let y0 = label.f64("ROSETTA:Y_START").unwrap_or(0.0);
@@ -134,7 +137,7 @@ fn from_label(path: &Path, bytes: &[u8], label: &Label) -> Result<Observation> {
     let tgt = sc_target;
     o.checks.push(Check::new(
         "|SC_TARGET_POSITION_VECTOR| = TARGET_CENTER_DISTANCE",
-        label.f64("TARGET_CENTER_DISTANCE")?,
+        label.f64_in("TARGET_CENTER_DISTANCE", Unit::Kilometres)?,
         tgt.length(),
         "km",
         0.002,
@@ -142,7 +145,7 @@ fn from_label(path: &Path, bytes: &[u8], label: &Label) -> Result<Observation> {
     ));
     o.checks.push(Check::new(
         "|SC_SUN_POSITION_VECTOR| = SPACECRAFT_SOLAR_DISTANCE",
-        label.f64("SPACECRAFT_SOLAR_DISTANCE")?,
+        label.f64_in("SPACECRAFT_SOLAR_DISTANCE", Unit::Kilometres)?,
         sc_sun.length(),
         "km",
         0.002,
@@ -150,7 +153,7 @@ fn from_label(path: &Path, bytes: &[u8], label: &Label) -> Result<Observation> {
     ));
     o.checks.push(Check::new(
         "phase (Sun-target-spacecraft) at the body centre = PHASE_ANGLE",
-        label.f64("PHASE_ANGLE")?,
+        label.f64_in("PHASE_ANGLE", Unit::Degrees)?,
         angle_deg(sc_sun - tgt, -tgt),
         "deg",
         0.001,
@@ -158,7 +161,7 @@ fn from_label(path: &Path, bytes: &[u8], label: &Label) -> Result<Observation> {
     ));
     o.checks.push(Check::new(
         "solar elongation (Sun-spacecraft-target) = SOLAR_ELONGATION",
-        label.f64("SOLAR_ELONGATION")?,
+        label.f64_in("SOLAR_ELONGATION", Unit::Degrees)?,
         angle_deg(sc_sun, tgt),
         "deg",
         0.001,
