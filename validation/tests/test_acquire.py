@@ -66,7 +66,7 @@ def synthetic(render_seq, tmp_path_factory):
     frames = sorted((folder / "images").glob("*.png"))
     rc = main(["acquire", *map(str, frames), "--model", str(MODEL), "--fov-deg", "6.27", "--times", "0,448",
                "--work-px", "128", "--render-px", "128", "--directions", "800", "--candidates", "3", "--spp", "4",
-               "--threads", "1", "-o", str(out), "-q"])
+               "--threads", "2", "-o", str(out), "-q"])
     assert rc == 0
     return truth, out
 
