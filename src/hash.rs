@@ -51,21 +51,26 @@ impl ContentHash {
     }
 
     /// f32s by their bits (so -0 and 0, or two NaNs, differ as their bytes do).
-    pub fn f32s(mut self, v: &[f32]) -> Self {
-        self.0.update((v.len() as u64).to_le_bytes());
-        for chunk in v.chunks(4096) {
-            let bytes: Vec<u8> = chunk.iter().flat_map(|x| x.to_le_bytes()).collect();
-            self.0.update(&bytes);
-        }
-        self
+    pub fn f32s(self, v: &[f32]) -> Self {
+        self.words(v.len(), v.iter().map(|x| x.to_le_bytes()))
     }
 
-    pub fn u32s(mut self, v: &[u32]) -> Self {
-        self.0.update((v.len() as u64).to_le_bytes());
-        for chunk in v.chunks(4096) {
-            let bytes: Vec<u8> = chunk.iter().flat_map(|x| x.to_le_bytes()).collect();
-            self.0.update(&bytes);
+    pub fn u32s(self, v: &[u32]) -> Self {
+        self.words(v.len(), v.iter().map(|x| x.to_le_bytes()))
+    }
+
+    /// `n` little-endian 4-byte words after their count, hashed in chunks (no whole copy).
+    fn words(mut self, n: usize, words: impl Iterator<Item = [u8; 4]>) -> Self {
+        self.0.update((n as u64).to_le_bytes());
+        let mut buf = Vec::with_capacity(4 * 4096);
+        for w in words {
+            buf.extend_from_slice(&w);
+            if buf.len() == buf.capacity() {
+                self.0.update(&buf);
+                buf.clear();
+            }
         }
+        self.0.update(&buf);
         self
     }
 
