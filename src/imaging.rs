@@ -17,7 +17,7 @@
 
 use glam::{DQuat, DVec3};
 use rayon::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::camera::Intrinsics;
 use crate::detector::Detector;
@@ -32,7 +32,7 @@ use crate::sensor::Exposure;
 
 /// How the exposure of the sequence was set (chosen by `exposure`, applied by
 /// [`Imaging::expose`], recorded in the manifest).
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ExposureInfo {
     pub mode: String,
     /// `ideal`, `ccd` or `cmos` (sensor.model).

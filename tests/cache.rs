@@ -1,8 +1,9 @@
 //! The set-up cache (`--cache DIR`, `REGOLITH_CACHE`): a second process reads what the first
-//! built and renders the same bytes as a run without a cache; concurrent shards racing on an
-//! empty cache all succeed alike; a damaged entry is found, rebuilt and replaced, never used; a
-//! changed input misses. Every run here has a cache folder of its own under the test's scratch
-//! folder (none writes into ~/.cache).
+//! built (a procedural body's shaped surface, the body's tree, the per-face horizons, the auto
+//! exposure) and renders the same bytes as a run without a cache; concurrent shards racing on
+//! an empty cache all succeed alike; a damaged entry of any kind is found, rebuilt and
+//! replaced, never used; a changed input misses, a file changed in place too. Every run here
+//! has a cache folder of its own under the test's scratch folder (none writes into ~/.cache).
 
 mod common;
 
@@ -77,6 +78,22 @@ fn outputs(dir: &Path) -> BTreeMap<String, Vec<u8>> {
     files
 }
 
+/// The kinds of the cache's entries (`v1/KIND/KEY.bin`), one per entry, sorted.
+fn kinds(cache: &Path) -> Vec<String> {
+    let mut k: Vec<String> = entries(cache)
+        .0
+        .iter()
+        .map(|p| p.parent().unwrap().file_name().unwrap().to_string_lossy().into_owned())
+        .collect();
+    k.sort();
+    k
+}
+
+/// Entries of one kind.
+fn count_of(cache: &Path, kind: &str) -> usize {
+    kinds(cache).iter().filter(|k| *k == kind).count()
+}
+
 /// The cache's entries (path, bytes), and any file that is not one.
 fn entries(cache: &Path) -> (Vec<PathBuf>, Vec<PathBuf>) {
     let (mut good, mut other) = (Vec::new(), Vec::new());
@@ -106,11 +123,17 @@ fn a_second_process_reads_the_cache_and_renders_the_bytes_of_a_run_without_one()
     assert!(!cache.exists());
     let cold = run(&args, &root.join("cold"), Some(&cache));
     assert!(stderr(&cold).contains("built and cached"), "{}", stderr(&cold));
-    let (found, stray) = entries(&cache);
-    assert_eq!((found.len(), stray.len()), (1, 0), "{found:?} {stray:?}");
-    assert!(found[0].starts_with(cache.join("v1/horizons")), "{found:?}");
+    assert_eq!(entries(&cache).1, Vec::<PathBuf>::new());
+    // A plain model: nothing to shape, so no surface entry.
+    assert_eq!(kinds(&cache), ["exposure", "horizons", "tree"]);
     let warm = run(&args, &root.join("warm"), Some(&cache));
-    assert!(stderr(&warm).contains("read from the cache"), "{}", stderr(&warm));
+    let said = stderr(&warm);
+    for what in
+        ["body tree read from the cache", "per-face horizons read from the cache", "auto exposure read from the cache"]
+    {
+        assert!(said.contains(what), "{what}: {said}");
+    }
+    assert!(!said.contains("built"), "{said}");
     let plain = outputs(&root.join("plain"));
     assert_eq!(plain, outputs(&root.join("cold")));
     assert_eq!(plain, outputs(&root.join("warm")));
@@ -131,11 +154,13 @@ fn concurrent_shards_on_an_empty_cache_all_succeed_with_the_same_outputs() {
     for o in &outs[1..] {
         assert_eq!(first, outputs(o), "{}", o.display());
     }
-    // One entry, complete (the next process reads it), and no partial file left behind.
-    let (found, stray) = entries(&cache);
-    assert_eq!((found.len(), stray.len()), (1, 0), "{found:?} {stray:?}");
+    // One entry of each kind, complete (the next process reads them all), and no partial file
+    // left behind.
+    let (_, stray) = entries(&cache);
+    assert_eq!(stray, Vec::<PathBuf>::new());
+    assert_eq!(kinds(&cache), ["exposure", "horizons", "tree"]);
     let next = run(&args, &root.join("next"), Some(&cache));
-    assert!(stderr(&next).contains("read from the cache"), "{}", stderr(&next));
+    assert!(!stderr(&next).contains("built"), "{}", stderr(&next));
     assert_eq!(first, outputs(&root.join("next")));
     let _ = std::fs::remove_dir_all(&root);
 }
@@ -147,22 +172,27 @@ fn a_damaged_entry_is_rebuilt_and_replaced_never_used() {
     let cache = root.join("cache");
     run(&args, &root.join("plain"), None);
     run(&args, &root.join("first"), Some(&cache));
-    let entry = entries(&cache).0.remove(0);
-    let good = std::fs::read(&entry).unwrap();
     let plain = outputs(&root.join("plain"));
-    // A flipped bit in the middle of the payload (a horizon changed: images would change if it
-    // were used), a truncated file, and an empty one.
-    let mut flipped = good.clone();
-    flipped[good.len() / 2] ^= 0x04;
-    for (name, bytes) in [("flipped", flipped), ("truncated", good[..good.len() - 100].to_vec()), ("empty", Vec::new())]
-    {
-        std::fs::write(&entry, &bytes).unwrap();
-        let out = root.join(name);
-        let o = run(&args, &out, Some(&cache));
-        let e = stderr(&o);
-        assert!(e.contains("warning") && e.contains("rebuilding") && e.contains("rebuilt"), "{name}: {e}");
-        assert_eq!(plain, outputs(&out), "{name}");
-        assert_eq!(std::fs::read(&entry).unwrap(), good, "{name}: the entry is replaced by a good one");
+    let all = entries(&cache).0;
+    assert_eq!(all.len(), 3, "{all:?}");
+    // Each kind in turn: a flipped bit in the middle of the payload (a horizon, a tree box or
+    // the exposure changed: images would change if it were used), a truncated file, and an
+    // empty one.
+    for entry in &all {
+        let good = std::fs::read(entry).unwrap();
+        let mut flipped = good.clone();
+        flipped[good.len() / 2] ^= 0x04;
+        let cut = good[..good.len() - good.len().min(100)].to_vec();
+        for (name, bytes) in [("flipped", flipped), ("truncated", cut), ("empty", Vec::new())] {
+            std::fs::write(entry, &bytes).unwrap();
+            let out = root.join(name);
+            let o = run(&args, &out, Some(&cache));
+            let e = stderr(&o);
+            let what = entry.display();
+            assert!(e.contains("warning") && e.contains("rebuilding") && e.contains("rebuilt"), "{what} {name}: {e}");
+            assert_eq!(plain, outputs(&out), "{what} {name}");
+            assert_eq!(std::fs::read(entry).unwrap(), good, "{what} {name}: the entry is replaced by a good one");
+        }
     }
     let _ = std::fs::remove_dir_all(&root);
 }
@@ -180,7 +210,7 @@ fn a_changed_input_misses_and_the_default_folder_follows_xdg() {
         a.extend(extra.iter().map(|s| s.to_string()));
         a
     };
-    let count = || entries(&cache).0.len();
+    let count = || count_of(&cache, "horizons");
     // The same input twice: one entry. Another model: a second. The same model under another
     // subdivision: a third (the key is the mesh as refined).
     run(&small("itokawa_768.obj", &[]), &root.join("a"), Some(&cache));
@@ -205,6 +235,9 @@ fn a_changed_input_misses_and_the_default_folder_follows_xdg() {
     run(&family("1"), &root.join("f"), Some(&cache));
     assert_eq!(count(), 4);
     assert_eq!(outputs(&root.join("d")), outputs(&root.join("f")));
+    // The shaped surfaces: one per seed; the trees: one per mesh (two models, two seeds).
+    assert_eq!(count_of(&cache, "surface"), 2);
+    assert_eq!(count_of(&cache, "tree"), 4);
     // `--no-cache` and REGOLITH_CACHE=off write nothing; without either the default is
     // $XDG_CACHE_HOME/regolith.
     let xdg = root.join("xdg");
@@ -213,9 +246,76 @@ fn a_changed_input_misses_and_the_default_folder_follows_xdg() {
     checked(command(&args, &root.join("h"), None, &[]).output().unwrap());
     assert!(!xdg.exists() && !root.join("g.home").exists() && !root.join("h.home").exists());
     checked(command(&args, &root.join("i"), None, &[("XDG_CACHE_HOME", &xdg)]).output().unwrap());
-    assert_eq!(entries(&xdg.join("regolith")).0.len(), 1);
+    assert_eq!(count_of(&xdg.join("regolith"), "horizons"), 1);
     let via_env = root.join("env");
     checked(command(&args, &root.join("j"), None, &[("REGOLITH_CACHE", &via_env)]).output().unwrap());
-    assert_eq!(entries(&via_env).0.len(), 1);
+    assert_eq!(count_of(&via_env, "horizons"), 1);
+    let _ = std::fs::remove_dir_all(&root);
+}
+
+#[test]
+fn a_procedural_body_is_shaped_once_and_a_file_changed_in_place_misses() {
+    let root = scratch("cache-body");
+    let cache = root.join("cache");
+    let csv = write_csv(&root, "t.csv", "cam_x,cam_y,cam_z,sun_x,sun_y,sun_z\n0,-2.2,0.4,9e7,-1.04e8,4.4e7\n");
+    let model = root.join("m.obj");
+    std::fs::copy(shipped_model("itokawa_768.obj"), &model).unwrap();
+    // Craters (refinement and displacement: the shaped surface), boulders (placed on the
+    // surface's tree), relief; small and quick.
+    let args: Vec<String> = [
+        "--model",
+        model.to_str().unwrap(),
+        "--trajectory",
+        csv.to_str().unwrap(),
+        "--family",
+        "rocky",
+        "--seed",
+        "5",
+        "--width",
+        "40",
+        "--height",
+        "32",
+        "--spp",
+        "2",
+        "--set",
+        "render.max_bounces=1",
+        "--set",
+        "body.boulders.small.count=[20,20]",
+    ]
+    .map(String::from)
+    .to_vec();
+    run(&args, &root.join("plain"), None);
+    let cold = run(&args, &root.join("cold"), Some(&cache));
+    assert!(stderr(&cold).contains("body surface built and cached"), "{}", stderr(&cold));
+    assert_eq!(kinds(&cache), ["exposure", "surface", "tree"], "boulders: no horizons under auto");
+    let warm = run(&args, &root.join("warm"), Some(&cache));
+    let said = stderr(&warm);
+    for what in
+        ["body surface read from the cache", "body tree read from the cache", "auto exposure read from the cache"]
+    {
+        assert!(said.contains(what), "{what}: {said}");
+    }
+    let plain = outputs(&root.join("plain"));
+    assert!(std::fs::read(root.join("plain/boulders.csv")).unwrap().len() > 100, "boulders were placed");
+    for run_dir in ["cold", "warm"] {
+        assert_eq!(plain, outputs(&root.join(run_dir)), "{run_dir}");
+        for f in ["craters.csv", "boulders.csv"] {
+            assert_eq!(
+                std::fs::read(root.join("plain").join(f)).unwrap(),
+                std::fs::read(root.join(run_dir).join(f)).unwrap()
+            );
+        }
+    }
+    // The trajectory rewritten under the same name (the camera elsewhere): the exposure misses;
+    // the body's pixel footprint changed too, so its surface is shaped anew.
+    write_csv(&root, "t.csv", "cam_x,cam_y,cam_z,sun_x,sun_y,sun_z\n0,-3.5,0.4,9e7,-1.04e8,4.4e7\n");
+    let moved = run(&args, &root.join("moved"), Some(&cache));
+    assert!(stderr(&moved).contains("auto exposure built and cached"), "{}", stderr(&moved));
+    assert_eq!(count_of(&cache, "exposure"), 2);
+    // The model rewritten under the same name (another shape): surface and tree miss.
+    std::fs::copy(shipped_model("itokawa_12k.obj"), &model).unwrap();
+    let other = run(&args, &root.join("other"), Some(&cache));
+    let said = stderr(&other);
+    assert!(said.contains("body surface built and cached") && said.contains("body tree built and cached"), "{said}");
     let _ = std::fs::remove_dir_all(&root);
 }

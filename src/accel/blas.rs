@@ -89,6 +89,25 @@ impl MeshBvh {
         MeshBvh { tree, tris, facet_normals, closed: mesh.is_closed(), build_time: start.elapsed() }
     }
 
+    /// The tree's own bytes ([`Bvh4::to_bytes`]): with the mesh they give the tree back.
+    pub fn tree_bytes(&self) -> Vec<u8> {
+        self.tree.to_bytes()
+    }
+
+    /// The tree over `mesh` stored by [`Self::tree_bytes`] (the set-up cache's); None unless
+    /// the bytes are a tree over this many triangles.
+    pub fn from_tree_bytes(mesh: &Mesh, bytes: &[u8]) -> Option<Self> {
+        let start = Instant::now();
+        let tree = Bvh4::from_bytes(bytes, mesh.triangles.len())?;
+        let tris: Vec<[Vec3A; 3]> = tree
+            .slots
+            .iter()
+            .map(|&i| mesh.triangles[i as usize].map(|v| Vec3A::from(mesh.positions[v as usize])))
+            .collect();
+        let facet_normals = tris.iter().map(|t| (t[1] - t[0]).cross(t[2] - t[0]).normalize_or_zero()).collect();
+        Some(MeshBvh { tree, tris, facet_normals, closed: mesh.is_closed(), build_time: start.elapsed() })
+    }
+
     /// Axis-aligned bounds of the mesh, km.
     pub fn bounds(&self) -> Aabb {
         self.tree.bounds
@@ -317,5 +336,64 @@ impl MeshBvh {
 
     pub fn is_empty(&self) -> bool {
         self.tris.is_empty()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::shapes::potato;
+
+    #[test]
+    fn a_tree_read_back_from_its_bytes_is_the_tree_built() {
+        let mesh = potato(1.0, [1.0, 0.8, 0.6], 0.3, 7, 4);
+        let built = MeshBvh::build(&mesh);
+        let bytes = built.tree_bytes();
+        let read = MeshBvh::from_tree_bytes(&mesh, &bytes).expect("a tree over this mesh");
+        assert_eq!(read.tree_bytes(), bytes);
+        assert_eq!(read.tris, built.tris);
+        assert_eq!(read.facet_normals, built.facet_normals);
+        assert_eq!(read.closed, built.closed);
+        // The same hits, bit for bit, for rays from all round.
+        let mut rng = crate::hash::Rng::new(3);
+        for _ in 0..2000 {
+            let mut v = || Vec3A::new(rng.unit_f32() - 0.5, rng.unit_f32() - 0.5, rng.unit_f32() - 0.5);
+            let (o, d) = (3.0 * v().normalize(), v());
+            let key =
+                |h: Option<MeshHit>| h.map(|h| (h.face, h.tri.t.to_bits(), h.tri.b1.to_bits(), h.tri.b2.to_bits()));
+            let dir = d - o * 0.3;
+            assert_eq!(
+                key(built.intersect(o, dir, 0.0, f32::INFINITY)),
+                key(read.intersect(o, dir, 0.0, f32::INFINITY))
+            );
+        }
+    }
+
+    #[test]
+    fn bytes_that_are_not_a_tree_over_the_mesh_are_refused() {
+        let mesh = potato(1.0, [1.0, 0.8, 0.6], 0.3, 7, 3);
+        let bytes = MeshBvh::build(&mesh).tree_bytes();
+        let other = potato(1.0, [1.0, 0.8, 0.6], 0.3, 7, 2);
+        assert!(MeshBvh::from_tree_bytes(&other, &bytes).is_none(), "a tree over another triangle count");
+        assert!(MeshBvh::from_tree_bytes(&mesh, &bytes[..bytes.len() - 4]).is_none(), "truncated");
+        let nodes = u64::from_le_bytes(bytes[..8].try_into().unwrap()) as usize;
+        let slots_at = 40 + 112 * nodes;
+        // A slot repeated (a triangle twice, another never).
+        let mut twice = bytes.clone();
+        let first: [u8; 4] = twice[slots_at..slots_at + 4].try_into().unwrap();
+        twice[slots_at + 4..slots_at + 8].copy_from_slice(&first);
+        assert!(MeshBvh::from_tree_bytes(&mesh, &twice).is_none(), "a repeated slot");
+        // The root's first child pointing back at the root (a walk that never ends).
+        let mut looped = bytes.clone();
+        let child_at = 40 + 96;
+        let code = u32::from_le_bytes(looped[child_at..child_at + 4].try_into().unwrap());
+        assert_eq!(code & (1 << 31), 0, "the root's first child is a node");
+        looped[child_at..child_at + 4].copy_from_slice(&0u32.to_le_bytes());
+        assert!(MeshBvh::from_tree_bytes(&mesh, &looped).is_none(), "a loop");
+        // A leaf past the slots.
+        let mut past = bytes;
+        let last = mesh.triangles.len() as u32 - 1;
+        past[child_at..child_at + 4].copy_from_slice(&((1u32 << 31) | (2 << 27) | last).to_le_bytes());
+        assert!(MeshBvh::from_tree_bytes(&mesh, &past).is_none(), "a leaf past the end");
     }
 }

@@ -142,6 +142,83 @@ impl Bvh4 {
         out
     }
 
+    /// The tree as bytes (for the set-up cache): node count and slot count (u64), the bounds
+    /// (6 f32), each node's boxes (24 f32) and children (4 u32), the slots (u32), little-endian.
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let mut b = Vec::with_capacity(40 + 112 * self.nodes.len() + 4 * self.slots.len());
+        b.extend_from_slice(&(self.nodes.len() as u64).to_le_bytes());
+        b.extend_from_slice(&(self.slots.len() as u64).to_le_bytes());
+        for x in self.bounds.min.to_array().into_iter().chain(self.bounds.max.to_array()) {
+            b.extend_from_slice(&x.to_le_bytes());
+        }
+        for node in &self.nodes {
+            for x in node.min.iter().chain(&node.max).flatten() {
+                b.extend_from_slice(&x.to_le_bytes());
+            }
+            for c in node.child {
+                b.extend_from_slice(&c.to_le_bytes());
+            }
+        }
+        for s in &self.slots {
+            b.extend_from_slice(&s.to_le_bytes());
+        }
+        b
+    }
+
+    /// [`Self::to_bytes`]'s inverse for a tree over `prims` primitives; None unless the bytes
+    /// are such a tree: every slot a primitive once, every leaf within the slots, every child
+    /// node after its parent (so no walk can loop), every box finite or empty.
+    pub fn from_bytes(b: &[u8], prims: usize) -> Option<Self> {
+        let word = |i: usize| b.get(8 * i..8 * i + 8).map(|w| u64::from_le_bytes(w.try_into().unwrap()));
+        let (nodes, slots) = (usize::try_from(word(0)?).ok()?, usize::try_from(word(1)?).ok()?);
+        if slots != prims
+            || nodes == 0
+            || b.len() != 40usize.checked_add(nodes.checked_mul(112)?)?.checked_add(4 * slots)?
+        {
+            return None;
+        }
+        let f = |at: usize| f32::from_le_bytes(b[at..at + 4].try_into().unwrap());
+        let u = |at: usize| u32::from_le_bytes(b[at..at + 4].try_into().unwrap());
+        let bounds = Aabb { min: Vec3A::new(f(16), f(20), f(24)), max: Vec3A::new(f(28), f(32), f(36)) };
+        let mut out = Bvh4 { nodes: Vec::with_capacity(nodes), slots: Vec::with_capacity(slots), bounds };
+        for n in 0..nodes {
+            let at = 40 + 112 * n;
+            let mut node = Node4::BLANK;
+            for axis in 0..3 {
+                for k in 0..4 {
+                    node.min[axis][k] = f(at + 4 * (4 * axis + k));
+                    node.max[axis][k] = f(at + 48 + 4 * (4 * axis + k));
+                }
+            }
+            for k in 0..4 {
+                let code = u(at + 96 + 4 * k);
+                let fine = match code {
+                    EMPTY => true,
+                    c if c & LEAF_BIT != 0 => {
+                        let (first, count) = ((c & ((1 << 27) - 1)) as usize, ((c >> 27) & 0xf) as usize + 1);
+                        first + count <= slots
+                    }
+                    c => (c as usize) > n && (c as usize) < nodes,
+                };
+                let boxed = (0..3).all(|a| !node.min[a][k].is_nan() && !node.max[a][k].is_nan());
+                if !(fine && boxed) {
+                    return None;
+                }
+                node.child[k] = code;
+            }
+            out.nodes.push(node);
+        }
+        let mut seen = vec![false; prims];
+        for i in 0..slots {
+            let s = u(40 + 112 * nodes + 4 * i) as usize;
+            if s >= prims || std::mem::replace(&mut seen[s], true) {
+                return None;
+            }
+            out.slots.push(s as u32);
+        }
+        Some(out)
+    }
+
     /// Turns the binary subtree at `n2` into 4-wide nodes; returns the depth below it.
     fn collapse(&mut self, b2: &Bvh2, n2: usize) -> usize {
         let node = &b2.nodes[n2];

@@ -232,6 +232,43 @@ fn generate(m: &ModelConfig, seed: u64) -> Mesh {
 }
 
 /// Mean edge length of a mesh, km.
+/// Refines `mesh` under the craters where the camera will resolve them, then moves it along the
+/// normals by the relief and the craters; the file's albedo factors are split with its faces.
+fn shape_surface(
+    mut mesh: Mesh,
+    relief: Option<&Relief>,
+    field: &CraterField,
+    cfg: &BodyConfig,
+    pixel_km: Option<f32>,
+    mut file_albedo: Option<ModelAlbedo>,
+) -> (Shaped, Option<ModelAlbedo>) {
+    let (mut splits, mut capped) = (0, false);
+    if let Some(px) = pixel_km.filter(|_| !field.craters.is_empty()) {
+        let min_d = cfg.refine.crater_min_px as f32 * px;
+        let per_d = cfg.refine.edges_per_diameter as f32;
+        let target = |p| field.target_edge(p, min_d, per_d).map(|t: f32| t.max(0.5 * px));
+        let (refined, report, split) =
+            refine::refine_logged(&mesh, target, cfg.refine.max_faces, file_albedo.is_some());
+        mesh = refined;
+        (splits, capped) = (report.splits, report.capped);
+        file_albedo = file_albedo.map(|a| a.split(|c| split_corners(c, 0, &split)));
+    }
+    if relief.is_some() || !field.craters.is_empty() {
+        // Relief along the vertex normals, craters along their own normals.
+        let moves: Vec<glam::Vec3> = mesh
+            .positions
+            .par_iter()
+            .zip(&mesh.normals)
+            .map(|(&p, &n)| n * relief.map_or(0.0, |r| r.geometry_height(p)) + field.displacement(p))
+            .collect();
+        for (p, d) in mesh.positions.iter_mut().zip(moves) {
+            *p += d;
+        }
+        mesh.compute_normals();
+    }
+    (Shaped { mesh, refine_splits: splits, refine_capped: capped }, file_albedo)
+}
+
 fn mean_edge_km(mesh: &Mesh) -> f32 {
     let sum: f64 = mesh
         .triangles
@@ -248,7 +285,34 @@ fn mean_edge_km(mesh: &Mesh) -> f32 {
 /// on the surface at the trajectory's closest approach (None: no local refinement, and
 /// absolute populations drawn down to their smallest size).
 pub fn refine(base: BaseBody, cfg: &BodyConfig, seed: u64, pixel_km: Option<f32>) -> Body {
-    let BaseBody { mut mesh, mut info, albedo: mut file_albedo, cut } = base;
+    refine_with(base, cfg, seed, pixel_km, |build| build(), MeshBvh::build)
+}
+
+/// The costly part of [`refine`] (the local refinement under the craters and the displacement
+/// by relief and craters), a function of the base mesh, `cfg`, the seed and `pixel_km` alone:
+/// what the set-up cache keeps.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Shaped {
+    /// The refined, displaced surface without boulders, body frame, km.
+    pub mesh: Mesh,
+    pub refine_splits: usize,
+    pub refine_capped: bool,
+}
+
+/// [`refine`], with the surface's shaping handed to `shape` along with the build, which it may
+/// call or answer for (the set-up cache). Asked only when there is shaping to do and the model
+/// carries no albedo of its own (the file's factors are split with the faces as they are
+/// refined, so that body is always shaped here). `tree_of` gives the finished surface's tree
+/// when boulder placement needs it.
+pub fn refine_with(
+    base: BaseBody,
+    cfg: &BodyConfig,
+    seed: u64,
+    pixel_km: Option<f32>,
+    shape: impl FnOnce(&mut dyn FnMut() -> Shaped) -> Shaped,
+    tree_of: impl FnOnce(&Mesh) -> MeshBvh,
+) -> Body {
+    let BaseBody { mesh, mut info, albedo: file_albedo, cut } = base;
     let radius = mesh.bounding_radius();
     let seed_of = |salt: u64| mix64(seed ^ salt.wrapping_mul(GOLDEN_GAMMA));
     let finest = pixel_km.map_or(0.0, |px| 0.5 * px);
@@ -258,38 +322,27 @@ pub fn refine(base: BaseBody, cfg: &BodyConfig, seed: u64, pixel_km: Option<f32>
     let craters = craters::generate(&mesh, &cfg.craters, &bounds, cfg.refine.crater_min_px, seed_of(12));
     let field = CraterField::new(craters.clone());
 
-    if let Some(px) = pixel_km.filter(|_| !craters.is_empty()) {
-        let min_d = cfg.refine.crater_min_px as f32 * px;
-        let per_d = cfg.refine.edges_per_diameter as f32;
-        let target = |p| field.target_edge(p, min_d, per_d).map(|t: f32| t.max(0.5 * px));
-        let (refined, report, split) =
-            refine::refine_logged(&mesh, target, cfg.refine.max_faces, file_albedo.is_some());
-        mesh = refined;
-        info.refine_splits = report.splits;
-        info.refine_capped = report.capped;
-        file_albedo = file_albedo.map(|a| a.split(|c| split_corners(c, 0, &split)));
-    }
-
-    if relief.is_some() || !craters.is_empty() {
-        // Relief along the vertex normals, craters along their own normals.
-        let moves: Vec<glam::Vec3> = mesh
-            .positions
-            .par_iter()
-            .zip(&mesh.normals)
-            .map(|(&p, &n)| n * relief.as_ref().map_or(0.0, |r| r.geometry_height(p)) + field.displacement(p))
-            .collect();
-        for (p, d) in mesh.positions.iter_mut().zip(moves) {
-            *p += d;
-        }
-        mesh.compute_normals();
-    }
+    let (shaped, albedo_after) = if file_albedo.is_none() && (relief.is_some() || !craters.is_empty()) {
+        let mut unshaped = Some(mesh);
+        let mut build = || {
+            let mesh = unshaped.take().expect("the surface is shaped once");
+            shape_surface(mesh, relief.as_ref(), &field, cfg, pixel_km, None).0
+        };
+        (shape(&mut build), None)
+    } else {
+        shape_surface(mesh, relief.as_ref(), &field, cfg, pixel_km, file_albedo)
+    };
+    let Shaped { mesh, refine_splits, refine_capped } = shaped;
+    let file_albedo = albedo_after;
+    info.refine_splits = refine_splits;
+    info.refine_capped = refine_capped;
 
     let absolute_boulders = unresolved::boulders_absolute(cfg, &bounds);
     let rocks = (boulder_count(cfg, absolute_boulders.as_ref()) > 0 || absolute_boulders.is_some())
         .then(|| rocks::RockLibrary::new(seed_of(13), cfg.boulders.prototypes));
     let (tree, mut boulders, placed_any) = match &rocks {
         Some(rocks) if boulder_count(cfg, absolute_boulders.as_ref()) > 0 => {
-            let tree = MeshBvh::build(&mesh);
+            let tree = tree_of(&mesh);
             let coarse_below_km = pixel_km.map_or(0.0, |px| cfg.boulders.coarse_below_px as f32 * px);
             let placed = boulders::place(
                 &mesh,

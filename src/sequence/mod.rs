@@ -105,7 +105,7 @@ pub fn run(resolved: &Resolved, opts: &RunOptions) -> Result<RunSummary> {
     let selection = select(&p.trajectory, &RunOptions { shard: None, ..opts.clone() })?;
     // Before anything is written: auto exposure may find nothing to expose for.
     let exposure_start = Instant::now();
-    let exposure_info = p.choose_exposure()?;
+    let (exposure_info, exposure_use) = p.choose_exposure_cached()?;
     let exposure_seconds = exposure_start.elapsed().as_secs_f64();
     let out = PathBuf::from(&p.scenario.output.dir);
     prepare_out_dir(&out, opts, &digest(&p.scenario), lease)?;
@@ -147,8 +147,22 @@ pub fn run(resolved: &Resolved, opts: &RunOptions) -> Result<RunSummary> {
             eprintln!("{msg}");
         }
     };
+    let mut cached = Vec::new();
+    if p.cache.is_on() {
+        for (what, used) in [("body surface", &p.surface), ("body tree", &p.tree)] {
+            if *used != setup_cache::CacheUse::NotNeeded {
+                cached.push(format!("{what} {}", used.describe()));
+            }
+        }
+    }
     if p.horizons != setup_cache::CacheUse::NotNeeded {
-        log(format!("regolith: set-up {setup_seconds:.2} s; per-face horizons {}", p.horizons.describe()));
+        cached.push(format!("per-face horizons {}", p.horizons.describe()));
+    }
+    if exposure_use != setup_cache::CacheUse::NotNeeded {
+        cached.push(format!("auto exposure {}", exposure_use.describe()));
+    }
+    if !cached.is_empty() {
+        log(format!("regolith: set-up {setup_seconds:.2} s; {}", cached.join("; ")));
     }
     log(format!(
         "regolith: {} frame(s) to render into {} ({} already done), {}x{} px, {} spp, exposure {} full scale {:.6e} W m^-2 sr^-1",

@@ -7,6 +7,7 @@ use std::path::Path;
 use std::time::Instant;
 
 use super::setup_cache::{self, CacheUse, EntryKind, SetupCache};
+use crate::accel::blas::MeshBvh;
 use crate::accel::horizon::{self, Horizons};
 use crate::body::boulders::Boulder;
 use crate::body::craters::Crater;
@@ -45,6 +46,12 @@ pub struct Prepared {
     pub body_seconds: f64,
     /// Where the per-face horizons came from.
     pub horizons: CacheUse,
+    /// Where the procedural body's shaped surface came from ([`body::Shaped`]).
+    pub surface: CacheUse,
+    /// Where the body's tree came from.
+    pub tree: CacheUse,
+    /// The set-up cache the run reads and fills.
+    pub cache: SetupCache,
 }
 
 impl Prepared {
@@ -57,6 +64,23 @@ impl Prepared {
     /// Err when auto exposure finds nothing to expose for (see [`crate::exposure`]).
     pub fn choose_exposure(&self) -> Result<ExposureInfo> {
         self.choose_exposure_over(&self.scenario, &self.trajectory)
+    }
+
+    /// [`Self::choose_exposure`] through the set-up cache: an auto exposure is previewed once
+    /// for all the processes of a run (its shards), and read back by the others; a fixed one
+    /// costs nothing and is not stored.
+    pub fn choose_exposure_cached(&self) -> Result<(ExposureInfo, CacheUse)> {
+        if self.scenario.exposure.mode == "fixed" || !self.cache.is_on() {
+            return Ok((self.choose_exposure()?, CacheUse::NotNeeded));
+        }
+        let key = exposure_key(&self.scenario, &self.body)?;
+        self.cache.get_or_try_build(
+            EntryKind::Exposure,
+            &key,
+            |b| serde_json::from_slice::<ExposureInfo>(b).ok(),
+            || self.choose_exposure(),
+            |e| serde_json::to_vec(e).expect("serialises"),
+        )
     }
 
     /// The exposure `scenario` (this run's, or one with another exposure table) gives over
@@ -95,13 +119,39 @@ pub fn prepare_with(resolved: &Resolved, cache: &SetupCache) -> Result<Prepared>
     let trajectory = load_trajectory(resolved, base.info.bounding_radius_km)?;
     let intrinsics = s.camera.intrinsics(s.optics.distortion);
     let pixel_km = closest_pixel_km(&trajectory, base.info.bounding_radius_km, &intrinsics);
-    let built = body::refine(base, &s.body, s.seed, Some(pixel_km));
+    let surface_key = surface_key(&s, &base.info, pixel_km);
+    let (mut surface, mut tree_use) = (CacheUse::NotNeeded, CacheUse::NotNeeded);
+    let built = body::refine_with(
+        base,
+        &s.body,
+        s.seed,
+        Some(pixel_km),
+        |build| {
+            let (shaped, used) =
+                cache.get_or_build(EntryKind::Surface, &surface_key, decode_surface, build, encode_surface);
+            surface = used;
+            shaped
+        },
+        |mesh| {
+            let (tree, used) = cached_tree(cache, mesh);
+            tree_use = used;
+            tree
+        },
+    );
     let field = built.instance_field();
     let Body { mesh, info, relief, craters, boulders, prototypes, tree, unresolved, albedo } = built;
     // What the geometry leaves out still shadows what it stands on.
     let photometry = photometry.with_shadowing(unresolved.theta_bar());
     let landmarks = if s.truth.features { landmarks::generate(&mesh, s.truth.landmarks, s.seed) } else { Vec::new() };
-    let scene = Scene::with_tree(mesh, tree, field, photometry).with_relief(relief).with_albedo(albedo);
+    let tree = match tree {
+        Some(t) => t,
+        None => {
+            let (t, used) = cached_tree(cache, &mesh);
+            tree_use = used;
+            t
+        }
+    };
+    let scene = Scene::with_tree(mesh, Some(tree), field, photometry).with_relief(relief).with_albedo(albedo);
     // The preview tier: direct light at one sample per pixel (no bounce for horizons to speed).
     let preview = s.render.quality == "preview";
     let samples =
@@ -143,6 +193,9 @@ pub fn prepare_with(resolved: &Resolved, cache: &SetupCache) -> Result<Prepared>
         settings,
         body_seconds,
         horizons,
+        surface,
+        tree: tree_use,
+        cache: cache.clone(),
     })
 }
 
@@ -185,6 +238,105 @@ pub fn horizons_key(scene: &Scene) -> [u8; 32] {
             .u64(scene.accel.boulders.is_some() as u64)
             .f32s(&boxes)
     })
+}
+
+/// Every input of a body's shaping: the model (its file's digest as loaded, or the generated
+/// shape's table), the body table, the seed, the pixel footprint the refinement aims at, and
+/// the program's version.
+fn surface_key(s: &Scenario, base: &BodyInfo, pixel_km: f32) -> [u8; 32] {
+    let tables = serde_json::to_vec(&(&s.model, &s.body)).expect("serialises");
+    setup_cache::key(EntryKind::Surface, |h| {
+        h.str(base.source_sha256.as_deref().unwrap_or("generated"))
+            .bytes(&tables)
+            .u64(s.seed)
+            .u64(u64::from(pixel_km.to_bits()))
+    })
+}
+
+/// The tree over `mesh`, read from `cache` when it holds one for this very mesh (its positions
+/// and faces, and the program), else built.
+fn cached_tree(cache: &SetupCache, mesh: &Mesh) -> (MeshBvh, CacheUse) {
+    let positions: Vec<f32> = mesh.positions.iter().flat_map(|p| p.to_array()).collect();
+    let faces: Vec<u32> = mesh.triangles.iter().flatten().copied().collect();
+    let key = setup_cache::key(EntryKind::Tree, |h| h.f32s(&positions).u32s(&faces));
+    cache.get_or_build(
+        EntryKind::Tree,
+        &key,
+        |b| MeshBvh::from_tree_bytes(mesh, b),
+        || MeshBvh::build(mesh),
+        MeshBvh::tree_bytes,
+    )
+}
+
+/// A shaped surface as stored: splits (u64), capped (u64), vertex count, face count (u64 each),
+/// then positions and normals (3 f32 each per vertex) and faces (3 u32 each), little-endian.
+fn encode_surface(s: &body::Shaped) -> Vec<u8> {
+    let m = &s.mesh;
+    let mut b = Vec::with_capacity(32 + 24 * m.positions.len() + 12 * m.triangles.len());
+    for n in [s.refine_splits as u64, s.refine_capped as u64, m.positions.len() as u64, m.triangles.len() as u64] {
+        b.extend_from_slice(&n.to_le_bytes());
+    }
+    for v in m.positions.iter().chain(&m.normals) {
+        for x in v.to_array() {
+            b.extend_from_slice(&x.to_le_bytes());
+        }
+    }
+    for t in &m.triangles {
+        for i in t {
+            b.extend_from_slice(&i.to_le_bytes());
+        }
+    }
+    b
+}
+
+/// [`encode_surface`]'s inverse; None when the bytes are not a surface (wrong lengths, an index
+/// out of range, a coordinate not finite).
+fn decode_surface(b: &[u8]) -> Option<body::Shaped> {
+    let word = |i: usize| b.get(8 * i..8 * i + 8).map(|w| u64::from_le_bytes(w.try_into().unwrap()));
+    let (splits, capped, nv, nf) =
+        (word(0)?, word(1)?, usize::try_from(word(2)?).ok()?, usize::try_from(word(3)?).ok()?);
+    let body = &b[32..];
+    if capped > 1 || body.len() != nv.checked_mul(24)?.checked_add(nf.checked_mul(12)?)? {
+        return None;
+    }
+    let f32s: Vec<f32> = body[..24 * nv].chunks_exact(4).map(|c| f32::from_le_bytes(c.try_into().unwrap())).collect();
+    if !f32s.iter().all(|x| x.is_finite()) {
+        return None;
+    }
+    let vec3 = |c: &[f32]| glam::Vec3::new(c[0], c[1], c[2]);
+    let positions = f32s[..3 * nv].chunks_exact(3).map(vec3).collect();
+    let normals = f32s[3 * nv..].chunks_exact(3).map(vec3).collect();
+    let idx: Vec<u32> = body[24 * nv..].chunks_exact(4).map(|c| u32::from_le_bytes(c.try_into().unwrap())).collect();
+    if idx.iter().any(|&i| i as usize >= nv) {
+        return None;
+    }
+    let triangles = idx.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect();
+    Some(body::Shaped {
+        mesh: Mesh { positions, normals, triangles },
+        refine_splits: usize::try_from(splits).ok()?,
+        refine_capped: capped == 1,
+    })
+}
+
+/// Every input of the auto exposure: the scenario whole (but its output folder), the bytes of
+/// each file it names (model, albedo texture, trajectory, PSF kernel; the model's through the
+/// digest its loader took), and the program's version. The preview renders the body the
+/// scenario builds from these along the trajectory they give, so nothing else can change it.
+pub fn exposure_key(s: &Scenario, body: &BodyInfo) -> Result<[u8; 32]> {
+    let mut named = s.clone();
+    named.output.dir.clear();
+    let json = serde_json::to_vec(&named).expect("serialises");
+    let mut files = Vec::new();
+    for path in [&s.model.albedo_texture, &s.trajectory.file, &s.optics.kernel] {
+        if !path.is_empty() {
+            let bytes = std::fs::read(path).map_err(|e| Error::read(Path::new(path), e))?;
+            files.push(crate::hash::sha256(&bytes));
+        }
+    }
+    Ok(setup_cache::key(EntryKind::Exposure, |h| {
+        let h = h.bytes(&json).str(body.source_sha256.as_deref().unwrap_or("generated")).u64(files.len() as u64);
+        files.iter().fold(h, |h, f| h.bytes(f))
+    }))
 }
 
 fn load_trajectory(resolved: &Resolved, bounding_radius_km: f64) -> Result<Trajectory> {

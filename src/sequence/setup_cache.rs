@@ -1,6 +1,6 @@
 //! The content-addressed set-up cache (`--cache DIR`, `REGOLITH_CACHE`): what a run builds
 //! before its first frame and every process would otherwise build again (today the per-face
-//! horizons), stored once under a key that hashes every input of the build and the program's
+//! shaped surface of a procedural body, its tree, the per-face horizons and the auto exposure), stored once under a key that hashes every input of the build and the program's
 //! version, and read back only after its checksum is verified.
 //!
 //! Layout: `DIR/v1/KIND/KEY.bin`, KEY 64 hex digits. An entry is a small header, the payload and
@@ -37,18 +37,31 @@ const HEADER_BYTES: usize = 8 + 4 + 4 + 32 + 8;
 pub enum EntryKind {
     /// Per-face horizons of a body ([`crate::accel::horizon::Horizons`]).
     Horizons,
+    /// A procedural body's refined, displaced surface ([`crate::body::Shaped`]).
+    Surface,
+    /// The tree over a body's surface ([`crate::accel::blas::MeshBvh`]).
+    Tree,
+    /// The auto exposure of a sequence ([`crate::imaging::ExposureInfo`], as JSON): every
+    /// shard of a run previews the same frames to find it.
+    Exposure,
 }
 
 impl EntryKind {
     pub fn name(self) -> &'static str {
         match self {
             EntryKind::Horizons => "horizons",
+            EntryKind::Exposure => "exposure",
+            EntryKind::Surface => "surface",
+            EntryKind::Tree => "tree",
         }
     }
 
     fn tag(self) -> u32 {
         match self {
             EntryKind::Horizons => 1,
+            EntryKind::Exposure => 2,
+            EntryKind::Surface => 3,
+            EntryKind::Tree => 4,
         }
     }
 }
@@ -152,7 +165,23 @@ impl SetupCache {
         build: impl FnOnce() -> T,
         encode: impl FnOnce(&T) -> Vec<u8>,
     ) -> (T, CacheUse) {
-        let Some(path) = self.entry_path(kind, key) else { return (build(), CacheUse::Built) };
+        match self.get_or_try_build(kind, key, decode, || Ok::<T, std::convert::Infallible>(build()), encode) {
+            Ok(v) => v,
+            Err(never) => match never {},
+        }
+    }
+
+    /// [`Self::get_or_build`] for a build that may fail: its error is returned and nothing is
+    /// stored.
+    pub fn get_or_try_build<T, E>(
+        &self,
+        kind: EntryKind,
+        key: &[u8; 32],
+        decode: impl FnOnce(&[u8]) -> Option<T>,
+        build: impl FnOnce() -> Result<T, E>,
+        encode: impl FnOnce(&T) -> Vec<u8>,
+    ) -> Result<(T, CacheUse), E> {
+        let Some(path) = self.entry_path(kind, key) else { return Ok((build()?, CacheUse::Built)) };
         let problem = match std::fs::read(&path) {
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => None,
             Err(e) => Some(format!("unreadable: {e}")),
@@ -163,16 +192,16 @@ impl SetupCache {
                         .append(true)
                         .open(&path)
                         .and_then(|f| f.set_modified(SystemTime::now()));
-                    return (value, CacheUse::Hit(path));
+                    return Ok((value, CacheUse::Hit(path)));
                 }
-                Ok(None) => Some("of the wrong size for this body".to_string()),
+                Ok(None) => Some("not of this build's shape".to_string()),
                 Err(why) => Some(why),
             },
         };
         if let Some(why) = &problem {
             eprintln!("regolith: warning: set-up cache entry {} is {why}; rebuilding it", path.display());
         }
-        let value = build();
+        let value = build()?;
         if let Err(e) = frame_writer::write_atomic(&path, &encode_entry(kind, key, &encode(&value))) {
             eprintln!("regolith: warning: cannot store the set-up cache entry {}: {e}", path.display());
         } else if let SetupCache::Dir(d) = self {
@@ -182,7 +211,7 @@ impl SetupCache {
             None => CacheUse::Stored(path),
             Some(why) => CacheUse::Replaced(path, why),
         };
-        (value, used)
+        Ok((value, used))
     }
 }
 
@@ -194,10 +223,15 @@ fn max_bytes() -> u64 {
         .map_or(DEFAULT_MAX_BYTES, |mb| mb << 20)
 }
 
+/// The program as the cache knows it: its version and the fingerprint of the source and locked
+/// dependencies it was built from (build.rs), so a rebuilt program with changed code never
+/// reads what another build stored.
+pub const PROGRAM: &str = concat!(env!("CARGO_PKG_VERSION"), "+", env!("REGOLITH_SOURCE_DIGEST"));
+
 /// The key of a build: its kind, the program's version, the entry format, and the caller's
 /// inputs (`inputs` adds them to the hash).
 pub fn key(kind: EntryKind, inputs: impl FnOnce(ContentHash) -> ContentHash) -> [u8; 32] {
-    key_for_version(env!("CARGO_PKG_VERSION"), kind, inputs)
+    key_for_version(PROGRAM, kind, inputs)
 }
 
 fn key_for_version(version: &str, kind: EntryKind, inputs: impl FnOnce(ContentHash) -> ContentHash) -> [u8; 32] {
