@@ -111,6 +111,18 @@ struct Comparison {
     ours: [(f64, bool); 2],
     ours_cpu: [(f64, bool); 2],
     theirs: Option<[(f64, bool); 2]>,
+    /// A whole one-frame `regolith render` process reaching 1 %, start to exit, s.
+    process: Option<ProcessRun>,
+}
+
+/// A one-frame `regolith render` of the bench's view, timed from its start to its exit with a
+/// warm set-up cache.
+#[derive(Debug, Clone, Copy)]
+struct ProcessRun {
+    spp: u32,
+    /// The bench's own render at these settings measured this error.
+    error: f64,
+    seconds: f64,
 }
 
 pub fn run(args: &BenchArgs) -> Result<()> {
@@ -131,14 +143,19 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     if table.len() > 1 {
         println!("  summary (wall time to error; x = Cycles' time / regolith's):");
         println!(
-            "  | albedo | Cycles | regolith 1 % | Cycles 1 % | x at 1 % | regolith 0.5 % | Cycles 0.5 % | x at 0.5 % |"
+            "  | albedo | Cycles | regolith 1 % | Cycles 1 % | x at 1 % | regolith 0.5 % | Cycles 0.5 % | x at 0.5 % | one frame from process start | x from start |"
         );
-        println!("  |---|---|---|---|---|---|---|---|");
+        println!("  |---|---|---|---|---|---|---|---|---|---|");
         for c in &table {
             let theirs = |i: usize| c.theirs.map_or("-".to_string(), |t| show_time(t[i]));
             let ratio = |i: usize| c.theirs.map_or("-".to_string(), |t| format!("{:.2}x", t[i].0 / c.ours[i].0));
+            let start = c.process.map_or("-".to_string(), |p| format!("{:.3} s ({} spp)", p.seconds, p.spp));
+            let x_start = match (c.theirs, c.process) {
+                (Some(t), Some(p)) => format!("{:.2}x", t[0].0 / p.seconds),
+                _ => "-".to_string(),
+            };
             println!(
-                "  | {} | {} | {} | {} | {} | {} | {} | {} |",
+                "  | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
                 c.albedo,
                 c.peer.short(),
                 show_time(c.ours[0]),
@@ -146,7 +163,9 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                 ratio(0),
                 show_time(c.ours[1]),
                 theirs(1),
-                ratio(1)
+                ratio(1),
+                start,
+                x_start
             );
         }
         let cpu: Vec<String> = table
@@ -198,6 +217,23 @@ fn run_albedo(
 
     let (ours, our_reference) = pool.install(|| measure_regolith(&peer, &interior, albedo, args))?;
     print_table("regolith", &ours);
+    let process = match measure_process(&peer, &ours, albedo, args, threads) {
+        Ok(p) => {
+            if let Some(p) = p {
+                println!(
+                    "  a whole `regolith render` process of this view at {} spp (the row above: {:.2} % error), warm set-up cache, start to exit with every output written: {:.3} s (fastest of {PROCESS_REPEATS})",
+                    p.spp,
+                    100.0 * p.error,
+                    p.seconds
+                );
+            }
+            p
+        }
+        Err(e) => {
+            println!("  the one-frame process was not measured: {e}");
+            None
+        }
+    };
     let by_cpu: Vec<Point> = ours.iter().filter_map(|p| Some(Point { seconds: p.cpu?, ..*p })).collect();
     let times = |points: &[Point]| TARGETS.map(|t| time_to(points, t));
     let (t_ours, t_cpu) = (times(&ours), times(&by_cpu));
@@ -231,12 +267,82 @@ fn run_albedo(
             };
             println!("{line} (regolith's CPU time: {})", show_time(t_cpu[i]));
         }
-        out.push(Comparison { albedo, peer: setting, ours: t_ours, ours_cpu: t_cpu, theirs: t_cycles });
+        if let (Some(t), Some(p)) = (t_cycles, process) {
+            println!(
+                "  one frame from process start: regolith {:.3} s at {:.2} %, {} {} to 1 %: {:.2}x (Cycles' render time alone, Blender's start-up not counted)",
+                p.seconds,
+                100.0 * p.error,
+                setting.short(),
+                show_time(t[0]),
+                t[0].0 / p.seconds
+            );
+        }
+        out.push(Comparison { albedo, peer: setting, ours: t_ours, ours_cpu: t_cpu, theirs: t_cycles, process });
         if args.blender.is_none() {
             break;
         }
     }
     Ok(out)
+}
+
+/// Timed runs of the one-frame process (after one that fills the cache).
+const PROCESS_REPEATS: usize = 3;
+
+/// Times a whole `regolith render` process of the peer view (this executable, one trajectory
+/// row, the same model, size, law, bounces, horizons and first-bounce rays) at the fewest
+/// measured samples that reached 1 %, with a set-up cache of its own filled by a first run:
+/// what a user's single frame costs from the command to the files. None when no row reached 1 %.
+fn measure_process(
+    peer: &PeerScene,
+    ours: &[Point],
+    albedo: f32,
+    args: &BenchArgs,
+    threads: usize,
+) -> std::result::Result<Option<ProcessRun>, String> {
+    let Some(point) = ours.iter().filter(|p| p.error <= TARGETS[0]).min_by_key(|p| p.spp) else { return Ok(None) };
+    let dir = args.reference_cache.join("one-frame-process");
+    std::fs::create_dir_all(&dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    let pose = &peer.view.pose;
+    let (c, sun) = (pose.cam_body_km, pose.sun_body_km);
+    let csv = dir.join("row.csv");
+    std::fs::write(
+        &csv,
+        format!("cam_x,cam_y,cam_z,sun_x,sun_y,sun_z\n{:e},{:e},{:e},{:e},{:e},{:e}\n", c.x, c.y, c.z, sun.x, sun.y, sun.z),
+    )
+    .map_err(|e| format!("cannot write {}: {e}", csv.display()))?;
+    let model = args.models.join(&args.error_model);
+    let size = args.error_size.to_string();
+    let mut sets = vec![
+        format!("render.max_bounces={}", args.max_bounces),
+        format!("render.first_bounce_rays={}", peer.scene.first_bounce_rays(args.first_bounce_rays)),
+        format!("render.horizons={}", if peer.scene.horizons.memory_bytes() > 0 { "on" } else { "off" }),
+    ];
+    sets.extend(args.set.iter().cloned());
+    let exe = std::env::current_exe().map_err(|e| format!("cannot find this executable: {e}"))?;
+    let run = || -> std::result::Result<f64, String> {
+        let mut cmd = Command::new(&exe);
+        cmd.arg("render").arg("--model").arg(&model).arg("--family").arg("none").arg("--trajectory").arg(&csv);
+        cmd.args(["--width", &size, "--height", &size, "--fov-deg", "39.6", "--photometry", "lambert"]);
+        cmd.args(["--albedo", &albedo.to_string(), "--spp", &point.spp.to_string()]);
+        cmd.args(["--threads", &threads.to_string(), "--force", "--quiet"]);
+        cmd.arg("--out").arg(dir.join("out")).arg("--cache").arg(dir.join("cache"));
+        for s in &sets {
+            cmd.arg("--set").arg(s);
+        }
+        let t = Instant::now();
+        let out = cmd.stdout(Stdio::null()).output().map_err(|e| format!("cannot run {}: {e}", exe.display()))?;
+        let seconds = t.elapsed().as_secs_f64();
+        if !out.status.success() {
+            return Err(format!("regolith render failed: {}", String::from_utf8_lossy(&out.stderr).trim()));
+        }
+        Ok(seconds)
+    };
+    run()?;
+    let mut best = f64::INFINITY;
+    for _ in 0..PROCESS_REPEATS {
+        best = best.min(run()?);
+    }
+    Ok(Some(ProcessRun { spp: point.spp, error: point.error, seconds: best }))
 }
 
 /// The body mask (class > 0) at the pixel centres.
