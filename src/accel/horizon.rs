@@ -400,20 +400,29 @@ mod tests {
 
     #[test]
     #[ignore = "a timing, not a check: cargo test --release --lib horizon_build_time -- --ignored --nocapture"]
-    fn horizon_build_time_on_bennu_with_two_threads() {
+    fn horizon_build_time_on_bennu() {
+        // REGOLITH_HORIZON_DUMP=path writes the sines (f32, little-endian) for comparing builds.
         let mesh = bennu();
         let tree = MeshBvh::build(&mesh);
         let offset = 4e-6 * mesh.bounding_radius();
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
-        let (t, cpu) = (std::time::Instant::now(), cpu_seconds());
-        let h = pool.install(|| Horizons::build(&mesh, &tree, None, offset));
-        let (bounded, band) = h.summary();
-        eprintln!(
-            "horizons of {} faces on 2 threads: {:.3} s, {:.3} CPU-s (bounded {bounded:.4}, band {band:.4})",
-            mesh.face_count(),
-            t.elapsed().as_secs_f64(),
-            cpu_seconds() - cpu
-        );
+        for threads in [2, 1] {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            for _ in 0..3 {
+                let (t, cpu) = (std::time::Instant::now(), cpu_seconds());
+                let h = pool.install(|| Horizons::build(&mesh, &tree, None, offset));
+                let (wall, cpu) = (t.elapsed().as_secs_f64(), cpu_seconds() - cpu);
+                let (bounded, band) = h.summary();
+                eprintln!(
+                    "horizons of {} faces on {threads} threads: {wall:.3} s, {cpu:.3} CPU-s (bounded {bounded:.6}, \
+                     band {band:.6})",
+                    mesh.face_count()
+                );
+                if let Some(path) = std::env::var_os("REGOLITH_HORIZON_DUMP") {
+                    let bytes: Vec<u8> = h.sines().iter().flat_map(|s| s.to_le_bytes()).collect();
+                    std::fs::write(path, bytes).unwrap();
+                }
+            }
+        }
     }
 
     #[test]
