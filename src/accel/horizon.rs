@@ -40,14 +40,21 @@ impl Horizons {
     /// Bounds every face of `mesh` (whose tree is `tree`) against the mesh and the boulders;
     /// `offset_km`: how far rays leave a surface along its facet normal.
     pub fn build(mesh: &Mesh, tree: &MeshBvh, boulders: Option<&InstanceField>, offset_km: f32) -> Self {
-        let sin = (0..mesh.triangles.len())
-            .into_par_iter()
-            .map(|f| {
-                let t = mesh.triangles[f];
+        // In the tree's slot order, so that neighbours, which walk much the same triangles,
+        // run one after another on a core and find them in its cache.
+        let slots = &tree.tree().slots;
+        let by_slot: Vec<f32> = slots
+            .par_iter()
+            .map(|&f| {
+                let t = mesh.triangles[f as usize];
                 let v = t.map(|i| mesh.positions[i as usize].as_dvec3());
                 face_horizon(v, tree, boulders, offset_km as f64)
             })
             .collect();
+        let mut sin = vec![NO_BOUND; mesh.triangles.len()];
+        for (&f, s) in slots.iter().zip(by_slot) {
+            sin[f as usize] = s;
+        }
         Horizons { sin }
     }
 
@@ -99,6 +106,8 @@ struct Source {
     corners: [DVec2; 3],
     /// Outward unit normal of each edge in the plane, and the edge's offset along it.
     edge_axes: [(DVec2, f64); 3],
+    /// The same lines in 3D: a point p lies l = m . p - reach beyond edge i (slack included).
+    edge_lines: [(DVec3, f64); 3],
     /// In-plane rounding allowance, km.
     slack: f64,
     /// The origins' box, widened by the slack (f32, for the tree's boxes).
@@ -168,13 +177,16 @@ impl Source {
         let lo = lifted[0].min(lifted[1]).min(lifted[2]) - DVec3::splat(slack);
         let hi = lifted[0].max(lifted[1]).max(lifted[2]) + DVec3::splat(slack);
         let corners = v.map(|p| DVec2::new(e1.dot(p), e2.dot(p)));
+        let edge_axes = edge_axes(corners);
+        let edge_lines = edge_axes.map(|(m, reach)| (e1 * m.x + e2 * m.y, reach + slack));
         Some(Source {
             n,
             plane: n.dot(v[0]) + lift,
             e1,
             e2,
             corners,
-            edge_axes: edge_axes(corners),
+            edge_axes,
+            edge_lines,
             slack,
             lo: lo.as_vec3a(),
             hi: hi.as_vec3a(),
@@ -225,11 +237,22 @@ impl Source {
         }
         // The triangle's box against the origins' box first: cheap, and enough for most.
         let (lo, hi) = (t[0].min(t[1]).min(t[2]), t[0].max(t[1]).max(t[2]));
-        let d = (self.lo.as_dvec3() - hi).max(lo - self.hi.as_dvec3()).max(DVec3::ZERO).length();
-        if top <= floor * d {
+        let d2 = (self.lo.as_dvec3() - hi).max(lo - self.hi.as_dvec3()).max(DVec3::ZERO).length_squared();
+        // top <= floor d, squared: no root on the path most triangles take.
+        if top * top <= floor * floor * d2 {
             return 0.0;
         }
+        let d = d2.sqrt();
         let floor_tan = floor / (1.0 - floor * floor).max(1e-12).sqrt();
+        // Most neighbours lie wholly beyond one of the triangle's own edges: there the clipped
+        // part's ratio is the largest over the raised vertices (the cut points have h = 0), and
+        // a line that holds it below the floor rejects it without the clip.
+        for &(m, reach) in &self.edge_lines {
+            let l = t.map(|p| m.dot(p) - reach);
+            if l.iter().all(|&l| l > 0.0) && (0..3).all(|i| g[i] <= floor_tan * l[i]) {
+                return 0.0;
+            }
+        }
         // The part with g >= 0 (Sutherland-Hodgman against one plane): at most four corners.
         let mut poly: [(DVec2, f64); 4] = [(DVec2::ZERO, 0.0); 4];
         let mut k = 0;
@@ -384,6 +407,10 @@ mod tests {
         assert!(bounded > 0.09 && bounded < 0.99, "{bounded}");
     }
 
+    pub(super) fn bennu_mesh() -> Mesh {
+        bennu()
+    }
+
     fn bennu() -> Mesh {
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models/bennu.ply");
         crate::geometry::load::load_mesh(&path).expect("models/bennu.ply").0
@@ -430,5 +457,112 @@ mod tests {
         let (bounded, band) = escapes_above_every_horizon(&bennu(), None);
         // The README's figures: every face bounded (to 1e-4), mean band 0.090 (held at 2x).
         assert!(bounded > 0.95 && band < 0.18, "{bounded} {band}");
+    }
+}
+
+#[cfg(test)]
+mod probe {
+    use super::*;
+    use std::cell::Cell;
+
+    fn run(v: [DVec3; 3], tree: &MeshBvh, offset: f64, start: f64, stats: &mut [f64; 8]) -> f64 {
+        let Some(src) = Source::new(v, offset) else { return 1.0 };
+        let floor = Cell::new(start);
+        let nodes = Cell::new(0u64);
+        let tris = Cell::new(0u64);
+        let above = Cell::new(0u64);
+        let far = Cell::new(0.0f64);
+        let ell = (v[1] - v[0]).length();
+        let c = (v[0] + v[1] + v[2]) / 3.0;
+        tree.tree().visit_nearest(
+            |b| {
+                nodes.set(nodes.get() + 1);
+                src.keep(b, floor.get() as f32)
+            },
+            |s| {
+                tris.set(tris.get() + 1);
+                let t = tree.slot_triangle(s).map(|p| p.as_dvec3());
+                let g = t.map(|p| src.n.dot(p) - src.plane);
+                if g[0].max(g[1]).max(g[2]) > 0.0 {
+                    above.set(above.get() + 1);
+                }
+                let b = src.triangle_bound(t, floor.get());
+                if b > floor.get() {
+                    far.set((t[0] - c).length() / ell);
+                }
+                floor.set(floor.get().max(b));
+            },
+        );
+        stats[0] += nodes.get() as f64;
+        stats[1] += tris.get() as f64;
+        stats[2] += above.get() as f64;
+        stats[3] += far.get();
+        floor.get()
+    }
+
+    #[test]
+    #[ignore = "probe"]
+    fn probe_counts() {
+        let mesh = super::tests::bennu_mesh();
+        let tree = MeshBvh::build(&mesh);
+        let offset = 4e-6 * mesh.bounding_radius() as f64;
+        let mut a = [0.0; 8];
+        let mut b = [0.0; 8];
+        let mut n = 0.0;
+        for f in (0..mesh.triangles.len()).step_by(97) {
+            let v = mesh.triangles[f].map(|i| mesh.positions[i as usize].as_dvec3());
+            let s = run(v, &tree, offset, 0.0, &mut a);
+            run(v, &tree, offset, (s - 1e-9).max(0.0), &mut b);
+            n += 1.0;
+        }
+        eprintln!("from 0: nodes {:.1} tris {:.1} above {:.1} last-raise-dist {:.2} ell", a[0] / n, a[1] / n, a[2] / n, a[3] / n);
+        eprintln!("oracle: nodes {:.1} tris {:.1} above {:.1}", b[0] / n, b[1] / n, b[2] / n);
+    }
+}
+
+#[cfg(test)]
+mod probe2 {
+    use super::*;
+
+    #[test]
+    #[ignore = "probe"]
+    fn probe_clip_outcomes() {
+        // How the full clips end: rejected (<= floor) or raising the floor; and axes used.
+        let mesh = super::tests::bennu_mesh();
+        let tree = MeshBvh::build(&mesh);
+        let offset = 4e-6 * mesh.bounding_radius() as f64;
+        let (mut clips, mut raises, mut sep_all, mut n) = (0.0, 0.0, 0.0, 0.0);
+        for f in (0..mesh.triangles.len()).step_by(97) {
+            let v = mesh.triangles[f].map(|i| mesh.positions[i as usize].as_dvec3());
+            let Some(src) = Source::new(v, offset) else { continue };
+            let floor = std::cell::Cell::new(0.0f64);
+            n += 1.0;
+            tree.tree().visit_nearest(
+                |b| src.keep(b, floor.get() as f32),
+                |s| {
+                    let t = tree.slot_triangle(s).map(|p| p.as_dvec3());
+                    let g = t.map(|p| src.n.dot(p) - src.plane);
+                    let top = g[0].max(g[1]).max(g[2]);
+                    let (lo, hi) = (t[0].min(t[1]).min(t[2]), t[0].max(t[1]).max(t[2]));
+                    let d = (src.lo.as_dvec3() - hi).max(lo - src.hi.as_dvec3()).max(DVec3::ZERO).length();
+                    if top > 0.0 && top > floor.get() * d {
+                        clips += 1.0;
+                        // Does some own edge put all three vertices beyond it?
+                        let any = src.edge_axes.iter().any(|&(m, reach)| {
+                            t.iter().all(|p| m.dot(src.flat(*p)) - reach - src.slack > 0.0)
+                        });
+                        if any {
+                            sep_all += 1.0;
+                        }
+                    }
+                    let b = src.triangle_bound(t, floor.get());
+                    if b > floor.get() {
+                        raises += 1.0;
+                    }
+                    floor.set(floor.get().max(b));
+                },
+            );
+        }
+        eprintln!("per face: clips {:.1}, raises {:.1}, own edge separates all vertices {:.1}", clips / n, raises / n, sep_all / n);
     }
 }
