@@ -113,6 +113,9 @@ struct Source {
     /// The origins' box, widened by the slack (f32, for the tree's boxes).
     lo: Vec3A,
     hi: Vec3A,
+    /// The same box in f64 (the triangles' test).
+    lo64: DVec3,
+    hi64: DVec3,
 }
 
 fn face_horizon(v: [DVec3; 3], tree: &MeshBvh, boulders: Option<&InstanceField>, offset: f64) -> f32 {
@@ -190,6 +193,8 @@ impl Source {
             slack,
             lo: lo.as_vec3a(),
             hi: hi.as_vec3a(),
+            lo64: lo.as_vec3a().as_dvec3(),
+            hi64: hi.as_vec3a().as_dvec3(),
         })
     }
 
@@ -229,6 +234,7 @@ impl Source {
     /// Bound on sin(elevation) of any point of triangle `t` (0 when none lies above the
     /// origins' plane, 1 when its raised part may stand over the triangle), or 0 as soon as it
     /// is clear that the bound cannot exceed `floor`.
+    #[inline]
     fn triangle_bound(&self, t: [DVec3; 3], floor: f64) -> f64 {
         let g = t.map(|p| self.n.dot(p) - self.plane);
         let top = g[0].max(g[1]).max(g[2]);
@@ -237,12 +243,11 @@ impl Source {
         }
         // The triangle's box against the origins' box first: cheap, and enough for most.
         let (lo, hi) = (t[0].min(t[1]).min(t[2]), t[0].max(t[1]).max(t[2]));
-        let d2 = (self.lo.as_dvec3() - hi).max(lo - self.hi.as_dvec3()).max(DVec3::ZERO).length_squared();
+        let d2 = (self.lo64 - hi).max(lo - self.hi64).max(DVec3::ZERO).length_squared();
         // top <= floor d, squared: no root on the path most triangles take.
         if top * top <= floor * floor * d2 {
             return 0.0;
         }
-        let d = d2.sqrt();
         let floor_tan = floor / (1.0 - floor * floor).max(1e-12).sqrt();
         // Most neighbours lie wholly beyond one of the triangle's own edges: there the clipped
         // part's ratio is the largest over the raised vertices (the cut points have h = 0), and
@@ -253,6 +258,14 @@ impl Source {
                 return 0.0;
             }
         }
+        self.clipped_bound(t, g, top, d2.sqrt(), floor_tan)
+    }
+
+    /// [`Self::triangle_bound`] for the few triangles the cheap tests keep: the part above the
+    /// origins' plane against every candidate separating line (out of line, so that the cheap
+    /// path stays small).
+    #[inline(never)]
+    fn clipped_bound(&self, t: [DVec3; 3], g: [f64; 3], top: f64, d: f64, floor_tan: f64) -> f64 {
         // The part with g >= 0 (Sutherland-Hodgman against one plane): at most four corners.
         let mut poly: [(DVec2, f64); 4] = [(DVec2::ZERO, 0.0); 4];
         let mut k = 0;
@@ -564,5 +577,189 @@ mod probe2 {
             );
         }
         eprintln!("per face: clips {:.1}, raises {:.1}, own edge separates all vertices {:.1}", clips / n, raises / n, sep_all / n);
+    }
+}
+
+#[cfg(test)]
+mod probe3 {
+    use super::*;
+
+    #[test]
+    #[ignore = "probe"]
+    fn probe_union() {
+        let mesh = super::tests::bennu_mesh();
+        let tree = MeshBvh::build(&mesh);
+        let offset = 4e-6 * mesh.bounding_radius() as f64;
+        let slots = &tree.tree().slots;
+        for k in [1usize, 3, 8, 16, 32, 64] {
+            let (mut per, mut uni, mut nc) = (0.0, 0.0, 0.0);
+            for c in (0..slots.len() / k).step_by(4001 / k.max(1) + 1) {
+                let mut set = std::collections::HashSet::new();
+                for s in c * k..c * k + k {
+                    let f = slots[s] as usize;
+                    let v = mesh.triangles[f].map(|i| mesh.positions[i as usize].as_dvec3());
+                    let Some(src) = Source::new(v, offset) else { continue };
+                    let floor = std::cell::Cell::new(0.0f64);
+                    tree.tree().visit_nearest(
+                        |b| src.keep(b, floor.get() as f32),
+                        |s| {
+                            per += 1.0;
+                            set.insert(s);
+                            let b = src.triangle_bound(tree.slot_triangle(s).map(|p| p.as_dvec3()), floor.get());
+                            floor.set(floor.get().max(b));
+                        },
+                    );
+                }
+                uni += set.len() as f64;
+                nc += 1.0;
+            }
+            eprintln!("k {k}: triangles per face {:.1}, union per cluster {:.1} ({:.2}x the mean)", per / nc / k as f64, uni / nc, uni / nc / (per / nc / k as f64));
+        }
+    }
+}
+
+#[cfg(test)]
+mod probe4 {
+    use super::*;
+
+    #[test]
+    #[ignore = "probe"]
+    fn probe_critical() {
+        let mesh = super::tests::bennu_mesh();
+        let tree = MeshBvh::build(&mesh);
+        let offset = 4e-6 * mesh.bounding_radius() as f64;
+        let (mut n, mut c) = (0.0, [0.0f64; 6]);
+        let mut hist = [0.0f64; 8];
+        for f in (0..mesh.triangles.len()).step_by(397) {
+            let v = mesh.triangles[f].map(|i| mesh.positions[i as usize].as_dvec3());
+            let Some(src) = Source::new(v, offset) else { continue };
+            let floor = std::cell::Cell::new(0.0f64);
+            tree.tree().visit_nearest(|b| src.keep(b, floor.get() as f32), |s| {
+                let b = src.triangle_bound(tree.slot_triangle(s).map(|p| p.as_dvec3()), floor.get());
+                floor.set(floor.get().max(b));
+            });
+            let sf = floor.get();
+            if sf >= 1.0 { continue; }
+            hist[((sf * 8.0) as usize).min(7)] += 1.0;
+            n += 1.0;
+            // Exact-ish bound of every triangle within the walk at floor 0, all of them.
+            let ell = (v[1] - v[0]).length();
+            let cen = (v[0] + v[1] + v[2]) / 3.0;
+            for s in 0..tree.len() as u32 {
+                let t = tree.slot_triangle(s).map(|p| p.as_dvec3());
+                if (t[0] - cen).length() > 60.0 * ell { continue; }
+                let b = src.triangle_bound(t, 0.0);
+                if b > 0.0 { c[0] += 1.0; }
+                if b > 0.5 * sf { c[1] += 1.0; }
+                if b > 0.8 * sf { c[2] += 1.0; }
+                if b > 0.95 * sf { c[3] += 1.0; }
+            }
+        }
+        eprintln!("faces {n}: triangles within 60 ell with b > 0: {:.1}, > 0.5 s: {:.1}, > 0.8 s: {:.1}, > 0.95 s: {:.1}", c[0] / n, c[1] / n, c[2] / n, c[3] / n);
+        eprintln!("s histogram by eighths: {:?}", hist.map(|h| (h / n * 1000.0).round() / 1000.0));
+    }
+}
+
+#[cfg(test)]
+mod probe5 {
+    use super::*;
+    use std::cell::Cell;
+
+    fn keep_lines(src: &Source, b: &ChildBoxes, floor: f32) -> (u32, Vec4) {
+        let (mask, dist) = src.keep(b, floor);
+        let floor_tan = floor / (1.0 - floor * floor).max(1e-12).sqrt();
+        let mut top = Vec4::ZERO;
+        for a in 0..3 {
+            let na = Vec4::splat(src.n[a] as f32);
+            top += (b.min[a] * na).max(b.max[a] * na);
+        }
+        let tol = (src.plane.abs() as f32) * 1e-5 + src.slack as f32;
+        let height = top - Vec4::splat(src.plane as f32) + Vec4::splat(tol);
+        let mut l = Vec4::splat(f32::NEG_INFINITY);
+        for &(m, reach) in &src.edge_lines {
+            let mut s = Vec4::ZERO;
+            for a in 0..3 {
+                let ma = Vec4::splat(m[a] as f32);
+                s += (b.min[a] * ma).min(b.max[a] * ma);
+            }
+            l = l.max(s - Vec4::splat(reach as f32));
+        }
+        let l = l - Vec4::splat(tol);
+        let held = l.cmpgt(Vec4::ZERO) & height.cmple(l * Vec4::splat(floor_tan));
+        (mask & !held.bitmask(), dist)
+    }
+
+    #[test]
+    #[ignore = "probe"]
+    fn probe_lines() {
+        let mesh = super::tests::bennu_mesh();
+        let tree = MeshBvh::build(&mesh);
+        let offset = 4e-6 * mesh.bounding_radius() as f64;
+        for lines in [false, true] {
+            let (mut nodes, mut tris, mut n, mut sum) = (0u64, 0u64, 0.0, 0.0);
+            for f in (0..mesh.triangles.len()).step_by(97) {
+                let v = mesh.triangles[f].map(|i| mesh.positions[i as usize].as_dvec3());
+                let Some(src) = Source::new(v, offset) else { continue };
+                let floor = Cell::new(0.0f64);
+                tree.tree().visit_nearest(
+                    |b| {
+                        nodes += 1;
+                        if lines { keep_lines(&src, b, floor.get() as f32) } else { src.keep(b, floor.get() as f32) }
+                    },
+                    |s| {
+                        tris += 1;
+                        let b = src.triangle_bound(tree.slot_triangle(s).map(|p| p.as_dvec3()), floor.get());
+                        floor.set(floor.get().max(b));
+                    },
+                );
+                n += 1.0;
+                sum += floor.get();
+            }
+            eprintln!("lines {lines}: nodes {:.1} tris {:.1} (sum {sum})", nodes as f64 / n, tris as f64 / n);
+        }
+    }
+}
+
+#[cfg(test)]
+mod probe6 {
+    use super::*;
+    use std::cell::Cell;
+
+    #[test]
+    #[ignore = "probe"]
+    fn probe_by_distance() {
+        let mesh = super::tests::bennu_mesh();
+        let tree = MeshBvh::build(&mesh);
+        let offset = 4e-6 * mesh.bounding_radius() as f64;
+        let mut vis = [0.0f64; 8];
+        let mut crit = [0.0f64; 8];
+        let mut raise = [0.0f64; 8];
+        let mut n = 0.0;
+        for f in (0..mesh.triangles.len()).step_by(197) {
+            let v = mesh.triangles[f].map(|i| mesh.positions[i as usize].as_dvec3());
+            let Some(src) = Source::new(v, offset) else { continue };
+            let ell = ((v[1] - v[0]).length() + (v[2] - v[1]).length() + (v[0] - v[2]).length()) / 3.0;
+            let cen = (v[0] + v[1] + v[2]) / 3.0;
+            let floor = Cell::new(0.0f64);
+            let mut seen = Vec::new();
+            tree.tree().visit_nearest(|b| src.keep(b, floor.get() as f32), |s| {
+                let t = tree.slot_triangle(s).map(|p| p.as_dvec3());
+                let b = src.triangle_bound(t, floor.get());
+                let d = ((t[0] + t[1] + t[2]) / 3.0 - cen).length() / ell;
+                let bin = (d.max(1.0).log2() as usize).min(7);
+                if b > floor.get() { raise[bin] += 1.0; }
+                floor.set(floor.get().max(b));
+                seen.push((t, bin));
+            });
+            let sf = floor.get();
+            for (t, bin) in seen {
+                vis[bin] += 1.0;
+                if src.triangle_bound(t, 0.0) > 0.8 * sf { crit[bin] += 1.0; }
+            }
+            n += 1.0;
+        }
+        for i in 0..8 {
+            eprintln!("distance {:>4}-{:<4} ell: visited {:6.1}, b > 0.8 s {:6.1}, raises {:5.2}", 1 << i, 2 << i, vis[i] / n, crit[i] / n, raise[i] / n);
+        }
     }
 }
