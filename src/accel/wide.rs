@@ -269,10 +269,11 @@ impl Bvh4 {
         true
     }
 
-    /// Every slot in a leaf whose box `keep` accepts, handed to `leaf` as the walk finds it,
-    /// nearest first: `keep` returns the mask and each child's distance, and the walk goes
-    /// down the nearest kept child next (so `keep` may tighten with what `leaf` has seen).
-    pub fn visit_nearest(&self, mut keep: impl FnMut(&ChildBoxes) -> (u32, Vec4), mut leaf: impl FnMut(u32)) {
+    /// Every leaf whose box `keep` accepts, handed to `leaf` (first slot, count) as the walk
+    /// finds it, nearest first: `keep` returns the mask and each child's distance, and the
+    /// walk goes down the nearest kept child next (so `keep` may tighten with what `leaf` has
+    /// seen).
+    pub fn visit_nearest(&self, mut keep: impl FnMut(&ChildBoxes) -> (u32, Vec4), mut leaf: impl FnMut(u32, u32)) {
         let mut stack = Stack::<u32>::new();
         stack.push(0);
         while let Some(idx) = stack.pop() {
@@ -291,7 +292,7 @@ impl Bvh4 {
                 let code = node.child[k];
                 if mask & (1 << k) != 0 && code != EMPTY && code & LEAF_BIT != 0 {
                     let (first, n) = leaf_range(code);
-                    (first..first + n).for_each(&mut leaf);
+                    leaf(first, n);
                 }
             }
             for &k in order.iter().rev() {
