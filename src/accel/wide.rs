@@ -281,23 +281,28 @@ impl Bvh4 {
             let boxes = ChildBoxes { min: node.min.map(Vec4::from_array), max: node.max.map(Vec4::from_array) };
             let (mask, dist) = keep(&boxes);
             let dist = dist.to_array();
-            // A sorting network of four.
-            let mut order = [0usize, 1, 2, 3];
+            // The kept children by distance: keys of distance bits (non-negative floats order as
+            // integers) and child, sorted by a network of four without branches.
+            let mut key: [u64; 4] = std::array::from_fn(|k| {
+                let kept = mask & (1 << k) != 0 && node.child[k] != EMPTY;
+                if kept { (u64::from(dist[k].max(0.0).to_bits()) << 2) | k as u64 } else { u64::MAX }
+            });
             for (i, j) in [(0, 1), (2, 3), (0, 2), (1, 3), (1, 2)] {
-                if dist[order[j]] < dist[order[i]] {
-                    order.swap(i, j);
-                }
+                let (a, b) = (key[i].min(key[j]), key[i].max(key[j]));
+                key[i] = a;
+                key[j] = b;
             }
-            for &k in &order {
-                let code = node.child[k];
-                if mask & (1 << k) != 0 && code != EMPTY && code & LEAF_BIT != 0 {
+            let count = key.iter().filter(|&&k| k != u64::MAX).count();
+            for &k in &key[..count] {
+                let code = node.child[(k & 3) as usize];
+                if code & LEAF_BIT != 0 {
                     let (first, n) = leaf_range(code);
                     leaf(first, n);
                 }
             }
-            for &k in order.iter().rev() {
-                let code = node.child[k];
-                if mask & (1 << k) != 0 && code != EMPTY && code & LEAF_BIT == 0 {
+            for &k in key[..count].iter().rev() {
+                let code = node.child[(k & 3) as usize];
+                if code & LEAF_BIT == 0 {
                     stack.push(code);
                 }
             }
