@@ -31,7 +31,9 @@ pub const NO_BOUND: f32 = 1.0;
 const GATHER_LIMIT: usize = 4096;
 /// The build's own version: raise it whenever a change to the build changes a single bound, so
 /// that horizons stored by the set-up cache before the change are never read after it.
-pub const BUILD_VERSION: u32 = 1;
+/// 2: the f32 leaf filter and the own-edge rejection (Bennu's bounds are the same bits as
+/// version 1's; a tie in rounding elsewhere could differ).
+pub const BUILD_VERSION: u32 = 2;
 
 /// The horizon of each body face, by face index (sine of the elevation above the outward facet
 /// plane; [`NO_BOUND`] where there is none).
@@ -205,6 +207,26 @@ mod tests {
         let (bounded, band) = escapes_above_every_horizon(&m, None);
         // Measured: every face bounded, mean band 0.004.
         assert!(bounded > 0.99 && band < 0.01, "{bounded} {band}");
+    }
+
+    #[test]
+    fn the_horizons_are_the_same_bits_on_any_number_of_threads() {
+        let mut m = icosphere(1.0, 4);
+        for p in &mut m.positions {
+            *p *= 1.0 + 0.03 * (7.0 * p.x).sin() * (5.0 * p.y).cos();
+        }
+        let tree = MeshBvh::build(&m);
+        let offset = 4e-6 * m.bounding_radius();
+        let on = |threads| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            let h = pool.install(|| Horizons::build(&m, &tree, None, offset));
+            h.sines().iter().map(|s| s.to_bits()).collect::<Vec<_>>()
+        };
+        let one = on(1);
+        assert_eq!(one.len(), m.triangles.len());
+        assert!(one.iter().any(|&s| f32::from_bits(s) < NO_BOUND));
+        assert_eq!(one, on(2));
+        assert_eq!(one, on(3));
     }
 
     #[test]
