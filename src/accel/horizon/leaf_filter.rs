@@ -20,14 +20,10 @@ pub(super) struct SlotCorners {
 impl SlotCorners {
     pub(super) fn new(tree: &MeshBvh) -> Self {
         let n = tree.len();
-        let mut c: [[Vec<f32>; 3]; 3] = Default::default();
-        let mut extent = 0.0f32;
-        for k in 0..3 {
-            for a in 0..3 {
-                c[k][a] = (0..n as u32).map(|s| tree.slot_triangle(s)[k][a]).chain([0.0; 4]).collect();
-                extent = c[k][a].iter().fold(extent, |e, x| e.max(x.abs()));
-            }
-        }
+        let c: [[Vec<f32>; 3]; 3] = std::array::from_fn(|k| {
+            std::array::from_fn(|a| (0..n as u32).map(|s| tree.slot_triangle(s)[k][a]).chain([0.0; 4]).collect())
+        });
+        let extent = c.iter().flatten().flatten().fold(0.0f32, |e, x| e.max(x.abs()));
         SlotCorners { c, extent }
     }
 
@@ -74,12 +70,11 @@ impl LeafFilter {
         // Heights above the plane, raised by the tolerance: never below the f64 values.
         let g = c.map(|p| p[0] * self.n[0] + p[1] * self.n[1] + p[2] * self.n[2] - self.plane + tol);
         let top = g[0].max(g[1]).max(g[2]);
-        let mut d2 = Vec4::ZERO;
-        for a in 0..3 {
+        let gap = |a: usize| {
             let (lo, hi) = (c[0][a].min(c[1][a]).min(c[2][a]), c[0][a].max(c[1][a]).max(c[2][a]));
-            let gap = (self.lo[a] - hi).max(lo - self.hi[a]).max(Vec4::ZERO);
-            d2 += gap * gap;
-        }
+            (self.lo[a] - hi).max(lo - self.hi[a]).max(Vec4::ZERO)
+        };
+        let d2 = (0..3).map(|a| gap(a) * gap(a)).fold(Vec4::ZERO, |s, x| s + x);
         // The distance, lowered by the tolerance: never above the f64 one.
         let d = (d2.sqrt() - tol).max(Vec4::ZERO);
         // f32 floors rounded down (a part in 10^6 is far beyond one rounding).
