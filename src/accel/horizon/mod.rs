@@ -246,10 +246,6 @@ mod tests {
         assert!(bounded > 0.09 && bounded < 0.99, "{bounded}");
     }
 
-    pub(super) fn bennu_mesh() -> Mesh {
-        bennu()
-    }
-
     fn bennu() -> Mesh {
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models/bennu.ply");
         crate::geometry::load::load_mesh(&path).expect("models/bennu.ply").0
