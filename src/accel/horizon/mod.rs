@@ -13,13 +13,17 @@
 //! affine functions, largest at a vertex, and bounds tan(elevation). A boulder placement is
 //! bounded by its box (touching the triangle's: no bound).
 
-use glam::{DVec2, DVec3, Vec3A, Vec4};
+mod leaf_filter;
+mod source;
+
+use glam::DVec3;
 use rayon::prelude::*;
 
 use super::blas::MeshBvh;
 use super::instances::InstanceField;
-use super::wide::ChildBoxes;
 use crate::geometry::mesh::Mesh;
+use leaf_filter::{LeafFilter, SlotCorners};
+use source::Source;
 
 /// Sine of the elevation when nothing is known: every direction may meet something.
 pub const NO_BOUND: f32 = 1.0;
@@ -27,7 +31,9 @@ pub const NO_BOUND: f32 = 1.0;
 const GATHER_LIMIT: usize = 4096;
 /// The build's own version: raise it whenever a change to the build changes a single bound, so
 /// that horizons stored by the set-up cache before the change are never read after it.
-pub const BUILD_VERSION: u32 = 1;
+/// 2: the f32 leaf filter and the own-edge rejection (Bennu's bounds are the same bits as
+/// version 1's; a tie in rounding elsewhere could differ).
+pub const BUILD_VERSION: u32 = 2;
 
 /// The horizon of each body face, by face index (sine of the elevation above the outward facet
 /// plane; [`NO_BOUND`] where there is none).
@@ -40,14 +46,22 @@ impl Horizons {
     /// Bounds every face of `mesh` (whose tree is `tree`) against the mesh and the boulders;
     /// `offset_km`: how far rays leave a surface along its facet normal.
     pub fn build(mesh: &Mesh, tree: &MeshBvh, boulders: Option<&InstanceField>, offset_km: f32) -> Self {
-        let sin = (0..mesh.triangles.len())
-            .into_par_iter()
-            .map(|f| {
-                let t = mesh.triangles[f];
+        // In the tree's slot order, so that neighbours, which walk much the same triangles,
+        // run one after another on a core and find them in its cache.
+        let slots = &tree.tree().slots;
+        let corners = SlotCorners::new(tree);
+        let by_slot: Vec<f32> = slots
+            .par_iter()
+            .map(|&f| {
+                let t = mesh.triangles[f as usize];
                 let v = t.map(|i| mesh.positions[i as usize].as_dvec3());
-                face_horizon(v, tree, boulders, offset_km as f64)
+                face_horizon(v, tree, &corners, boulders, offset_km as f64)
             })
             .collect();
+        let mut sin = vec![NO_BOUND; mesh.triangles.len()];
+        for (&f, s) in slots.iter().zip(by_slot) {
+            sin[f as usize] = s;
+        }
         Horizons { sin }
     }
 
@@ -87,35 +101,32 @@ impl Horizons {
     }
 }
 
-/// The triangle rays leave from, prepared for the bounds (body frame, km, f64).
-struct Source {
-    /// Unit outward facet normal.
-    n: DVec3,
-    /// n . o for every origin o (the triangle lifted by half the ray offset).
-    plane: f64,
-    /// In-plane axes and the triangle's corners in them.
-    e1: DVec3,
-    e2: DVec3,
-    corners: [DVec2; 3],
-    /// Outward unit normal of each edge in the plane, and the edge's offset along it.
-    edge_axes: [(DVec2, f64); 3],
-    /// In-plane rounding allowance, km.
-    slack: f64,
-    /// The origins' box, widened by the slack (f32, for the tree's boxes).
-    lo: Vec3A,
-    hi: Vec3A,
-}
-
-fn face_horizon(v: [DVec3; 3], tree: &MeshBvh, boulders: Option<&InstanceField>, offset: f64) -> f32 {
+fn face_horizon(
+    v: [DVec3; 3],
+    tree: &MeshBvh,
+    corners: &SlotCorners,
+    boulders: Option<&InstanceField>,
+    offset: f64,
+) -> f32 {
     let Some(src) = Source::new(v, offset) else { return NO_BOUND };
+    let filter = LeafFilter::new(&src, corners);
     // One walk of the tree, nearest boxes first: the neighbours, which set the bound, come in
-    // first, and the floor they raise drops every far box that cannot beat it.
+    // first, and the floor they raise drops every far box that cannot beat it. A leaf's
+    // triangles go through the f32 filter together; the few it keeps get the f64 bound.
     let floor = std::cell::Cell::new(0.0f64);
     tree.tree().visit_nearest(
         |b| src.keep(b, floor.get() as f32),
-        |s| {
-            let b = src.triangle_bound(tree.slot_triangle(s).map(|p| p.as_dvec3()), floor.get());
-            floor.set(floor.get().max(b));
+        |first, count| {
+            for lane in (0..count).step_by(4) {
+                let n = (count - lane).min(4);
+                let mut mask = filter.may_exceed(corners, first + lane, n, floor.get());
+                while mask != 0 {
+                    let s = first + lane + mask.trailing_zeros();
+                    mask &= mask - 1;
+                    let b = src.triangle_bound(tree.slot_triangle(s).map(|p| p.as_dvec3()), floor.get());
+                    floor.set(floor.get().max(b));
+                }
+            }
         },
     );
     let mut best = floor.get();
@@ -139,180 +150,11 @@ fn face_horizon(v: [DVec3; 3], tree: &MeshBvh, boulders: Option<&InstanceField>,
     if s >= 0.999 { NO_BOUND } else { s }
 }
 
-/// Outward unit normals of a triangle's edges (in its plane) and their offsets.
-fn edge_axes(c: [DVec2; 3]) -> [(DVec2, f64); 3] {
-    std::array::from_fn(|i| {
-        let (a, b, other) = (c[i], c[(i + 1) % 3], c[(i + 2) % 3]);
-        let mut m = (b - a).perp().normalize_or_zero();
-        if m.dot(other - a) > 0.0 {
-            m = -m;
-        }
-        (m, m.dot(a))
-    })
-}
-
-impl Source {
-    /// The face `v` (outward by the right-hand rule) whose rays leave `offset` (km) along its
-    /// normal; None when it is degenerate.
-    fn new(v: [DVec3; 3], offset: f64) -> Option<Self> {
-        let cross = (v[1] - v[0]).cross(v[2] - v[0]);
-        if cross.length_squared() == 0.0 || !cross.is_finite() {
-            return None;
-        }
-        let n = cross.normalize();
-        let lift = 0.5 * offset;
-        let e1 = (v[1] - v[0]).normalize();
-        let e2 = n.cross(e1);
-        let slack = 0.05 * offset;
-        let lifted = v.map(|p| p + n * lift);
-        let lo = lifted[0].min(lifted[1]).min(lifted[2]) - DVec3::splat(slack);
-        let hi = lifted[0].max(lifted[1]).max(lifted[2]) + DVec3::splat(slack);
-        let corners = v.map(|p| DVec2::new(e1.dot(p), e2.dot(p)));
-        Some(Source {
-            n,
-            plane: n.dot(v[0]) + lift,
-            e1,
-            e2,
-            corners,
-            edge_axes: edge_axes(corners),
-            slack,
-            lo: lo.as_vec3a(),
-            hi: hi.as_vec3a(),
-        })
-    }
-
-    /// Mask of the boxes that may hold a point above the origins' plane seen at a sine of
-    /// elevation above `floor`, and each box's distance from the origins (km).
-    #[inline]
-    fn keep(&self, b: &ChildBoxes, floor: f32) -> (u32, Vec4) {
-        let mut top = Vec4::ZERO;
-        let mut d2 = Vec4::ZERO;
-        for a in 0..3 {
-            let na = Vec4::splat(self.n[a] as f32);
-            top += (b.min[a] * na).max(b.max[a] * na);
-            let gap = (Vec4::splat(self.lo[a]) - b.max[a]).max(b.min[a] - Vec4::splat(self.hi[a])).max(Vec4::ZERO);
-            d2 += gap * gap;
-        }
-        // f32 rounding of the support and distance: widen by a part in 10^5 of the plane value.
-        let tol = (self.plane.abs() as f32) * 1e-5 + self.slack as f32;
-        let height = top - Vec4::splat(self.plane as f32) + Vec4::splat(tol);
-        let dist = (d2.sqrt() - Vec4::splat(tol)).max(Vec4::ZERO);
-        let wanted = dist.cmple(Vec4::ZERO) | height.cmpgt(dist * Vec4::splat(floor));
-        ((height.cmpgt(Vec4::ZERO) & wanted).bitmask(), dist)
-    }
-
-    /// Bound on sin(elevation) of any point of the box [lo, hi] (1 when it touches the origins).
-    fn box_bound(&self, lo: DVec3, hi: DVec3) -> f64 {
-        let top: f64 = (0..3).map(|a| (lo[a] * self.n[a]).max(hi[a] * self.n[a])).sum();
-        let height = top - self.plane;
-        if height <= 0.0 {
-            return 0.0;
-        }
-        let (olo, ohi) = (self.lo.as_dvec3(), self.hi.as_dvec3());
-        let gap = (olo - hi).max(lo - ohi).max(DVec3::ZERO);
-        let d = gap.length();
-        if d <= 0.0 { 1.0 } else { (height / d).min(1.0) }
-    }
-
-    /// Bound on sin(elevation) of any point of triangle `t` (0 when none lies above the
-    /// origins' plane, 1 when its raised part may stand over the triangle), or 0 as soon as it
-    /// is clear that the bound cannot exceed `floor`.
-    fn triangle_bound(&self, t: [DVec3; 3], floor: f64) -> f64 {
-        let g = t.map(|p| self.n.dot(p) - self.plane);
-        let top = g[0].max(g[1]).max(g[2]);
-        if top <= 0.0 {
-            return 0.0;
-        }
-        // The triangle's box against the origins' box first: cheap, and enough for most.
-        let (lo, hi) = (t[0].min(t[1]).min(t[2]), t[0].max(t[1]).max(t[2]));
-        let d = (self.lo.as_dvec3() - hi).max(lo - self.hi.as_dvec3()).max(DVec3::ZERO).length();
-        if top <= floor * d {
-            return 0.0;
-        }
-        let floor_tan = floor / (1.0 - floor * floor).max(1e-12).sqrt();
-        // The part with g >= 0 (Sutherland-Hodgman against one plane): at most four corners.
-        let mut poly: [(DVec2, f64); 4] = [(DVec2::ZERO, 0.0); 4];
-        let mut k = 0;
-        for i in 0..3 {
-            let (p, q) = (t[i], t[(i + 1) % 3]);
-            let (gp, gq) = (g[i], g[(i + 1) % 3]);
-            if gp >= 0.0 {
-                poly[k] = (self.flat(p), gp);
-                k += 1;
-            }
-            if (gp >= 0.0) != (gq >= 0.0) {
-                let s = gp / (gp - gq);
-                poly[k] = (self.flat(p + (q - p) * s), 0.0);
-                k += 1;
-            }
-        }
-        let poly = &poly[..k];
-        // Candidate separating axes: the normals of the triangle's edges and of the part's.
-        let mut best = f64::INFINITY;
-        // The triangle's own edges (outward) first: they separate most neighbours.
-        let own = self.edge_axes.iter().copied();
-        let part = (0..k).flat_map(|i| {
-            let e = poly[(i + 1) % k].0 - poly[i].0;
-            let m = e.perp().normalize_or_zero();
-            [m, -m].map(|m| (m, self.corners.iter().map(|c| m.dot(*c)).fold(f64::NEG_INFINITY, f64::max)))
-        });
-        for (m, reach) in own.chain(part) {
-            if m == DVec2::ZERO {
-                continue;
-            }
-            // Distance beyond the line, less the in-plane rounding of hit points.
-            let mut ratio = 0.0f64;
-            for &(p, h) in poly {
-                let l = m.dot(p) - reach - self.slack;
-                if l <= 0.0 {
-                    ratio = f64::INFINITY;
-                    break;
-                }
-                ratio = ratio.max(h / l);
-            }
-            if ratio <= floor_tan {
-                return 0.0; // this line already holds the triangle below the floor
-            }
-            best = best.min(ratio);
-        }
-        // tan(elevation) <= best; the boxes' distance gives sin(elevation) <= top / d as well.
-        let by_box = if d > 0.0 { (top / d).min(1.0) } else { 1.0 };
-        if !best.is_finite() {
-            return by_box;
-        }
-        (best / (1.0 + best * best).sqrt()).min(by_box)
-    }
-
-    #[inline]
-    fn flat(&self, p: DVec3) -> DVec2 {
-        DVec2::new(self.e1.dot(p), self.e2.dot(p))
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::geometry::shapes::icosphere;
-
-    #[test]
-    fn a_fold_is_bounded_by_its_slope_and_an_overhang_has_no_bound() {
-        let offset = 1e-6;
-        let src_tri = [DVec3::ZERO, DVec3::new(1.0, 0.0, 0.0), DVec3::new(0.0, 1.0, 0.0)];
-        let source = Source::new(src_tri, offset).expect("a proper triangle");
-        let probe = |t: [DVec3; 3]| source.triangle_bound(t, 0.0);
-        // A neighbour across the hypotenuse rising at 20 deg: bounded by sin(20 deg) (a hair
-        // less: the origins stand half the offset above the plane).
-        let rise = 20f64.to_radians();
-        let far = DVec3::new(1.0, 1.0, 0.0) + DVec3::new(0.0, 0.0, rise.tan() * 2f64.sqrt() / 2.0);
-        let b = probe([DVec3::new(1.0, 0.0, 0.0), far, DVec3::new(0.0, 1.0, 0.0)]);
-        assert!((b - rise.sin()).abs() < 1e-3, "{b}");
-        // Falling away: nothing above.
-        let low = DVec3::new(1.0, 1.0, -0.3);
-        assert_eq!(probe([DVec3::new(1.0, 0.0, 0.0), low, DVec3::new(0.0, 1.0, 0.0)]), 0.0);
-        // A roof over the triangle: no bound (face_horizon stores >= 0.999 as none).
-        let roof = [DVec3::new(-1.0, -1.0, 0.5), DVec3::new(3.0, -1.0, 0.5), DVec3::new(-1.0, 3.0, 0.5)];
-        assert!(probe(roof) > 0.999, "{}", probe(roof));
-    }
+    use glam::Vec3A;
 
     /// Brute force: from random points of random faces, lifted by the offset, rays at random
     /// directions above each face's horizon meet nothing, and the horizons are not all 1.
@@ -368,6 +210,26 @@ mod tests {
     }
 
     #[test]
+    fn the_horizons_are_the_same_bits_on_any_number_of_threads() {
+        let mut m = icosphere(1.0, 4);
+        for p in &mut m.positions {
+            *p *= 1.0 + 0.03 * (7.0 * p.x).sin() * (5.0 * p.y).cos();
+        }
+        let tree = MeshBvh::build(&m);
+        let offset = 4e-6 * m.bounding_radius();
+        let on = |threads| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            let h = pool.install(|| Horizons::build(&m, &tree, None, offset));
+            h.sines().iter().map(|s| s.to_bits()).collect::<Vec<_>>()
+        };
+        let one = on(1);
+        assert_eq!(one.len(), m.triangles.len());
+        assert!(one.iter().any(|&s| f32::from_bits(s) < NO_BOUND));
+        assert_eq!(one, on(2));
+        assert_eq!(one, on(3));
+    }
+
+    #[test]
     fn no_ray_above_a_horizon_meets_a_boulder() {
         // The bumpy sphere with 400 boulders half sunk into it, 1 to 5 % of its radius.
         let mut m = icosphere(1.0, 4);
@@ -400,20 +262,29 @@ mod tests {
 
     #[test]
     #[ignore = "a timing, not a check: cargo test --release --lib horizon_build_time -- --ignored --nocapture"]
-    fn horizon_build_time_on_bennu_with_two_threads() {
+    fn horizon_build_time_on_bennu() {
+        // REGOLITH_HORIZON_DUMP=path writes the sines (f32, little-endian) for comparing builds.
         let mesh = bennu();
         let tree = MeshBvh::build(&mesh);
         let offset = 4e-6 * mesh.bounding_radius();
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
-        let (t, cpu) = (std::time::Instant::now(), cpu_seconds());
-        let h = pool.install(|| Horizons::build(&mesh, &tree, None, offset));
-        let (bounded, band) = h.summary();
-        eprintln!(
-            "horizons of {} faces on 2 threads: {:.3} s, {:.3} CPU-s (bounded {bounded:.4}, band {band:.4})",
-            mesh.face_count(),
-            t.elapsed().as_secs_f64(),
-            cpu_seconds() - cpu
-        );
+        for threads in [2, 1] {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            for _ in 0..3 {
+                let (t, cpu) = (std::time::Instant::now(), cpu_seconds());
+                let h = pool.install(|| Horizons::build(&mesh, &tree, None, offset));
+                let (wall, cpu) = (t.elapsed().as_secs_f64(), cpu_seconds() - cpu);
+                let (bounded, band) = h.summary();
+                eprintln!(
+                    "horizons of {} faces on {threads} threads: {wall:.3} s, {cpu:.3} CPU-s (bounded {bounded:.6}, \
+                     band {band:.6})",
+                    mesh.face_count()
+                );
+                if let Some(path) = std::env::var_os("REGOLITH_HORIZON_DUMP") {
+                    let bytes: Vec<u8> = h.sines().iter().flat_map(|s| s.to_le_bytes()).collect();
+                    std::fs::write(path, bytes).unwrap();
+                }
+            }
+        }
     }
 
     #[test]
