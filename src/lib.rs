@@ -9,8 +9,9 @@
 //! one after it (`tests/layers.rs` checks every `crate::` path in src/ against this order):
 //!
 //! error -> hash -> geometry -> trajectory -> accel -> body -> camera -> light -> photometry ->
-//! scene -> render -> truth -> optics -> detector -> sensor -> scenario -> imaging -> exposure ->
-//! output -> mission -> sequence -> simulator -> export -> merge -> cluster -> serve -> bench -> cli
+//! coma -> scene -> render -> truth -> optics -> detector -> sensor -> scenario -> imaging ->
+//! exposure -> output -> mission -> sequence -> simulator -> export -> merge -> cluster -> serve ->
+//! bench -> cli
 //!
 //! Two places differ from the pipeline: `accel` sits below `body`, because placing boulders
 //! casts rays at the surface's tree (the tree knows nothing of bodies); and `scenario` sits
@@ -27,6 +28,7 @@ pub mod body;
 pub mod camera;
 pub mod cli;
 pub mod cluster;
+pub mod coma;
 pub mod detector;
 pub mod error;
 pub mod export;

@@ -10,6 +10,7 @@ use crate::accel::instances::InstanceField;
 use crate::accel::{Accel, Candidates, Hit, SurfaceId};
 use crate::body::albedo::SurfaceAlbedo;
 use crate::body::relief::Relief;
+use crate::coma::Coma;
 use crate::geometry::mesh::Mesh;
 use crate::photometry::{BounceScale, Photometry};
 
@@ -71,6 +72,8 @@ pub struct Scene {
     /// Horizon of each body face (bounce rays are drawn below it); none until
     /// [`Self::with_horizons`].
     pub horizons: Horizons,
+    /// The dust coma about the body (None: none, and nothing of it is computed).
+    pub coma: Option<Coma>,
     /// The albedo factor over the body and the boulders; uniform until [`Self::with_albedo`]
     /// (which also sets `uniform_albedo` and the bounce weights to match it).
     albedo: SurfaceAlbedo,
@@ -111,6 +114,7 @@ impl Scene {
             ray_offset_km,
             relief: None,
             horizons,
+            coma: None,
             albedo,
             uniform_albedo,
         }
@@ -183,6 +187,12 @@ impl Scene {
     }
 
     /// Adds relief finer than the mesh (bump) to the body's shading normals.
+    /// The scene with `coma` about the body.
+    pub fn with_coma(mut self, coma: Option<Coma>) -> Self {
+        self.coma = coma;
+        self
+    }
+
     pub fn with_relief(mut self, relief: Option<Relief>) -> Self {
         self.relief = relief;
         self

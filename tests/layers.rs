@@ -18,6 +18,7 @@ const LAYERS: &[&str] = &[
     "camera",
     "light",
     "photometry",
+    "coma",
     "scene",
     "render",
     "truth",

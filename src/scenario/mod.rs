@@ -15,6 +15,7 @@ use serde::{Deserialize, Serialize};
 use crate::body::ModelConfig;
 use crate::body::config::BodyConfig;
 use crate::camera::CameraConfig;
+use crate::coma::ComaConfig;
 use crate::detector::DetectorConfig;
 use crate::error::{Error, Result};
 use crate::light::sun::SunConfig;
@@ -38,6 +39,8 @@ pub struct Scenario {
     pub render: RenderConfig,
     pub sun: SunConfig,
     pub photometry: PhotometryConfig,
+    /// An optically thin dust coma about the nucleus (off by default).
+    pub coma: ComaConfig,
     /// The sky behind the body.
     pub stars: StarsConfig,
     /// Motion blur.
@@ -171,6 +174,7 @@ impl Default for Scenario {
             render: RenderConfig::default(),
             sun: SunConfig::default(),
             photometry: PhotometryConfig::default(),
+            coma: ComaConfig::default(),
             stars: StarsConfig::default(),
             motion: MotionConfig::default(),
             exposure: ExposureConfig::default(),
@@ -403,6 +407,7 @@ impl Resolved {
             format!("expected > 0 W/m^2, got {}", s.sun.irradiance_1au_w_m2),
         )?;
         s.photometry.resolve().map_err(|(key, msg)| self.bad(&key, msg))?;
+        s.coma.check().map_err(|(key, msg)| self.bad(&key, msg))?;
         let e = &s.exposure;
         check(
             ["auto", "fixed"].contains(&e.mode.as_str()),

@@ -101,7 +101,10 @@ pub fn prepare_with(resolved: &Resolved, cache: &SetupCache) -> Result<Prepared>
     // What the geometry leaves out still shadows what it stands on.
     let photometry = photometry.with_shadowing(unresolved.theta_bar());
     let landmarks = if s.truth.features { landmarks::generate(&mesh, s.truth.landmarks, s.seed) } else { Vec::new() };
-    let scene = Scene::with_tree(mesh, tree, field, photometry).with_relief(relief).with_albedo(albedo);
+    let scene = Scene::with_tree(mesh, tree, field, photometry)
+        .with_relief(relief)
+        .with_albedo(albedo)
+        .with_coma(s.coma.coma());
     // The preview tier: direct light at one sample per pixel (no bounce for horizons to speed).
     let preview = s.render.quality == "preview";
     let samples =

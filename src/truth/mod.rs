@@ -37,6 +37,9 @@ pub struct TruthConfig {
     pub flow_back: bool,
     /// `albedo/NNNNNN.exr`: the photometric law's albedo parameter at each pixel centre's hit.
     pub albedo: bool,
+    /// `nucleus/NNNNNN.exr`: the nucleus's own I/F at each pixel (the image without the coma's
+    /// light; the nucleus as dimmed by the coma).
+    pub nucleus_only: bool,
 }
 
 impl Default for TruthConfig {
@@ -48,6 +51,7 @@ impl Default for TruthConfig {
             flow: true,
             flow_back: false,
             albedo: false,
+            nucleus_only: false,
         }
     }
 }
