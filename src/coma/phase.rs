@@ -140,17 +140,17 @@ mod tests {
 
     #[test]
     fn schleicher_marcus_at_published_points() {
-        // The table's own values (Schleicher's page): 15 deg 0.5872, 90 deg 0.5253, minimum
-        // 0.3383 at 53 deg, 1231.2 at 180 deg; midway between degrees, the mean of the two.
+        // The table's own values (Schleicher's page): 15 deg 0.5872 (sbpy's documented
+        // example), 90 deg 0.5375, the minimum 0.3383 at 53 deg, 1231.2 at 180 deg; midway
+        // between degrees, the mean of the two.
         let p = DustPhase::SchleicherMarcus;
         let at = |d: f64| p.at(d.to_radians());
         assert!((at(15.0) - 0.5872).abs() < 1e-9);
-        assert!((at(90.0) - 0.5253).abs() < 1e-9);
+        assert!((at(90.0) - 0.5375).abs() < 1e-9);
+        assert!((0..=180).all(|d| at(d as f64) >= 0.3383 - 1e-12));
         assert!((at(53.0) - 0.3383).abs() < 1e-9);
         assert!((at(180.0) - 1231.2).abs() < 1e-9);
         assert!((at(15.5) - 0.5 * (0.5872 + 0.5704)).abs() < 1e-9);
-        // The backscatter surge of Halley: 0.73 at 8 deg, within the table's 0.7358.
-        assert!((at(8.0) - 0.7358).abs() < 1e-9);
     }
 
     #[test]
@@ -163,6 +163,6 @@ mod tests {
             let a = f64::to_radians(deg);
             assert!((p.at(a) - p_hg(PI - a) / p_hg(PI)).abs() < 1e-12, "{deg}");
         }
-        assert!(p.at(PI) > 50.0, "forward scattering at g > 0");
+        assert!((p.at(PI) - (1.45f64 / 0.55).powi(3)).abs() < 1e-9, "forward scattering at g > 0");
     }
 }

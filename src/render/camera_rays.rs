@@ -45,10 +45,17 @@ impl RayCaster {
         }
     }
 
+    /// Unit direction of the ray through image point (u, v), px, body frame (the one [`Self::ray`]
+    /// follows, whether or not it reaches the bounding sphere).
+    #[inline]
+    pub fn direction(&self, u: f64, v: f64) -> DVec3 {
+        (self.body_from_cam * self.k.ray_cam(u, v)).normalize()
+    }
+
     /// The ray through image point (u, v), px; None when it misses the bounding sphere.
     #[inline]
     pub fn ray(&self, u: f64, v: f64) -> Option<CameraRay> {
-        let d = (self.body_from_cam * self.k.ray_cam(u, v)).normalize();
+        let d = self.direction(u, v);
         let c = self.cam_body_km;
         // |c + t d|^2 = r^2, written for small discriminants relative to |c|^2.
         let b = c.dot(d);

@@ -2,7 +2,8 @@
 //!
 //! At every surface vertex the Sun is sampled directly (one shadow ray to a point drawn
 //! uniformly over the disk), then the path continues in a cosine-distributed direction about
-//! the shading normal. The sky is black.
+//! the shading normal. The sky is black. With a coma ([`crate::coma`]) every sunlit vertex gets
+//! the sunlight the coma lets through, and every bounce segment its transmittance.
 //!
 //! Russian roulette: the first bounce is always traced; from the second on a path survives
 //! with probability min(1, throughput) (pbrt-v4's rule). Chosen by measured error at equal
@@ -150,7 +151,13 @@ fn direct(
         return 0.0;
     }
     let mu = sp.n_shade.dot(wo).max(0.0);
-    sun.radiance * sun.solid_angle_sr * scene.photometry.reflectance_with(sp.albedo, mu0, mu, wi.dot(wo))
+    let reflected =
+        sun.radiance * sun.solid_angle_sr * scene.photometry.reflectance_with(sp.albedo, mu0, mu, wi.dot(wo));
+    match &scene.coma {
+        None => reflected,
+        // The sunlight the coma lets through to the point.
+        Some(coma) => reflected * coma.transmittance(sp.p.as_dvec3(), wi.as_dvec3(), 0.0, f64::INFINITY) as f32,
+    }
 }
 
 /// Light scattered at `first` towards `wo` from the surroundings: one path of up to
@@ -197,7 +204,10 @@ fn scattered_path(
         *rays += 1;
         let leave = Vec3A::from(sp.p + sp.n_geom * scene.ray_offset_km);
         match scene.intersect(leave, wi.into(), 0.0, f32::INFINITY) {
-            Some((_, next)) => {
+            Some((t, next)) => {
+                if let Some(coma) = &scene.coma {
+                    throughput *= coma.transmittance(Vec3::from(leave).as_dvec3(), wi.as_dvec3(), 0.0, t as f64) as f32;
+                }
                 sp = next;
                 wo = -wi;
             }

@@ -10,6 +10,7 @@
 //! 10^6 km away loses no precision in depth.
 
 pub mod camera_rays;
+pub mod coma_light;
 pub mod integrator;
 pub mod limb;
 pub mod sampler;
@@ -24,10 +25,12 @@ use crate::accel::pixel_bins::PixelBins;
 use crate::accel::region::ConeSweep;
 use crate::accel::sun_grid::SunGrid;
 use crate::camera::Intrinsics;
+use crate::coma::Coma;
 use crate::geometry::frames::FramePose;
 use crate::light::sun::SunDisk;
 use crate::scene::{Scene, Sunlight, SurfacePoint};
 use camera_rays::RayCaster;
+use coma_light::ComaSample;
 use integrator::Shadow;
 use sampler::PixelSampler;
 
@@ -82,6 +85,10 @@ pub struct MotionSlice {
 
 /// Sampler pair of the instant within the exposure.
 const TIME_PAIR: u32 = 0x7fff;
+/// Sampler pairs of a camera sample's coma estimate: the point along the ray, and the point on
+/// the solar disk its shadow ray aims at (far above every bounce's pairs).
+const COMA_PAIR: u32 = 0x7ff0;
+const COMA_SUN_PAIR: u32 = 0x7ff1;
 
 /// What a frame render produces, row-major, pixel (u, v) at index v * width + u.
 pub struct Film {
@@ -101,8 +108,23 @@ pub struct Film {
     /// The photometric law's albedo parameter at the pixel-centre hit (the value the shading
     /// uses there); NaN: sky.
     pub albedo: Vec<f32>,
+    /// The coma's truth, when the scene has a coma.
+    pub coma: Option<ComaFilm>,
     /// Rays traced (camera, shadow and bounce), for the benchmark.
     pub rays: u64,
+}
+
+/// A frame's coma, row-major like the film: I/F = pi L / F, F the solar irradiance at the body.
+pub struct ComaFilm {
+    /// The coma's own I/F: the mean over the pixel's samples of the light the dust scatters
+    /// towards the camera (the body's light excluded).
+    pub if_y: Vec<f32>,
+    /// Extinction optical depth of the coma along the pixel-centre ray, from the camera to the
+    /// surface (for sky, to infinity).
+    pub tau: Vec<f32>,
+    /// The nucleus's own I/F: its light as it reaches the camera through the coma, the coma's
+    /// light left out.
+    pub nucleus_if: Vec<f32>,
 }
 
 /// Renders one frame. `progress` is called with the number of samples finished, now and then.
@@ -152,12 +174,16 @@ pub fn render_frame(
         mask: vec![0; n],
         shadow: vec![0; n],
         albedo: vec![f32::NAN; n],
+        coma: None,
         rays: 0,
     };
     let rays = AtomicU64::new(0);
-    // Bands of BAND rows in parallel, each in tiles TILE wide, written straight into the film.
+    // Bands of BAND rows in parallel, each in tiles TILE wide, written straight into the film
+    // (the coma's truth, when there is a coma, collected band by band).
     let rows = (w * BAND) as usize;
-    film.radiance
+    let with_coma = scene.coma.is_some();
+    let coma_bands: Vec<Vec<[f32; 3]>> = film
+        .radiance
         .par_chunks_mut(rows)
         .zip(film.depth_km.par_chunks_mut(rows))
         .zip(film.normal_cam.par_chunks_mut(rows))
@@ -165,8 +191,12 @@ pub fn render_frame(
         .zip(film.shadow.par_chunks_mut(rows))
         .zip(film.albedo.par_chunks_mut(rows))
         .enumerate()
-        .for_each(|(band, (((((radiance, depth_km), normal_cam), mask), shadow), albedo))| {
+        .map(|(band, (((((radiance, depth_km), normal_cam), mask), shadow), albedo))| {
             let band = band as u32;
+            let mut coma_band = Vec::with_capacity(if with_coma { radiance.len() } else { 0 });
+            if with_coma {
+                coma_band.resize(radiance.len(), [0.0; 3]);
+            }
             let (y0, th) = (band * BAND, (band * BAND + BAND).min(h) - band * BAND);
             let mut band_rays = 0u64;
             let mut scratch = PixelScratch::default();
@@ -203,6 +233,9 @@ pub fn render_frame(
                                 mask[i] = p.mask;
                                 shadow[i] = p.shadow;
                                 albedo[i] = p.albedo;
+                                if with_coma {
+                                    coma_band[i] = p.coma;
+                                }
                             }
                         }
                     }
@@ -210,7 +243,17 @@ pub fn render_frame(
             }
             rays.fetch_add(band_rays, Ordering::Relaxed);
             progress((w * th) as u64 * settings.spp as u64);
+            coma_band
+        })
+        .collect();
+    if with_coma {
+        let px = coma_bands.concat();
+        film.coma = Some(ComaFilm {
+            if_y: px.iter().map(|p| p[0]).collect(),
+            tau: px.iter().map(|p| p[1]).collect(),
+            nucleus_if: px.iter().map(|p| p[2]).collect(),
         });
+    }
     film.rays = rays.into_inner();
     film
 }
@@ -222,11 +265,20 @@ struct PixelResult {
     mask: u8,
     shadow: u8,
     albedo: f32,
+    /// With a coma: its own I/F, the optical depth along the centre ray, the nucleus's own I/F.
+    coma: [f32; 3],
 }
 
 impl PixelResult {
-    const SKY: PixelResult =
-        PixelResult { radiance: 0.0, depth_km: f32::NAN, normal_cam: [0.0; 3], mask: 0, shadow: 0, albedo: f32::NAN };
+    const SKY: PixelResult = PixelResult {
+        radiance: 0.0,
+        depth_km: f32::NAN,
+        normal_cam: [0.0; 3],
+        mask: 0,
+        shadow: 0,
+        albedo: f32::NAN,
+        coma: [0.0; 3],
+    };
 }
 
 /// Side of the square blocks of pixels that share one gathering of camera-ray candidates, px.
@@ -308,13 +360,45 @@ const CANDIDATE_LIMIT: usize = 96;
 struct PixelScratch {
     camera: Candidates,
     shadow: Candidates,
-    /// First hit of each sample (None: sky), its unit direction and its motion slice.
-    hits: Vec<Option<(SurfacePoint, Vec3, usize)>>,
+    /// First hit of each sample (None: sky), its unit direction, its motion slice and its
+    /// distance from the camera, km.
+    hits: Vec<Option<(SurfacePoint, Vec3, usize, f64)>>,
 }
 
 #[allow(clippy::too_many_arguments)]
 #[inline]
 fn render_pixel(
+    scene: &Scene,
+    view: &FrameView,
+    caster: &RayCaster,
+    motion: &[(RayCaster, SunDisk)],
+    settings: &RenderSettings,
+    stream: Stream,
+    with_truth: bool,
+    block: CameraBlock,
+    grid: Option<&SunGrid>,
+    x: u32,
+    y: u32,
+    rays: &mut u64,
+    scratch: &mut PixelScratch,
+) -> PixelResult {
+    scratch.hits.clear();
+    let mut result =
+        body_pixel(scene, view, caster, motion, settings, stream, with_truth, block, grid, x, y, rays, scratch);
+    if let Some(coma) = &scene.coma
+        && settings.spp > 0
+    {
+        let light = ComaPixel { scene, coma, view, caster, motion, settings, stream };
+        light.add(with_truth, x, y, &mut result, rays, scratch);
+    }
+    result
+}
+
+/// The body's light and truth at pixel (x, y): each sample's first hit is left in the
+/// scratch's `hits` (empty when no camera ray of the pixel can meet the body).
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn body_pixel(
     scene: &Scene,
     view: &FrameView,
     caster: &RayCaster,
@@ -368,7 +452,6 @@ fn render_pixel(
     let sampler = PixelSampler::new(settings.seed, stream as u64, view.frame, x, y, settings.spp);
     let split = settings.first_bounce_rays.max(1);
     let bounce_sampler = PixelSampler::new(settings.seed, stream as u64, view.frame, x, y, settings.spp * split);
-    scratch.hits.clear();
     let (mut lo, mut hi) = (Vec3A::splat(f32::INFINITY), Vec3A::splat(f32::NEG_INFINITY));
     for s in 0..settings.spp {
         let (jx, jy) = sampler.get_2d(s, integrator::PIXEL_PAIR);
@@ -380,11 +463,11 @@ fn render_pixel(
         let c = motion.get(slice).map_or(caster, |m| &m.0);
         let hit = c.ray(xf + jx as f64 - 0.5, yf + jy as f64 - 0.5).and_then(|ray| {
             *rays += 1;
-            let (_, sp) = scene.intersect_in(&scratch.camera, ray.origin, ray.dir, 0.0, f32::INFINITY)?;
+            let (t, sp) = scene.intersect_in(&scratch.camera, ray.origin, ray.dir, 0.0, f32::INFINITY)?;
             let leave = Vec3A::from(sp.p + sp.n_geom * scene.ray_offset_km);
             lo = lo.min(leave);
             hi = hi.max(leave);
-            Some((sp, Vec3::from(ray.dir), slice))
+            Some((sp, Vec3::from(ray.dir), slice, ray.t0 + t as f64))
         });
         scratch.hits.push(hit);
     }
@@ -413,8 +496,8 @@ fn render_pixel(
 
     let mut sum = 0.0f64;
     for (s, hit) in scratch.hits.iter().enumerate() {
-        let Some((first, dir, slice)) = hit else { continue };
-        sum += integrator::path_radiance(
+        let Some((first, dir, slice, t_km)) = hit else { continue };
+        let radiance = integrator::path_radiance(
             scene,
             motion.get(*slice).map_or(sun, |m| &m.1),
             *first,
@@ -425,7 +508,83 @@ fn render_pixel(
             settings.max_bounces,
             rays,
         ) as f64;
+        sum += match &scene.coma {
+            None => radiance,
+            // What the coma lets through from the hit to the camera.
+            Some(coma) => {
+                let cam = motion.get(*slice).map_or(caster, |m| &m.0).cam_body_km;
+                radiance * coma.transmittance(cam, dir.as_dvec3(), 0.0, *t_km)
+            }
+        };
     }
     result.radiance = (sum / settings.spp as f64) as f32;
     result
+}
+
+/// What a pixel's coma light is computed from.
+struct ComaPixel<'a> {
+    scene: &'a Scene,
+    coma: &'a Coma,
+    view: &'a FrameView,
+    caster: &'a RayCaster,
+    motion: &'a [(RayCaster, SunDisk)],
+    settings: &'a RenderSettings,
+    stream: Stream,
+}
+
+impl ComaPixel<'_> {
+    /// Adds the coma's light along every camera sample of pixel (x, y) (sky too: each ray is
+    /// followed from the camera to its hit in `scratch.hits`, or to infinity) to `result`'s
+    /// radiance, and fills its coma truth. The samples take the body pass's positions and
+    /// instants (the same sampler pairs), so the two light the same rays.
+    fn add(&self, with_truth: bool, x: u32, y: u32, result: &mut PixelResult, rays: &mut u64, scratch: &PixelScratch) {
+        let (scene, view, settings) = (self.scene, self.view, self.settings);
+        let spp = settings.spp;
+        let sampler = PixelSampler::new(settings.seed, self.stream as u64, view.frame, x, y, spp);
+        let (xf, yf) = (x as f64, y as f64);
+        let (mut if_sum, mut radiance_sum) = (0.0f64, 0.0f64);
+        for s in 0..spp {
+            let (jx, jy) = sampler.get_2d(s, integrator::PIXEL_PAIR);
+            let (c, sun) = if self.motion.is_empty() {
+                (self.caster, &view.sun)
+            } else {
+                let n = self.motion.len();
+                let slice = ((sampler.get_1d(s, TIME_PAIR) * n as f32) as usize).min(n - 1);
+                (&self.motion[slice].0, &self.motion[slice].1)
+            };
+            let d = c.direction(xf + jx as f64 - 0.5, yf + jy as f64 - 0.5);
+            let t_end = scratch.hits.get(s as usize).and_then(|h| h.as_ref()).map_or(f64::INFINITY, |h| h.3);
+            let (u, _) = sampler.get_2d(s, COMA_PAIR);
+            let (u1, u2) = sampler.get_2d(s, COMA_SUN_PAIR);
+            let sample = ComaSample { u, u1, u2 };
+            let i_f = coma_light::ray_if(scene, self.coma, sun, c.cam_body_km, d, t_end, sample, rays);
+            if_sum += i_f;
+            radiance_sum += i_f * irradiance(sun) / std::f64::consts::PI;
+        }
+        let f_over_pi = irradiance(&view.sun) / std::f64::consts::PI;
+        let nucleus_if = result.radiance as f64 / f_over_pi;
+        result.radiance = (result.radiance as f64 + radiance_sum / spp as f64) as f32;
+        // The centre ray's optical depth, to its truth hit (traced here when the pass has no truth).
+        let d = self.caster.direction(xf, yf);
+        let t_end = if with_truth {
+            if result.depth_km.is_finite() { result.depth_km as f64 } else { f64::INFINITY }
+        } else {
+            self.caster
+                .ray(xf, yf)
+                .and_then(|ray| {
+                    *rays += 1;
+                    scene.intersect(ray.origin, ray.dir, 0.0, f32::INFINITY).map(|(t, _)| ray.t0 + t as f64)
+                })
+                .unwrap_or(f64::INFINITY)
+        };
+        let tau = self.coma.optical_depth(self.caster.cam_body_km, d, 0.0, t_end);
+        result.coma = [(if_sum / spp as f64) as f32, tau as f32, nucleus_if as f32];
+    }
+}
+
+/// The solar irradiance the renderer lights with, W/m^2: the disk's radiance times its solid
+/// angle (what a surface facing the Sun receives in [`integrator`]).
+#[inline]
+fn irradiance(sun: &SunDisk) -> f64 {
+    sun.radiance as f64 * sun.solid_angle_sr as f64
 }

@@ -1,0 +1,117 @@
+//! The coma's light along camera rays, and what it takes from the body's light.
+//!
+//! Along a camera ray `cam + s d` (body frame, km) up to its first hit (or to infinity), the
+//! I/F scattered towards the camera is the integral of Afrho Phi(alpha) / (8 pi r^2) V(s)
+//! T(s) ds, with V whether the Sun lights the dust at s (the nucleus shadows what is behind
+//! it) and T the coma's transmittance from the Sun to s and from s to the camera. Sunlight is
+//! parallel, so alpha is the same along the ray, and the unshadowed integral of 1/r^2 is
+//! closed (an atan). The estimate is that integral times V T at one point drawn with density
+//! proportional to 1/r^2 (the atan inverted): exact in expectation, and without noise where
+//! no shadow can fall, which one bounding-sphere test tells before any shadow ray.
+
+use glam::{DVec3, Vec3A};
+
+use crate::coma::{self, Coma};
+use crate::light::sun::SunDisk;
+use crate::scene::Scene;
+
+/// The numbers one camera sample draws for the coma: `u` places the point along the ray,
+/// (`u1`, `u2`) the point on the solar disk its shadow ray aims at.
+#[derive(Debug, Clone, Copy)]
+pub struct ComaSample {
+    pub u: f32,
+    pub u1: f32,
+    pub u2: f32,
+}
+
+/// One camera sample's estimate of the coma's I/F along `cam + s d` for s in [0, `t_end`]
+/// (`t_end` infinite for a ray that meets nothing), body frame, km; `d` unit. `rays` counts
+/// the shadow rays traced.
+#[allow(clippy::too_many_arguments)]
+pub fn ray_if(
+    scene: &Scene,
+    coma: &Coma,
+    sun: &SunDisk,
+    cam: DVec3,
+    d: DVec3,
+    t_end: f64,
+    sample: ComaSample,
+    rays: &mut u64,
+) -> f64 {
+    let integral = coma::inverse_square_integral(cam, d, 0.0, t_end);
+    if !(integral > 0.0) {
+        return 0.0;
+    }
+    let w = sun.dir.as_dvec3();
+    let alpha = (-w.dot(d)).clamp(-1.0, 1.0).acos();
+    let s = coma::sample_inverse_square(cam, d, 0.0, t_end, sample.u as f64);
+    let x = cam + d * s;
+    if sun_blocked(scene, x, sun.sample(sample.u1, sample.u2).as_dvec3(), rays) {
+        return 0.0;
+    }
+    let transmitted = coma.transmittance(cam, d, 0.0, s) * coma.transmittance(x, w, 0.0, f64::INFINITY);
+    coma.if_coefficient_km() * coma.phase.at(alpha) * integral * transmitted
+}
+
+/// Whether the ray from `x` towards the Sun along unit `wi` (body frame, km) meets the body.
+/// Only a ray that crosses the bounding sphere is traced, from where it enters it, so the
+/// f32 tracer sees coordinates of the body's size from any distance.
+#[inline]
+fn sun_blocked(scene: &Scene, x: DVec3, wi: DVec3, rays: &mut u64) -> bool {
+    let r = scene.bounding_radius_km as f64 * (1.0 + 1e-4) + 1e-9;
+    let b = x.dot(wi);
+    let h2 = r * r - (x - wi * b).length_squared();
+    if h2 <= 0.0 || -b + h2.sqrt() <= 0.0 {
+        return false;
+    }
+    let t0 = (-b - h2.sqrt()).max(0.0);
+    *rays += 1;
+    scene.occluded(Vec3A::from((x + wi * t0).as_vec3()), wi.as_vec3a(), 0.0, f32::INFINITY)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::coma::phase::DustPhase;
+    use crate::geometry::frames::AU_KM;
+    use crate::geometry::shapes;
+    use crate::photometry::Photometry;
+
+    fn sphere_scene() -> Scene {
+        Scene::new(shapes::icosphere(1.0, 5), None, Photometry::Lambert { albedo: 0.1 })
+    }
+
+    #[test]
+    fn a_ray_the_shadow_cannot_reach_gives_the_closed_form_without_noise() {
+        // Camera 100 km out on -y, looking along +y past the sphere at 3 km, the Sun on +y
+        // (phase 0 seen from the dust between camera and body): nothing shadows that dust.
+        let scene = sphere_scene();
+        // Afrho 1 mm: the coma's optical depth (~1e-7) is below the tolerance.
+        let coma = Coma::new(1e-6, DustPhase::Isotropic, 1.0);
+        let sun = SunDisk::new(DVec3::new(0.0, AU_KM, 0.0), 695_700.0, 1361.0);
+        let cam = DVec3::new(3.0, -100.0, 0.0);
+        let mut rays = 0;
+        let mut values = Vec::new();
+        for i in 0..16 {
+            let u = (i as f32 + 0.5) / 16.0;
+            values.push(ray_if(
+                &scene,
+                &coma,
+                &sun,
+                cam,
+                DVec3::Y,
+                50.0,
+                ComaSample { u, u1: 0.3, u2: 0.7 },
+                &mut rays,
+            ));
+        }
+        // Closed form to s = 50: (atan(150/3) - atan(100/3)... ) over rho, transmittance ~1.
+        let rho = 3.0f64;
+        let integral = ((50.0 - 100.0) / rho).atan() - (-100.0 / rho).atan();
+        let want = 1e-6 / (8.0 * std::f64::consts::PI) * integral / rho;
+        for v in &values {
+            assert!((v / want - 1.0).abs() < 1e-4, "{v} vs {want}");
+        }
+        assert_eq!(rays, 0, "no shadow ray where the Sun's rays miss the body");
+    }
+}
