@@ -59,6 +59,23 @@ pub fn exr_y(values: &[f32], width: u32, height: u32) -> Result<Vec<u8>> {
     Ok(out.into_inner())
 }
 
+/// Two float32 channels, named `a` and `b` (EXR stores channels sorted by name).
+pub fn exr_two(a: (&str, &[f32]), b: (&str, &[f32]), width: u32, height: u32) -> Result<Vec<u8>> {
+    let w = width as usize;
+    let channels = SpecificChannels::build()
+        .with_channel(a.0)
+        .with_channel(b.0)
+        .with_pixel_fn(|p: Vec2<usize>| (a.1[p.y() * w + p.x()], b.1[p.y() * w + p.x()]));
+    let image = Image::from_encoded_channels((w, height as usize), EXR_ENCODING, channels);
+    let mut out = Cursor::new(Vec::new());
+    image
+        .write()
+        .non_parallel()
+        .to_buffered(&mut out)
+        .map_err(|e| Error::other(format!("EXR encoding failed: {e}")))?;
+    Ok(out.into_inner())
+}
+
 /// Three float32 channels `R`, `G`, `B` holding x, y, z. (EXR stores channels sorted by name,
 /// so OpenCV's imread returns them as B, G, R = z, y, x.)
 pub fn exr_rgb(values: &[[f32; 3]], width: u32, height: u32) -> Result<Vec<u8>> {

@@ -32,8 +32,21 @@ pub const COLUMNS: &[&str] = &[
     "exposure_s",
 ];
 
-pub fn header(extra_columns: &[String]) -> Vec<String> {
-    COLUMNS.iter().map(|c| c.to_string()).chain(extra_columns.iter().cloned()).collect()
+/// Columns written only when the scenario's coma is on, after [`COLUMNS`]: the coma's Afrho at
+/// phase 0 (m) and the coma's share of the light of the body's pixels (mask != 0).
+pub const COMA_COLUMNS: &[&str] = &["coma_afrho_m", "coma_share_body"];
+
+pub fn header(extra_columns: &[String], coma: bool) -> Vec<String> {
+    let coma_columns = if coma { COMA_COLUMNS } else { &[] };
+    COLUMNS.iter().chain(coma_columns).map(|c| c.to_string()).chain(extra_columns.iter().cloned()).collect()
+}
+
+/// A frame's coma cells: Afrho at phase 0, m, and the coma's share of the summed I/F (coma
+/// plus nucleus) over the body's pixels (nan when no pixel shows the body).
+#[derive(Debug, Clone, Copy)]
+pub struct ComaCells {
+    pub afrho_m: f64,
+    pub share_body: f64,
 }
 
 /// Everything frames.csv says about one frame.
@@ -47,6 +60,8 @@ pub struct FrameRow<'a> {
     pub bounding_radius_km: f64,
     pub solar_irradiance_w_m2: f64,
     pub exposure_s: Option<f64>,
+    /// With the coma on.
+    pub coma: Option<ComaCells>,
     pub extras: &'a [String],
 }
 
@@ -77,6 +92,9 @@ impl FrameRow<'_> {
             num(self.solar_irradiance_w_m2),
             self.exposure_s.map(num).unwrap_or_default(),
         ]);
+        if let Some(c) = self.coma {
+            cells.extend([num(c.afrho_m), num(c.share_body)]);
+        }
         cells.extend(self.extras.iter().cloned());
         cells
     }
@@ -113,10 +131,11 @@ mod tests {
             bounding_radius_km: 1.0,
             solar_irradiance_w_m2: 1361.0,
             exposure_s: None,
+            coma: None,
             extras: &extras,
         };
         let cells = row.cells();
-        let head = header(&names);
+        let head = header(&names, false);
         assert_eq!(cells.len(), head.len());
         let get = |c: &str| cells[head.iter().position(|h| h == c).unwrap()].clone();
         // Look-at: the centre lands on the principal point.

@@ -20,8 +20,8 @@ pub struct Manifest<'a> {
     pub undistorted_truth: bool,
 }
 
-fn conventions() -> Value {
-    json!({
+fn conventions(scenario: &Scenario) -> Value {
+    let mut c = json!({
         "units": "lengths km, angles deg unless the key says rad, radiance W m^-2 sr^-1",
         "quaternions": "Hamilton, scalar first (w, x, y, z); q_a_b rotates vectors from b into a: v_a = q v_b q*",
         "camera_frame": "OpenCV: x right, y down, z along the boresight",
@@ -39,7 +39,19 @@ fn conventions() -> Value {
         "features": "features/NNNNNN.csv: id, kind (crater|boulder|landmark), u, v (px, through the lens), diameter_px, range_km, incidence_deg, emission_deg, in_view, visible, lit_fraction; ids those of craters.csv, boulders.csv, landmarks.csv",
         "landmarks": "landmarks.csv: id, x, y, z (km, body frame), nx, ny, nz (unit normal), size_km (maplet width)",
         "flow": "flow/NNNNNN.exr (flow_back/): from each pixel centre of frame NNNNNN to the next (previous) trajectory row, on the image's pixel grid: R = du, G = dv (px), B = 1 valid / 0 occluded or out of view (du, dv NaN there)",
-    })
+    });
+    // Only runs that write them describe them, so a run without them keeps its bytes.
+    if scenario.coma.enabled {
+        c["coma"] = json!(
+            "coma/NNNNNN.exr (with coma.enabled): Y = the coma's own I/F (pi L / F, the body's light excluded), the mean over the pixel's samples; tau = the coma's extinction optical depth along the pixel-centre ray from the camera to the surface (sky: to infinity)"
+        );
+    }
+    if scenario.truth.nucleus_only {
+        c["nucleus"] = json!(
+            "nucleus/NNNNNN.exr (with truth.nucleus_only): Y = the nucleus's own I/F (pi L / F) as it reaches the camera through the coma, the coma's light left out"
+        );
+    }
+    c
 }
 
 impl Manifest<'_> {
@@ -67,7 +79,7 @@ impl Manifest<'_> {
             "exposure": serde_json::to_value(self.exposure).expect("serialises"),
             "body": serde_json::to_value(self.body).expect("serialises"),
             "trajectory": self.trajectory_source,
-            "conventions": conventions(),
+            "conventions": conventions(self.scenario),
         })
     }
 }

@@ -7,7 +7,7 @@ use super::Prepared;
 use crate::error::Result;
 use crate::imaging::ExposureInfo;
 use crate::output::encode;
-use crate::output::frames_csv::{self, FrameRow};
+use crate::output::frames_csv::{self, ComaCells, FrameRow};
 use crate::render::{self, FrameView, MotionSlice, RenderSettings, Stream};
 use crate::trajectory::{Trajectory, motion};
 use crate::truth::features::{self, FrameGeometry};
@@ -102,6 +102,11 @@ pub struct FrameData {
     pub shadow: Vec<u8>,
     /// Albedo at the pixel-centre hit (when the scenario's `truth.albedo` is on).
     pub albedo: Option<Vec<f32>>,
+    /// With a coma: its own I/F over each pixel, and its optical depth along the pixel-centre
+    /// ray ([`render::ComaFilm`]).
+    pub coma: Option<(Vec<f32>, Vec<f32>)>,
+    /// The nucleus's own I/F (when the scenario's `truth.nucleus_only` is on).
+    pub nucleus_if: Option<Vec<f32>>,
     /// limbs/NNNNNN.csv's bytes (when asked for).
     pub limbs_csv: Option<Vec<u8>>,
     /// features/NNNNNN.csv's bytes (when asked for and `truth.features` is on).
@@ -137,6 +142,12 @@ impl FrameData {
         }
         if let Some(a) = &self.albedo {
             files.push((format!("albedo/{name}.exr"), encode::exr_y(a, w, h)?));
+        }
+        if let Some((i_f, tau)) = &self.coma {
+            files.push((format!("coma/{name}.exr"), encode::exr_two(("Y", i_f), ("tau", tau), w, h)?));
+        }
+        if let Some(n) = &self.nucleus_if {
+            files.push((format!("nucleus/{name}.exr"), encode::exr_y(n, w, h)?));
         }
         if let Some(b) = &self.limbs_csv {
             files.push((format!("limbs/{name}.csv"), b.clone()));
@@ -217,6 +228,22 @@ pub fn render_frame_data(
         flow = next.map(|j| flow::flow_to(&p.scene, k, &points, &all[j].pose()));
         flow_back = prev.map(|j| flow::flow_to(&p.scene, k, &points, &all[j].pose()));
     }
+    // The nucleus's own I/F: the film's body light (all of the film without a coma).
+    let f_over_pi = sun.radiance as f64 * sun.solid_angle_sr as f64 / std::f64::consts::PI;
+    let nucleus_if = t.nucleus_only.then(|| match &film.coma {
+        Some(c) => c.nucleus_if.clone(),
+        None => film.radiance.iter().map(|l| (*l as f64 / f_over_pi) as f32).collect(),
+    });
+    let coma_cells = film.coma.as_ref().map(|c| {
+        let (mut coma, mut all) = (0.0f64, 0.0f64);
+        for (i, m) in film.mask.iter().enumerate() {
+            if *m != 0 {
+                coma += c.if_y[i] as f64;
+                all += c.if_y[i] as f64 + c.nucleus_if[i] as f64;
+            }
+        }
+        ComaCells { afrho_m: p.scenario.coma.afrho_m, share_body: if all > 0.0 { coma / all } else { f64::NAN } }
+    });
     let limbs_csv = wanted.limbs.then(|| render::limb::to_csv(&render::limb::outlines(&p.scene, &truth_view)));
     let cells = FrameRow {
         frame: row.frame,
@@ -227,6 +254,7 @@ pub fn render_frame_data(
         bounding_radius_km: p.scene.bounding_radius_km as f64,
         solar_irradiance_w_m2: sun.irradiance_w_m2(),
         exposure_s: row.exposure_s.or(exposure.exposure_s),
+        coma: coma_cells,
         extras: &row.extras,
     }
     .cells();
@@ -242,12 +270,14 @@ pub fn render_frame_data(
         mask: film.mask,
         shadow: film.shadow,
         albedo: t.albedo.then_some(film.albedo),
+        coma: film.coma.map(|c| (c.if_y, c.tau)),
+        nucleus_if,
         limbs_csv,
         features_csv,
         stars_csv,
         flow,
         flow_back,
-        header: frames_csv::header(&rows.trajectory.extra_columns),
+        header: frames_csv::header(&rows.trajectory.extra_columns, p.scene.coma.is_some()),
         cells,
         rays: film.rays,
     }

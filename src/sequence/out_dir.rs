@@ -38,6 +38,8 @@ const OWN_ENTRIES: &[&str] = &[
     "masks",
     "shadow",
     "albedo",
+    "coma",
+    "nucleus",
     "limbs",
     "stars",
     "frames.csv",
@@ -125,7 +127,7 @@ pub(super) fn tables(p: &Prepared, exposure: &ExposureInfo, catalogue: &[(String
         undistorted_truth: p.undistorted_truth(),
     };
     Tables {
-        header: frames_csv::header(&p.trajectory.extra_columns),
+        header: frames_csv::header(&p.trajectory.extra_columns, p.scene.coma.is_some()),
         manifest_head: manifest.head(),
         catalogue: catalogue
             .iter()
