@@ -141,10 +141,21 @@ fn aperture_photometry_recovers_afrho_from_1_to_20_km() {
 
 #[test]
 fn surface_brightness_falls_as_one_over_rho() {
-    // I/F(rho) = Afrho Phi / (8 rho) at every pixel from 0.5 to 20 km off the nucleus.
+    // I/F(rho) = Afrho / (8 rho) at every pixel from 0.5 to 20 km off the nucleus. Isotropic:
+    // from 10^4 km the lines of sight 20 km out are 0.11 deg off phase 0, where the
+    // Schleicher-Marcus law has already fallen by 0.46 % (measured so, before this was set).
     let dir = scratch("coma-profile");
     let d = 1e4;
-    let p = comet(&dir, 0.01, d, 22.0, 256, 16, 0.0, &["coma.afrho_m=0.01", "coma.single_scattering_albedo=1.0"]);
+    let p = comet(
+        &dir,
+        0.01,
+        d,
+        22.0,
+        256,
+        16,
+        0.0,
+        &["coma.afrho_m=0.01", "coma.single_scattering_albedo=1.0", "coma.phase_function=\"isotropic\""],
+    );
     let f = film(&p, 0);
     let coma = f.coma.as_ref().unwrap();
     let k = p.intrinsics;
@@ -156,7 +167,15 @@ fn surface_brightness_falls_as_one_over_rho() {
             if !(0.5..=20.0).contains(&rho) {
                 continue;
             }
-            let want = 1e-5 / (8.0 * rho);
+            // The pixel's mean of Afrho / (8 rho) (its box filter), on 16 x 16 points.
+            let mut want = 0.0;
+            for i in 0..16 {
+                for j in 0..16 {
+                    let du = u as f64 - k.cx - 0.5 + (i as f64 + 0.5) / 16.0;
+                    let dv = v as f64 - k.cy - 0.5 + (j as f64 + 0.5) / 16.0;
+                    want += 1e-5 / (8.0 * du.hypot(dv) * km_per_px) / 256.0;
+                }
+            }
             let got = coma.if_y[(v * k.width + u) as usize] as f64;
             worst = worst.max((got / want - 1.0).abs());
             n += 1;
