@@ -82,6 +82,38 @@ impl Coma {
     }
 }
 
+/// A line `p + s d` (body frame, km; `d` unit) over [a, b] set up once for the 1/r^2 integrals
+/// along it: the integral, a point drawn from it and the integral up to that point share the
+/// two angles atan((s - s_c) / rho) of its ends.
+#[derive(Debug, Clone, Copy)]
+pub struct InverseSquareSegment {
+    sc: f64,
+    rho: f64,
+    t0: f64,
+    t1: f64,
+}
+
+impl InverseSquareSegment {
+    pub fn new(p: DVec3, d: DVec3, a: f64, b: f64) -> Self {
+        let (sc, rho) = closest(p, d);
+        InverseSquareSegment { sc, rho, t0: angle(a, sc, rho), t1: angle(b, sc, rho) }
+    }
+
+    /// The integral of ds / |p + s d|^2 over the segment, km^-1.
+    #[inline]
+    pub fn integral(&self) -> f64 {
+        ((self.t1 - self.t0) / self.rho).max(0.0)
+    }
+
+    /// A point of the segment drawn with density proportional to 1 / r^2 from `u` in [0, 1):
+    /// its parameter s, and the integral from the segment's start to it.
+    #[inline]
+    pub fn sample(&self, u: f64) -> (f64, f64) {
+        let t = self.t0 + u * (self.t1 - self.t0);
+        (self.sc + self.rho * t.tan(), (t - self.t0) / self.rho)
+    }
+}
+
 /// Closest approach of the line `p + s d` (unit `d`) to the origin: (s there, its distance).
 /// The distance is kept from falling to zero (a line through the centre) at 1e-9 of |p|.
 #[inline]
@@ -149,6 +181,21 @@ mod tests {
         // Far out along the line, where the angles are both near pi/2: 1/x0 - 1/x1 holds.
         let far = inverse_square_integral(DVec3::new(0.0, 1e-3, 0.0), DVec3::X, 1e4, 2e4);
         assert!((far / (1e-4 - 0.5e-4) - 1.0).abs() < 1e-9, "{far}");
+    }
+
+    #[test]
+    fn a_segment_agrees_with_the_line_integral() {
+        let p = DVec3::new(-30.0, 2.0, 0.5);
+        let d = DVec3::new(1.0, 0.05, 0.0).normalize();
+        for (a, b) in [(0.0, 50.0), (0.0, f64::INFINITY), (5.0, 28.0)] {
+            let seg = InverseSquareSegment::new(p, d, a, b);
+            assert!((seg.integral() / inverse_square_integral(p, d, a, b) - 1.0).abs() < 1e-10);
+            for u in [0.1, 0.5, 0.93] {
+                let (s, part) = seg.sample(u);
+                assert!((s - sample_inverse_square(p, d, a, b, u)).abs() < 1e-9 * (1.0 + s.abs()));
+                assert!((part / inverse_square_integral(p, d, a, s) - 1.0).abs() < 1e-9, "{u}");
+            }
+        }
     }
 
     #[test]

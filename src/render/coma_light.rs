@@ -38,18 +38,21 @@ pub fn ray_if(
     sample: ComaSample,
     rays: &mut u64,
 ) -> f64 {
-    let integral = coma::inverse_square_integral(cam, d, 0.0, t_end);
+    let segment = coma::InverseSquareSegment::new(cam, d, 0.0, t_end);
+    let integral = segment.integral();
     if !(integral > 0.0) {
         return 0.0;
     }
     let w = sun.dir.as_dvec3();
-    let alpha = (-w.dot(d)).clamp(-1.0, 1.0).acos();
-    let s = coma::sample_inverse_square(cam, d, 0.0, t_end, sample.u as f64);
+    let (s, to_camera) = segment.sample(sample.u as f64);
     let x = cam + d * s;
     if sun_blocked(scene, x, sun.sample(sample.u1, sample.u2).as_dvec3(), rays) {
         return 0.0;
     }
-    let transmitted = coma.transmittance(cam, d, 0.0, s) * coma.transmittance(x, w, 0.0, f64::INFINITY);
+    // Extinction from the Sun to x and from x to the camera, in one exponential.
+    let from_sun = coma::inverse_square_integral(x, w, 0.0, f64::INFINITY);
+    let transmitted = (-coma.extinction_per_km(1.0) * (to_camera + from_sun)).exp();
+    let alpha = (-w.dot(d)).clamp(-1.0, 1.0).acos();
     coma.if_coefficient_km() * coma.phase.at(alpha) * integral * transmitted
 }
 

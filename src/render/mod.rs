@@ -89,6 +89,13 @@ const TIME_PAIR: u32 = 0x7fff;
 /// the solar disk its shadow ray aims at (far above every bounce's pairs).
 const COMA_PAIR: u32 = 0x7ff0;
 const COMA_SUN_PAIR: u32 = 0x7ff1;
+/// Where a pixel's rays pass outside the nucleus's shadow and farther than this many pixel
+/// footprints (plus the bounding radius) from the body centre, the dust's light is smooth
+/// over the pixel and no shadow ray can find the body: its coma is taken at the 2 x 2
+/// midpoint grid of the pixel instead of at every sample. Linear changes cancel on the grid;
+/// what is left of the box filter's mean, h^2 laplacian / 48, is 1 / (48 n^2) of 1 / rho at n
+/// footprints: 1e-4 here.
+const COMA_GRID_FOOTPRINTS: f64 = 16.0;
 
 /// What a frame render produces, row-major, pixel (u, v) at index v * width + u.
 pub struct Film {
@@ -539,12 +546,17 @@ impl ComaPixel<'_> {
     /// instants (the same sampler pairs), so the two light the same rays.
     fn add(&self, with_truth: bool, x: u32, y: u32, result: &mut PixelResult, rays: &mut u64, scratch: &PixelScratch) {
         let (scene, view, settings) = (self.scene, self.view, self.settings);
-        let spp = settings.spp;
-        let sampler = PixelSampler::new(settings.seed, self.stream as u64, view.frame, x, y, spp);
+        let sampler = PixelSampler::new(settings.seed, self.stream as u64, view.frame, x, y, settings.spp);
         let (xf, yf) = (x as f64, y as f64);
+        let grid = settings.spp >= 4 && !self.needs_every_sample(xf, yf);
+        let spp = if grid { 4 } else { settings.spp };
         let (mut if_sum, mut radiance_sum) = (0.0f64, 0.0f64);
         for s in 0..spp {
-            let (jx, jy) = sampler.get_2d(s, integrator::PIXEL_PAIR);
+            let (jx, jy) = if grid {
+                (0.25 + 0.5 * (s % 2) as f32, 0.25 + 0.5 * (s / 2) as f32)
+            } else {
+                sampler.get_2d(s, integrator::PIXEL_PAIR)
+            };
             let (c, sun) = if self.motion.is_empty() {
                 (self.caster, &view.sun)
             } else {
@@ -579,6 +591,42 @@ impl ComaPixel<'_> {
         };
         let tau = self.coma.optical_depth(self.caster.cam_body_km, d, 0.0, t_end);
         result.coma = [(if_sum / spp as f64) as f32, tau as f32, nucleus_if as f32];
+    }
+
+    /// Whether pixel (x, y)'s coma needs every camera sample: the camera moves (each slice has
+    /// its own lines), or the centre ray passes within the bounding radius plus
+    /// [`COMA_GRID_FOOTPRINTS`] pixel footprints of the body centre (where it may meet the
+    /// body, whose samples' hits end their rays, and the light curves fast), or within the
+    /// bounding radius plus two footprints of the axis of the nucleus's shadow, the half-line
+    /// from the body centre away from the Sun.
+    fn needs_every_sample(&self, x: f64, y: f64) -> bool {
+        if !self.motion.is_empty() {
+            return true;
+        }
+        let d = self.caster.direction(x, y);
+        let c = self.caster.cam_body_km;
+        let axis = -self.view.sun.dir.as_dvec3();
+        let r = self.scene.bounding_radius_km as f64 * (1.0 + 1e-3);
+        // A pixel's footprint at the body centre's distance, km (its spread bounds half of it).
+        let footprint = 2.0 * self.caster.pixel_spread() * c.length();
+        let from_centre = (c - d * c.dot(d)).length();
+        if c.dot(d) < 0.0 && from_centre < r + COMA_GRID_FOOTPRINTS * footprint {
+            return true;
+        }
+        if c.length() < r + COMA_GRID_FOOTPRINTS * footprint {
+            return true; // the camera is near the body
+        }
+        let reach = r + footprint;
+        // Closest points of the lines c + s d and t axis (both unit).
+        let b = d.dot(axis);
+        let denom = 1.0 - b * b;
+        if denom < 1e-12 {
+            return (c - d * c.dot(d)).length() < reach; // parallel: the distance from the centre
+        }
+        let (cd, ca) = (c.dot(d), c.dot(axis));
+        let s = (b * ca - cd) / denom;
+        let t = (ca - b * cd) / denom;
+        t >= -reach && ((c + d * s) - axis * t).length() < reach
     }
 }
 
