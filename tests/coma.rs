@@ -378,10 +378,12 @@ fn bad_coma_values_exit_2_naming_the_key() {
     for (set, key, expected) in [
         ("coma.afrho_m=-1.0", "coma.afrho_m", "Afrho >= 0"),
         ("coma.g=1.0", "coma.g", "(-1, 1)"),
+        ("coma.g=0.3", "coma.g", "has no effect with coma.phase_function = \"schleicher-marcus\""),
         ("coma.phase_function=\"mie\"", "coma.phase_function", "isotropic, hg or schleicher-marcus"),
         ("coma.single_scattering_albedo=1.5", "coma.single_scattering_albedo", "(0, 1]"),
     ] {
-        let o = run(&dir.join("out"), &["coma.enabled=true", set]);
+        let hg = if set == "coma.g=1.0" { "coma.phase_function=\"hg\"" } else { "coma.enabled=true" };
+        let o = run(&dir.join("out"), &["coma.enabled=true", hg, set]);
         let err = stderr(&o);
         assert_eq!(o.status.code(), Some(2), "{set}: {err}");
         assert!(err.contains(key) && err.contains(expected), "{set}: {err}");

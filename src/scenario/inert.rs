@@ -10,11 +10,11 @@
 //! spell out every default (the README's reference, a manifest's `scenario` block), and only
 //! a change the user made and the run would ignore is refused.
 //!
-//! Keys under an off switch (`stars.enabled`, `motion.enabled`, `optics.glare_strength = 0`,
-//! `body.albedo.sigma = 0`, `sensor.noise`) are refused only while the switch is off by default: a user who set a
-//! star or motion key but left the switch alone has most likely forgotten it, while one who
-//! turned the switch off themselves is comparing with and without (the keys stay, for the next
-//! run). The detector model is no such switch: its keys are refused under `ideal` whoever
+//! Keys under an off switch (`stars.enabled`, `motion.enabled`, `coma.enabled`,
+//! `optics.glare_strength = 0`, `body.albedo.sigma = 0`, `sensor.noise`) are refused only while
+//! the switch is off by default: a user who set a star, motion or coma key but left the switch
+//! alone has most likely forgotten it, while one who turned the switch off themselves is
+//! comparing with and without (the keys stay, for the next run). The detector model is no such switch: its keys are refused under `ideal` whoever
 //! chose it. Not refused either: the other `[body]` keys (each family reads them all) and keys
 //! inert only at a particular value (a halo shape with `halo_fraction = 0`).
 
@@ -247,6 +247,21 @@ pub fn inert_keys(s: &Scenario) -> Vec<Inert> {
             "has no effect with stars.sky = \"noise\"; it is used by stars.sky = \"catalog\"".into(),
         );
     }
+    let co = &s.coma;
+    if !co.enabled {
+        for k in ["afrho_m", "phase_function", "g", "single_scattering_albedo", "jets"] {
+            out.switch(format!("coma.{k}"), &["coma.enabled"], "has no effect while coma.enabled = false".into());
+        }
+    } else if co.phase_function != "hg" {
+        out.add(
+            "coma.g".into(),
+            &["coma.phase_function"],
+            format!(
+                "has no effect with coma.phase_function = \"{}\"; it is used by coma.phase_function = \"hg\"",
+                co.phase_function
+            ),
+        );
+    }
     if !s.motion.enabled {
         for k in ["slices", "interpolation"] {
             out.switch(format!("motion.{k}"), &["motion.enabled"], "has no effect while motion.enabled = false".into());
@@ -434,6 +449,8 @@ mod tests {
             (&["stars.magnitude_limit=5"], &["stars.magnitude_limit", "stars.enabled = false"]),
             (&["stars.enabled=true", "stars.noise_density=0.1"], &["stars.noise_density", "\"noise\""]),
             (&["motion.slices=4"], &["motion.slices", "motion.enabled = false"]),
+            (&["coma.afrho_m=5"], &["coma.afrho_m", "coma.enabled = false"]),
+            (&["coma.enabled=true", "coma.g=0.3"], &["coma.g", "\"hg\""]),
             (
                 &["camera.focal_length_mm=50", "camera.pixel_pitch_um=10", "camera.fov_deg=10"],
                 &["camera.fov_deg", "focal_length_mm"],
@@ -467,6 +484,8 @@ mod tests {
         assert!(sets(&["motion.enabled=true", "sensor.exposure_s=2"]).is_ok());
         // Keys under a switch the user turned off themselves stay (comparing with and without).
         assert!(sets(&["motion.enabled=false", "motion.slices=32"]).is_ok());
+        assert!(sets(&["coma.enabled=false", "coma.afrho_m=5"]).is_ok());
+        assert!(sets(&["coma.enabled=true", "coma.phase_function=hg", "coma.g=0.3"]).is_ok());
         assert!(sets(&["stars.enabled=false", "stars.magnitude_limit=5"]).is_ok());
         assert!(sets(&["optics.glare_strength=0", "optics.glare_threshold=0.5"]).is_ok());
         assert!(sets(&["body.albedo.sigma=0", "body.albedo.slope=-2.5"]).is_ok());
