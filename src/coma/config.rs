@@ -72,7 +72,7 @@ impl ComaConfig {
                 format!("expected isotropic, hg or schleicher-marcus, got `{}`", self.phase_function),
             );
         }
-        if !(self.g.abs() < 1.0) {
+        if self.g.is_nan() || self.g.abs() >= 1.0 {
             return bad("g", format!("expected a Henyey-Greenstein asymmetry in (-1, 1), got {}", self.g));
         }
         let w = self.single_scattering_albedo;

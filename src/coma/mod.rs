@@ -133,7 +133,7 @@ fn angle(s: f64, sc: f64, rho: f64) -> f64 {
 /// (atan((b - s_c) / rho) - atan((a - s_c) / rho)) / rho, taken as one atan2 of the difference
 /// so that a segment far from the closest approach (both angles near pi/2) keeps its digits.
 pub fn inverse_square_integral(p: DVec3, d: DVec3, a: f64, b: f64) -> f64 {
-    if !(b > a) {
+    if a.is_nan() || b.is_nan() || b <= a {
         return 0.0;
     }
     let (sc, rho) = closest(p, d);

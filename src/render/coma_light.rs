@@ -40,7 +40,7 @@ pub fn ray_if(
 ) -> f64 {
     let segment = coma::InverseSquareSegment::new(cam, d, 0.0, t_end);
     let integral = segment.integral();
-    if !(integral > 0.0) {
+    if integral.is_nan() || integral <= 0.0 {
         return 0.0;
     }
     let w = sun.dir.as_dvec3();
