@@ -151,7 +151,10 @@ pub fn prepare_with(resolved: &Resolved, cache: &SetupCache) -> Result<Prepared>
             t
         }
     };
-    let scene = Scene::with_tree(mesh, Some(tree), field, photometry).with_relief(relief).with_albedo(albedo);
+    let scene = Scene::with_tree(mesh, Some(tree), field, photometry)
+        .with_relief(relief)
+        .with_albedo(albedo)
+        .with_coma(s.coma.coma());
     // The preview tier: direct light at one sample per pixel (no bounce for horizons to speed).
     let preview = s.render.quality == "preview";
     let samples =
