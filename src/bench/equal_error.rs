@@ -307,7 +307,10 @@ fn measure_process(
     let csv = dir.join("row.csv");
     std::fs::write(
         &csv,
-        format!("cam_x,cam_y,cam_z,sun_x,sun_y,sun_z\n{:e},{:e},{:e},{:e},{:e},{:e}\n", c.x, c.y, c.z, sun.x, sun.y, sun.z),
+        format!(
+            "cam_x,cam_y,cam_z,sun_x,sun_y,sun_z\n{:e},{:e},{:e},{:e},{:e},{:e}\n",
+            c.x, c.y, c.z, sun.x, sun.y, sun.z
+        ),
     )
     .map_err(|e| format!("cannot write {}: {e}", csv.display()))?;
     let model = args.models.join(&args.error_model);

@@ -121,6 +121,8 @@ pub fn prepare_with(resolved: &Resolved, cache: &SetupCache) -> Result<Prepared>
     let pixel_km = closest_pixel_km(&trajectory, base.info.bounding_radius_km, &intrinsics);
     let surface_key = surface_key(&s, &base.info, pixel_km);
     let (mut surface, mut tree_use) = (CacheUse::NotNeeded, CacheUse::NotNeeded);
+    // The finished surface's digest, taken once for the tree's key and the horizons' (cache on).
+    let mut digest = None;
     let built = body::refine_with(
         base,
         &s.body,
@@ -133,8 +135,8 @@ pub fn prepare_with(resolved: &Resolved, cache: &SetupCache) -> Result<Prepared>
             shaped
         },
         |mesh| {
-            let (tree, used) = cached_tree(cache, mesh);
-            tree_use = used;
+            let (tree, used, d) = cached_tree(cache, mesh);
+            (tree_use, digest) = (used, d);
             tree
         },
     );
@@ -146,8 +148,8 @@ pub fn prepare_with(resolved: &Resolved, cache: &SetupCache) -> Result<Prepared>
     let tree = match tree {
         Some(t) => t,
         None => {
-            let (t, used) = cached_tree(cache, &mesh);
-            tree_use = used;
+            let (t, used, d) = cached_tree(cache, &mesh);
+            (tree_use, digest) = (used, d);
             t
         }
     };
@@ -163,7 +165,8 @@ pub fn prepare_with(resolved: &Resolved, cache: &SetupCache) -> Result<Prepared>
     // With a cache the build is paid once, so `auto` takes them for a short run as well (they
     // change no pixel; the first-bounce rays below follow `pays` alone, as without a cache).
     let cheap = !preview && cache.is_on() && scene.horizons_pay(&s.render.horizons, u64::MAX);
-    let (scene, horizons) = if pays || cheap { attach_horizons(scene, cache) } else { (scene, CacheUse::NotNeeded) };
+    let (scene, horizons) =
+        if pays || cheap { attach_horizons(scene, cache, digest) } else { (scene, CacheUse::NotNeeded) };
     check_against_body(&trajectory, &scene, &s)?;
     let settings = RenderSettings {
         spp: if preview { 1 } else { s.render.spp },
@@ -204,8 +207,12 @@ pub fn prepare_with(resolved: &Resolved, cache: &SetupCache) -> Result<Prepared>
 
 /// The scene with its per-face horizons, read from `cache` when it holds them for this very
 /// body (mesh, boulders, ray offset and the build's version: [`horizons_key`]), else built.
-fn attach_horizons(scene: Scene, cache: &SetupCache) -> (Scene, CacheUse) {
-    let key = horizons_key(&scene);
+fn attach_horizons(scene: Scene, cache: &SetupCache, digest: Option<[u8; 32]>) -> (Scene, CacheUse) {
+    if !cache.is_on() {
+        let h = scene.build_horizons();
+        return (scene.with_built_horizons(h), CacheUse::Built);
+    }
+    let key = horizons_key(&scene, &digest.unwrap_or_else(|| surface_digest(&scene.body)));
     let faces = scene.body.face_count();
     let decode = |b: &[u8]| {
         (b.len() == 4 * faces).then(|| {
@@ -217,13 +224,11 @@ fn attach_horizons(scene: Scene, cache: &SetupCache) -> (Scene, CacheUse) {
     (scene.with_built_horizons(h), used)
 }
 
-/// Every input of the horizon build: the body mesh as refined (so the model file, the family,
-/// its seed and subdivision are all in it), the boulders' boxes, the ray offset, and the
-/// build's version ([`horizon::BUILD_VERSION`]); with the program's version.
-pub fn horizons_key(scene: &Scene) -> [u8; 32] {
-    let m = &scene.body;
-    let positions: Vec<f32> = m.positions.iter().flat_map(|p| p.to_array()).collect();
-    let faces: Vec<u32> = m.triangles.iter().flatten().copied().collect();
+/// Every input of the horizon build: the body mesh as refined (`surface`, its
+/// [`surface_digest`]: so the model file, the family, its seed and subdivision are all in it),
+/// the boulders' boxes, the ray offset, and the build's version ([`horizon::BUILD_VERSION`]);
+/// with the program's version.
+pub fn horizons_key(scene: &Scene, surface: &[u8; 32]) -> [u8; 32] {
     let boxes: Vec<f32> = scene.accel.boulders.as_ref().map_or_else(Vec::new, |f| {
         (0..f.len() as u32)
             .flat_map(|i| {
@@ -236,8 +241,7 @@ pub fn horizons_key(scene: &Scene) -> [u8; 32] {
     setup_cache::key(EntryKind::Horizons, |h| {
         h.u64(horizon::BUILD_VERSION as u64)
             .u64(scene.ray_offset_km.to_bits() as u64)
-            .f32s(&positions)
-            .u32s(&faces)
+            .bytes(surface)
             .u64(scene.accel.boulders.is_some() as u64)
             .f32s(&boxes)
     })
@@ -256,19 +260,30 @@ fn surface_key(s: &Scenario, base: &BodyInfo, pixel_km: f32) -> [u8; 32] {
     })
 }
 
-/// The tree over `mesh`, read from `cache` when it holds one for this very mesh (its positions
-/// and faces, and the program), else built.
-fn cached_tree(cache: &SetupCache, mesh: &Mesh) -> (MeshBvh, CacheUse) {
+/// The SHA-256 of a surface's vertex positions and faces: what the tree and the horizons are
+/// built from.
+fn surface_digest(mesh: &Mesh) -> [u8; 32] {
     let positions: Vec<f32> = mesh.positions.iter().flat_map(|p| p.to_array()).collect();
     let faces: Vec<u32> = mesh.triangles.iter().flatten().copied().collect();
-    let key = setup_cache::key(EntryKind::Tree, |h| h.f32s(&positions).u32s(&faces));
-    cache.get_or_build(
+    crate::hash::ContentHash::new().f32s(&positions).u32s(&faces).finish()
+}
+
+/// The tree over `mesh`, read from `cache` when it holds one for this very mesh (its
+/// [`surface_digest`], returned for the horizons' key, and the program), else built.
+fn cached_tree(cache: &SetupCache, mesh: &Mesh) -> (MeshBvh, CacheUse, Option<[u8; 32]>) {
+    if !cache.is_on() {
+        return (MeshBvh::build(mesh), CacheUse::Built, None);
+    }
+    let digest = surface_digest(mesh);
+    let key = setup_cache::key(EntryKind::Tree, |h| h.bytes(&digest));
+    let (tree, used) = cache.get_or_build(
         EntryKind::Tree,
         &key,
         |b| MeshBvh::from_tree_bytes(mesh, b),
         || MeshBvh::build(mesh),
         MeshBvh::tree_bytes,
-    )
+    );
+    (tree, used, Some(digest))
 }
 
 /// A shaped surface as stored: splits (u64), capped (u64), vertex count, face count (u64 each),
