@@ -89,13 +89,15 @@ const TIME_PAIR: u32 = 0x7fff;
 /// the solar disk its shadow ray aims at (far above every bounce's pairs).
 const COMA_PAIR: u32 = 0x7ff0;
 const COMA_SUN_PAIR: u32 = 0x7ff1;
-/// Where a pixel's rays pass outside the nucleus's shadow and farther than this many pixel
-/// footprints (plus the bounding radius) from the body centre, the dust's light is smooth
-/// over the pixel and no shadow ray can find the body: its coma is taken at the 2 x 2
-/// midpoint grid of the pixel instead of at every sample. Linear changes cancel on the grid;
-/// what is left of the box filter's mean, h^2 laplacian / 48, is 1 / (48 n^2) of 1 / rho at n
-/// footprints: 1e-4 here.
+/// Where no camera sample of a pixel meets the body and its rays pass outside the nucleus's
+/// shadow and farther than this many pixel footprints from the body centre, the dust's light
+/// is smooth over the pixel: its coma is taken at the 2 x 2 midpoint grid of the pixel
+/// instead of at every sample. Linear changes cancel on the grid; what is left of the box
+/// filter's mean, h^2 laplacian / 48, is 1 / (48 n^2) of 1 / rho at n footprints: 1e-4 here.
 const COMA_GRID_FOOTPRINTS: f64 = 16.0;
+/// Of a pixel's camera samples that meet the body, one in this many takes the coma's light
+/// (weighted up to stand for the rest).
+const COMA_BODY_THINNING: u32 = 4;
 
 /// What a frame render produces, row-major, pixel (u, v) at index v * width + u.
 pub struct Film {
@@ -540,18 +542,36 @@ struct ComaPixel<'a> {
 }
 
 impl ComaPixel<'_> {
-    /// Adds the coma's light along every camera sample of pixel (x, y) (sky too: each ray is
+    /// Adds the coma's light along the camera samples of pixel (x, y) (sky too: each ray is
     /// followed from the camera to its hit in `scratch.hits`, or to infinity) to `result`'s
     /// radiance, and fills its coma truth. The samples take the body pass's positions and
     /// instants (the same sampler pairs), so the two light the same rays.
+    ///
+    /// Two savings, both measured on 67P (docs/coma.md, "Cost"): where the dust's light is
+    /// smooth over the pixel (see [`Self::takes_grid`]) it is taken at the 2 x 2 midpoint grid;
+    /// and of the samples that meet the body only one in [`COMA_BODY_THINNING`] (by index, so
+    /// a random subset: the sampler permutes its points per pixel) takes the coma, weighted up
+    /// to stand for the others. The dust in front of the nucleus is a few per cent of its
+    /// light, so its extra noise is small beside the surface's own; the estimate stays exact in
+    /// expectation.
     fn add(&self, with_truth: bool, x: u32, y: u32, result: &mut PixelResult, rays: &mut u64, scratch: &PixelScratch) {
         let (scene, view, settings) = (self.scene, self.view, self.settings);
         let sampler = PixelSampler::new(settings.seed, self.stream as u64, view.frame, x, y, settings.spp);
         let (xf, yf) = (x as f64, y as f64);
-        let grid = settings.spp >= 4 && !self.needs_every_sample(xf, yf);
+        let any_hit = scratch.hits.iter().any(|h| h.is_some());
+        let grid = settings.spp >= 4 && !any_hit && self.takes_grid(xf, yf);
         let spp = if grid { 4 } else { settings.spp };
+        // Samples that meet the body: those with index % thinning == 0 stand for all of them.
+        let thinning = if grid { 1 } else { COMA_BODY_THINNING.min(spp) };
+        let body_weight = spp as f64 / spp.div_ceil(thinning) as f64;
         let (mut if_sum, mut radiance_sum) = (0.0f64, 0.0f64);
         for s in 0..spp {
+            let hit_t = if grid { None } else { scratch.hits.get(s as usize).and_then(|h| h.as_ref()).map(|h| h.3) };
+            let weight = match hit_t {
+                Some(_) if s % thinning != 0 => continue,
+                Some(_) => body_weight,
+                None => 1.0,
+            };
             let (jx, jy) = if grid {
                 (0.25 + 0.5 * (s % 2) as f32, 0.25 + 0.5 * (s / 2) as f32)
             } else {
@@ -564,12 +584,24 @@ impl ComaPixel<'_> {
                 let slice = ((sampler.get_1d(s, TIME_PAIR) * n as f32) as usize).min(n - 1);
                 (&self.motion[slice].0, &self.motion[slice].1)
             };
-            let d = c.direction(xf + jx as f64 - 0.5, yf + jy as f64 - 0.5);
-            let t_end = scratch.hits.get(s as usize).and_then(|h| h.as_ref()).map_or(f64::INFINITY, |h| h.3);
+            let (u_px, v_px) = (xf + jx as f64 - 0.5, yf + jy as f64 - 0.5);
+            let d = c.direction(u_px, v_px);
+            // A grid ray was not traced by the body pass: it ends where it meets the body.
+            let t_end = match hit_t {
+                Some(t) => t,
+                None if grid => c
+                    .ray(u_px, v_px)
+                    .and_then(|ray| {
+                        *rays += 1;
+                        scene.intersect(ray.origin, ray.dir, 0.0, f32::INFINITY).map(|(t, _)| ray.t0 + t as f64)
+                    })
+                    .unwrap_or(f64::INFINITY),
+                None => f64::INFINITY,
+            };
             let (u, _) = sampler.get_2d(s, COMA_PAIR);
             let (u1, u2) = sampler.get_2d(s, COMA_SUN_PAIR);
             let sample = ComaSample { u, u1, u2 };
-            let i_f = coma_light::ray_if(scene, self.coma, sun, c.cam_body_km, d, t_end, sample, rays);
+            let i_f = weight * coma_light::ray_if(scene, self.coma, sun, c.cam_body_km, d, t_end, sample, rays);
             if_sum += i_f;
             radiance_sum += i_f * irradiance(sun) / std::f64::consts::PI;
         }
@@ -593,15 +625,16 @@ impl ComaPixel<'_> {
         result.coma = [(if_sum / spp as f64) as f32, tau as f32, nucleus_if as f32];
     }
 
-    /// Whether pixel (x, y)'s coma needs every camera sample: the camera moves (each slice has
-    /// its own lines), or the centre ray passes within the bounding radius plus
-    /// [`COMA_GRID_FOOTPRINTS`] pixel footprints of the body centre (where it may meet the
-    /// body, whose samples' hits end their rays, and the light curves fast), or within the
-    /// bounding radius plus two footprints of the axis of the nucleus's shadow, the half-line
-    /// from the body centre away from the Sun.
-    fn needs_every_sample(&self, x: f64, y: f64) -> bool {
+    /// Whether pixel (x, y)'s coma may be taken at the 2 x 2 midpoint grid (asked only when no
+    /// camera sample of the pixel met the body): the camera stands still (each motion slice
+    /// has its own lines), is not near the body, and the centre ray passes farther than
+    /// [`COMA_GRID_FOOTPRINTS`] pixel footprints from the body centre (so the light's curvature
+    /// over the pixel is small) and farther than the bounding radius plus a footprint from
+    /// the axis of the nucleus's shadow, the half-line from the body centre away from the Sun
+    /// (so no grid point can be shadowed: the sunlit dust's light is smooth).
+    fn takes_grid(&self, x: f64, y: f64) -> bool {
         if !self.motion.is_empty() {
-            return true;
+            return false;
         }
         let d = self.caster.direction(x, y);
         let c = self.caster.cam_body_km;
@@ -610,23 +643,23 @@ impl ComaPixel<'_> {
         // A pixel's footprint at the body centre's distance, km (its spread bounds half of it).
         let footprint = 2.0 * self.caster.pixel_spread() * c.length();
         let from_centre = (c - d * c.dot(d)).length();
-        if c.dot(d) < 0.0 && from_centre < r + COMA_GRID_FOOTPRINTS * footprint {
-            return true;
+        if c.dot(d) < 0.0 && from_centre < COMA_GRID_FOOTPRINTS * footprint {
+            return false;
         }
         if c.length() < r + COMA_GRID_FOOTPRINTS * footprint {
-            return true; // the camera is near the body
+            return false; // the camera is near the body
         }
         let reach = r + footprint;
         // Closest points of the lines c + s d and t axis (both unit).
         let b = d.dot(axis);
         let denom = 1.0 - b * b;
         if denom < 1e-12 {
-            return (c - d * c.dot(d)).length() < reach; // parallel: the distance from the centre
+            return (c - d * c.dot(d)).length() >= reach; // parallel: the distance from the centre
         }
         let (cd, ca) = (c.dot(d), c.dot(axis));
         let s = (b * ca - cd) / denom;
         let t = (ca - b * cd) / denom;
-        t >= -reach && ((c + d * s) - axis * t).length() < reach
+        !(t >= -reach && ((c + d * s) - axis * t).length() < reach)
     }
 }
 
