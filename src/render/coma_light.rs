@@ -5,9 +5,11 @@
 //! T(s) ds, with V whether the Sun lights the dust at s (the nucleus shadows what is behind
 //! it) and T the coma's transmittance from the Sun to s and from s to the camera. Sunlight is
 //! parallel, so alpha is the same along the ray, and the unshadowed integral of 1/r^2 is
-//! closed (an atan). The estimate is that integral times V T at one point drawn with density
-//! proportional to 1/r^2 (the atan inverted): exact in expectation, and without noise where
-//! no shadow can fall, which one bounding-sphere test tells before any shadow ray.
+//! closed (an atan). The ray is cut where it crosses the cone behind the body in which a
+//! shadow can fall: outside, the closed-form integral times T at one point drawn with density
+//! proportional to 1/r^2 (the atan inverted); inside, the same with V from one shadow ray.
+//! Exact in expectation, and without noise but the smooth transmittance's where no shadow can
+//! fall.
 
 use glam::{DVec3, Vec3A};
 
@@ -27,6 +29,11 @@ pub struct ComaSample {
 /// One camera sample's estimate of the coma's I/F along `cam + s d` for s in [0, `t_end`]
 /// (`t_end` infinite for a ray that meets nothing), body frame, km; `d` unit. `rays` counts
 /// the shadow rays traced.
+///
+/// The segment is cut where it crosses the region the nucleus can shadow ([`shadow_span`]):
+/// outside it the dust is sunlit for sure, so that part is its closed-form integral times the
+/// transmittance at one point (no shadow ray, and no noise but the transmittance's, which is
+/// smooth); inside it, the integral times visibility and transmittance at another point.
 #[allow(clippy::too_many_arguments)]
 pub fn ray_if(
     scene: &Scene,
@@ -38,22 +45,88 @@ pub fn ray_if(
     sample: ComaSample,
     rays: &mut u64,
 ) -> f64 {
-    let segment = coma::InverseSquareSegment::new(cam, d, 0.0, t_end);
-    let integral = segment.integral();
-    if integral.is_nan() || integral <= 0.0 {
-        return 0.0;
-    }
     let w = sun.dir.as_dvec3();
-    let (s, to_camera) = segment.sample(sample.u as f64);
-    let x = cam + d * s;
-    if sun_blocked(scene, x, sun.sample(sample.u1, sample.u2).as_dvec3(), rays) {
+    let r_shadow = scene.bounding_radius_km as f64 * (1.0 + 1e-4) + 1e-9;
+    let span = shadow_span(cam, d, w, r_shadow, sun.half_angle_rad() as f64, t_end);
+    let u = sample.u as f64;
+    // Extinction from the Sun to x and from x to the camera (`to_camera` the 1/r^2 integral
+    // from the camera to x), in one exponential.
+    let transmitted = |x: DVec3, to_camera: f64| {
+        let from_sun = coma::inverse_square_integral(x, w, 0.0, f64::INFINITY);
+        (-coma.extinction_per_km(1.0) * (to_camera + from_sun)).exp()
+    };
+    let (lo, hi) = span.unwrap_or((t_end, t_end));
+    // The sunlit pieces [0, lo] and [hi, t_end]: one point drawn over both by 1/r^2.
+    let near = coma::InverseSquareSegment::new(cam, d, 0.0, lo);
+    let far = coma::InverseSquareSegment::new(cam, d, hi, t_end);
+    let (i_near, i_far) = (near.integral(), far.integral());
+    let mut sum = 0.0;
+    if i_near + i_far > 0.0 {
+        let share = i_near / (i_near + i_far);
+        let (s, to_camera) = if u < share || i_far == 0.0 {
+            near.sample((u / share).min(1.0))
+        } else {
+            let (s, part) = far.sample(((u - share) / (1.0 - share)).clamp(0.0, 1.0));
+            (s, part + i_near + coma::inverse_square_integral(cam, d, lo, hi))
+        };
+        sum += (i_near + i_far) * transmitted(cam + d * s, to_camera);
+    }
+    if let Some((lo, hi)) = span {
+        let inside = coma::InverseSquareSegment::new(cam, d, lo, hi);
+        let i_in = inside.integral();
+        if i_in > 0.0 {
+            let (s, part) = inside.sample(u);
+            let x = cam + d * s;
+            if !sun_blocked(scene, x, sun.sample(sample.u1, sample.u2).as_dvec3(), rays) {
+                sum += i_in * transmitted(x, part + i_near);
+            }
+        }
+    }
+    if !(sum > 0.0) {
         return 0.0;
     }
-    // Extinction from the Sun to x and from x to the camera, in one exponential.
-    let from_sun = coma::inverse_square_integral(x, w, 0.0, f64::INFINITY);
-    let transmitted = (-coma.extinction_per_km(1.0) * (to_camera + from_sun)).exp();
     let alpha = (-w.dot(d)).clamp(-1.0, 1.0).acos();
-    coma.if_coefficient_km() * coma.phase.at(alpha) * integral * transmitted
+    coma.if_coefficient_km() * coma.phase.at(alpha) * sum
+}
+
+/// The part [lo, hi] of `cam + s d`, s in [0, `t_end`] (body frame, km; `d` unit), outside
+/// which no ray from the point towards the solar disk (half-angle `sun_half_angle` rad about
+/// the unit sunward `w`) can meet the sphere of radius `r` about the body centre; None when
+/// the segment never enters that region. The region is bounded by a cone about the anti-Sun
+/// axis: axial distance t >= -r, radial distance rho <= r / cos(theta) + (t + r) tan(theta)
+/// (a ray tilted by theta towards the axis passes the centre at rho cos - t sin). Where the
+/// line runs within the cone's angle of the axis the whole segment is returned.
+pub fn shadow_span(cam: DVec3, d: DVec3, w: DVec3, r: f64, sun_half_angle: f64, t_end: f64) -> Option<(f64, f64)> {
+    let a = -w;
+    let k = sun_half_angle.tan() * (1.0 + 1e-6) + 1e-12;
+    let r0 = r / sun_half_angle.cos() * (1.0 + 1e-6);
+    let (t0, ta) = (cam.dot(a), d.dot(a));
+    // rho(s)^2 <= (m + n s)^2 with m + n s >= 0, as A s^2 + 2 B s + C <= 0.
+    let (m, n) = (r0 + k * (t0 + r), k * ta);
+    let qa = 1.0 - ta * ta - n * n;
+    let qb = cam.dot(d) - t0 * ta - m * n;
+    let qc = cam.length_squared() - t0 * t0 - m * m;
+    let (mut lo, mut hi) = (0.0f64, t_end);
+    if qa <= 1e-9 {
+        // Near the axis's direction: the region's edge is no longer a finite chord.
+        return Some((lo, hi));
+    }
+    let disc = qb * qb - qa * qc;
+    if disc <= 0.0 {
+        return None;
+    }
+    let root = disc.sqrt();
+    lo = lo.max((-qb - root) / qa);
+    hi = hi.min((-qb + root) / qa);
+    // Behind the plane t = -r only (the mirror nappe of the cone is not shadow).
+    if ta > 0.0 {
+        lo = lo.max((-r - t0) / ta);
+    } else if ta < 0.0 {
+        hi = hi.min((-r - t0) / ta);
+    } else if t0 < -r {
+        return None;
+    }
+    (lo < hi).then_some((lo, hi))
 }
 
 /// Whether the ray from `x` towards the Sun along unit `wi` (body frame, km) meets the body.
@@ -116,5 +189,57 @@ mod tests {
             assert!((v / want - 1.0).abs() < 1e-4, "{v} vs {want}");
         }
         assert_eq!(rays, 0, "no shadow ray where the Sun's rays miss the body");
+    }
+
+    /// Whether a ray from `x` along unit `v` meets the sphere of radius `r` about the origin.
+    fn meets_sphere(x: DVec3, v: DVec3, r: f64) -> bool {
+        let b = x.dot(v);
+        let h2 = r * r - (x - v * b).length_squared();
+        h2 > 0.0 && -b + h2.sqrt() > 0.0
+    }
+
+    #[test]
+    fn no_point_outside_the_shadow_span_can_be_shadowed() {
+        // Random lines about a unit sphere and a Sun of 5 deg half-angle (a large disk, so the
+        // penumbra's cone matters): every point of the segment outside the span sees the whole
+        // disk (its centre and 48 edge points) clear of the sphere. And the span is not the
+        // whole segment for most lines that pass the sphere's side.
+        let (r, theta) = (1.0, 5f64.to_radians());
+        let w = DVec3::new(0.3, 0.9, -0.2).normalize();
+        let (e1, e2) = w.any_orthonormal_pair();
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (mut checked, mut cut) = (0, 0);
+        for _ in 0..400 {
+            let cam = DVec3::new(next() - 0.5, next() - 0.5, next() - 0.5).normalize() * (3.0 + 30.0 * next());
+            let target = DVec3::new(next() - 0.5, next() - 0.5, next() - 0.5) * 6.0;
+            let d = (target - cam).normalize();
+            let t_end = if next() < 0.5 { f64::INFINITY } else { 60.0 * next() };
+            let span = shadow_span(cam, d, w, r, theta, t_end);
+            let end = t_end.min(200.0);
+            if span.is_none_or(|(lo, hi)| hi - lo < end) {
+                cut += 1;
+            }
+            for i in 0..400 {
+                let s = end * (i as f64 + 0.5) / 400.0;
+                if span.is_some_and(|(lo, hi)| (lo..=hi).contains(&s)) {
+                    continue;
+                }
+                let x = cam + d * s;
+                checked += 1;
+                let mut dirs = vec![w];
+                for j in 0..48 {
+                    let phi = j as f64 * std::f64::consts::TAU / 48.0;
+                    dirs.push((w * theta.cos() + (e1 * phi.cos() + e2 * phi.sin()) * theta.sin()).normalize());
+                }
+                assert!(dirs.iter().all(|v| !meets_sphere(x, *v, r)), "{cam} {d} s = {s}: {span:?}");
+            }
+        }
+        assert!(checked > 40_000 && cut > 300, "{checked} points, {cut} lines cut");
     }
 }
