@@ -9,6 +9,7 @@ Commands, by pipeline:
     vbn DIR --method M   vbn/: a feature tracker scored against the vision-navigation truth
     vbn-baselines NAME OUT  vbn/baselines.py: a named scenario rendered and the four baselines scored
     gap REALDIR RENDERDIR   vbn/gap.py: the sim-to-real gap of the VBN methods (real frames vs their render)
+    coma-level REAL DIR  realframes/coma_level.py: how much dust coma a real frame can hold
 
 Exit status: 0 done; 2 bad input (not a render folder, a mission product not imported, bad
 option); 1 anything else.
@@ -63,6 +64,7 @@ def logger(quiet: bool):
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from .realframes import coma_level
     from .realframes import command as realframes_command
     from .truthscore import command as score_command
     from .vbn import baselines as vbn_baselines
@@ -79,6 +81,7 @@ def build_parser() -> argparse.ArgumentParser:
     vbn_command.add_parser(sub)
     vbn_baselines.add_parser(sub)
     vbn_gap.add_parser(sub)
+    coma_level.add_parser(sub)
     return parser
 
 
@@ -117,6 +120,9 @@ def main(argv=None) -> int:
                 return gap.run(args, argv)
             except Exception as e:  # noqa: BLE001 - bad input exits 2, the rest re-raises
                 return gap.handle(e)
+        if args.command == "coma-level":
+            from .realframes import coma_level
+            return coma_level.run(args)
         if args.command == "vbn-baselines":
             from .vbn import baselines
             return baselines.run(args, argv)

@@ -131,6 +131,25 @@ class Render:
             return None
         return (im[..., 0] if im.ndim == 3 else im).astype(np.float64)
 
+    def _exr_y(self, folder: str, frame: int) -> np.ndarray | None:
+        p = self.path / folder / f"{frame:06d}.exr"
+        im = cv2.imread(str(p), cv2.IMREAD_UNCHANGED) if p.is_file() else None
+        if im is None:
+            return None
+        # OpenCV reads a Y-only EXR as one channel; with more channels, Y is not guaranteed
+        # first, so such files are refused rather than guessed.
+        return im.astype(np.float64) if im.ndim == 2 else None
+
+    def coma_if(self, frame: int) -> np.ndarray | None:
+        """coma/NNNNNN.exr `Y` as float64 [v, u]: the coma's own I/F per pixel (docs/coma.md);
+        None without a coma."""
+        return self._exr_y("coma", frame)
+
+    def nucleus_if(self, frame: int) -> np.ndarray | None:
+        """nucleus/NNNNNN.exr `Y` as float64 [v, u]: the nucleus's own I/F as it reaches the
+        camera through the coma (`truth.nucleus_only`); None if absent."""
+        return self._exr_y("nucleus", frame)
+
     def i_over_f(self, frame: int) -> np.ndarray | None:
         """The frame in I/F: DN * full_scale / max_dn is the radiance (W m^-2 sr^-1), times
         pi / solar_irradiance_w_m2 (frames.csv). None without an image or a full scale."""
