@@ -23,6 +23,9 @@ pub struct ComaConfig {
     pub single_scattering_albedo: f64,
     /// Jets (not rendered yet: a non-empty list is refused).
     pub jets: Vec<JetConfig>,
+    /// Comet shine: the coma's scattered light lights the nucleus (what a bounce ray that
+    /// leaves the body gathers); false leaves it out, for comparison.
+    pub comet_shine: bool,
 }
 
 /// One jet of `coma.jets` (the schema only; jets are not rendered yet).
@@ -49,6 +52,7 @@ impl Default for ComaConfig {
             g: 0.5,
             single_scattering_albedo: 0.1,
             jets: Vec::new(),
+            comet_shine: true,
         }
     }
 }
@@ -89,7 +93,7 @@ impl ComaConfig {
     pub fn coma(&self) -> Option<Coma> {
         let phase = DustPhase::from_name(&self.phase_function, self.g)?;
         (self.enabled && self.afrho_m > 0.0)
-            .then(|| Coma::new(self.afrho_m * 1e-3, phase, self.single_scattering_albedo))
+            .then(|| Coma::new(self.afrho_m * 1e-3, phase, self.single_scattering_albedo).with_comet_shine(self.comet_shine))
     }
 }
 

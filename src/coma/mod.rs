@@ -38,11 +38,19 @@ pub struct Coma {
     pub single_scattering_albedo: f64,
     /// Mean of the phase function over the sphere (`phase.sphere_mean()`).
     phase_mean: f64,
+    /// Whether the coma's light lights the nucleus (comet shine; on unless switched off).
+    pub comet_shine: bool,
 }
 
 impl Coma {
     pub fn new(afrho_km: f64, phase: DustPhase, single_scattering_albedo: f64) -> Self {
-        Coma { afrho_km, phase, single_scattering_albedo, phase_mean: phase.sphere_mean() }
+        Coma { afrho_km, phase, single_scattering_albedo, phase_mean: phase.sphere_mean(), comet_shine: true }
+    }
+
+    /// The coma with comet shine on or off.
+    pub fn with_comet_shine(mut self, on: bool) -> Self {
+        self.comet_shine = on;
+        self
     }
 
     /// I/F scattered per km of path at distance `r_km` from the body centre at phase angle 0,

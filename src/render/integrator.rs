@@ -2,8 +2,10 @@
 //!
 //! At every surface vertex the Sun is sampled directly (one shadow ray to a point drawn
 //! uniformly over the disk), then the path continues in a cosine-distributed direction about
-//! the shading normal. The sky is black. With a coma ([`crate::coma`]) every sunlit vertex gets
-//! the sunlight the coma lets through, and every bounce segment its transmittance.
+//! the shading normal. Without a coma the sky is black. With a coma ([`crate::coma`]) every
+//! sunlit vertex gets the sunlight the coma lets through, every bounce segment its
+//! transmittance, and a bounce ray that leaves the body (traced to a miss, or above the face's
+//! horizon) gathers the coma's radiance along it: comet shine, the night side's only light.
 //!
 //! Russian roulette: the first bounce is always traced; from the second on a path survives
 //! with probability min(1, throughput) (pbrt-v4's rule). Chosen by measured error at equal
@@ -25,8 +27,10 @@ use std::f32::consts::PI;
 
 use glam::{Vec3, Vec3A};
 
+use super::coma_light::{self, ComaSample};
 use super::sampler::PixelSampler;
 use crate::accel::Candidates;
+use crate::coma::Coma;
 use crate::accel::sun_grid::SunGrid;
 use crate::light::sun::SunDisk;
 use crate::scene::{Scene, SurfacePoint};
@@ -38,6 +42,10 @@ const FIRST_SUN_PAIR: u32 = 1;
 /// Pairs of each bounce in the bounce sampler: direction, roulette, Sun disk at the next hit.
 const PAIRS_PER_BOUNCE: u32 = 3;
 const FIRST_BOUNCE_PAIR: u32 = 2;
+/// Pairs of bounce `b`'s comet-shine estimate, `SHINE_PAIR + 2 b` (the point along the
+/// escaping ray) and the next (the point on the solar disk its shadow ray aims at): above
+/// every bounce's pairs (1024 bounces reach 0xc02) and below the camera sample's coma pairs.
+const SHINE_PAIR: u32 = 0x4000;
 
 /// A direction about `n` with density cos(theta) / pi.
 #[inline]
@@ -176,6 +184,7 @@ fn scattered_path(
     max_bounces: u32,
     rays: &mut u64,
 ) -> f32 {
+    let shine = scene.coma.as_ref().filter(|c| c.comet_shine);
     let mut radiance = 0.0f32;
     let mut throughput = 1.0f32;
     let mut sp = first;
@@ -185,9 +194,10 @@ fn scattered_path(
         let (u3, u4) = sampler.get_2d(index, pair);
         let wi = cosine_direction(sp.n_shade, u3, u4);
         // Below the facet, or above the face's horizon where nothing can be met: the ray
-        // ends here without a traversal.
+        // ends here without a traversal (gathering the coma's light, with comet shine).
         let elevation = sp.n_geom.dot(wi);
-        if elevation <= 0.0 || elevation > sp.horizon + ESCAPE_MARGIN {
+        let escapes = elevation > sp.horizon + ESCAPE_MARGIN;
+        if elevation <= 0.0 || (escapes && shine.is_none()) {
             break;
         }
         // brdf * cos / pdf with pdf = cos / pi; capped where the law, at this point's albedo,
@@ -196,13 +206,18 @@ fn scattered_path(
         let mu_i = sp.n_shade.dot(wi);
         let brdf = scene.photometry.brdf_with(sp.albedo, mu_i, mu, wi.dot(wo));
         throughput *= PI * brdf * scene.bounce_scale.at_albedo(mu_i, sp.albedo);
+        let leave = Vec3A::from(sp.p + sp.n_geom * scene.ray_offset_km);
+        if escapes && let Some(coma) = shine {
+            // The path ends whatever roulette would say: no roulette, no added noise.
+            radiance += throughput * coma_radiance(scene, coma, sun, leave, wi, sampler, index, bounce, rays);
+            break;
+        }
         let survive = if bounce == 0 { 1.0 } else { throughput.min(1.0) };
         if survive.is_nan() || survive <= 0.0 || (survive < 1.0 && sampler.get_1d(index, pair + 1) >= survive) {
             break;
         }
         throughput /= survive;
         *rays += 1;
-        let leave = Vec3A::from(sp.p + sp.n_geom * scene.ray_offset_km);
         match scene.intersect(leave, wi.into(), 0.0, f32::INFINITY) {
             Some((t, next)) => {
                 if let Some(coma) = &scene.coma {
@@ -211,12 +226,43 @@ fn scattered_path(
                 sp = next;
                 wo = -wi;
             }
-            None => break,
+            None => {
+                if let Some(coma) = shine {
+                    radiance += throughput * coma_radiance(scene, coma, sun, leave, wi, sampler, index, bounce, rays);
+                }
+                break;
+            }
         }
         let (u1, u2) = sampler.get_2d(index, pair + 2);
         radiance += throughput * direct(scene, sun, &sp, wo, u1, u2, shadow, rays);
     }
     radiance
+}
+
+/// The coma's radiance (W m^-2 sr^-1) arriving at `leave` (body frame, km) along `-wi`, from
+/// the dust along the ray `leave + s wi` to infinity: [`coma_light::ray_if`]'s one-sample
+/// estimate of its I/F, times F / pi. Its numbers are bounce `bounce`'s shine pairs of
+/// `sampler` at `index`.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn coma_radiance(
+    scene: &Scene,
+    coma: &Coma,
+    sun: &SunDisk,
+    leave: Vec3A,
+    wi: Vec3,
+    sampler: &PixelSampler,
+    index: u32,
+    bounce: u32,
+    rays: &mut u64,
+) -> f32 {
+    let pair = SHINE_PAIR + 2 * bounce;
+    let (u, _) = sampler.get_2d(index, pair);
+    let (u1, u2) = sampler.get_2d(index, pair + 1);
+    let sample = ComaSample { u, u1, u2 };
+    let origin = Vec3::from(leave).as_dvec3();
+    let i_f = coma_light::ray_if(scene, coma, sun, origin, wi.as_dvec3().normalize(), f64::INFINITY, sample, rays);
+    (i_f * super::irradiance(sun) / std::f64::consts::PI) as f32
 }
 
 #[cfg(test)]

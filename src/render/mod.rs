@@ -633,6 +633,6 @@ impl ComaPixel<'_> {
 /// The solar irradiance the renderer lights with, W/m^2: the disk's radiance times its solid
 /// angle (what a surface facing the Sun receives in [`integrator`]).
 #[inline]
-fn irradiance(sun: &SunDisk) -> f64 {
+pub(super) fn irradiance(sun: &SunDisk) -> f64 {
     sun.radiance as f64 * sun.solid_angle_sr as f64
 }

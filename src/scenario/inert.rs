@@ -249,7 +249,7 @@ pub fn inert_keys(s: &Scenario) -> Vec<Inert> {
     }
     let co = &s.coma;
     if !co.enabled {
-        for k in ["afrho_m", "phase_function", "g", "single_scattering_albedo", "jets"] {
+        for k in ["afrho_m", "phase_function", "g", "single_scattering_albedo", "jets", "comet_shine"] {
             out.switch(format!("coma.{k}"), &["coma.enabled"], "has no effect while coma.enabled = false".into());
         }
     } else if co.phase_function != "hg" {
