@@ -92,8 +92,9 @@ impl ComaConfig {
     /// The coma to render; None when it is off or has no dust (Afrho 0).
     pub fn coma(&self) -> Option<Coma> {
         let phase = DustPhase::from_name(&self.phase_function, self.g)?;
-        (self.enabled && self.afrho_m > 0.0)
-            .then(|| Coma::new(self.afrho_m * 1e-3, phase, self.single_scattering_albedo).with_comet_shine(self.comet_shine))
+        (self.enabled && self.afrho_m > 0.0).then(|| {
+            Coma::new(self.afrho_m * 1e-3, phase, self.single_scattering_albedo).with_comet_shine(self.comet_shine)
+        })
     }
 }
 

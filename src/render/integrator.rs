@@ -30,8 +30,8 @@ use glam::{Vec3, Vec3A};
 use super::coma_light::{self, ComaSample};
 use super::sampler::PixelSampler;
 use crate::accel::Candidates;
-use crate::coma::Coma;
 use crate::accel::sun_grid::SunGrid;
+use crate::coma::Coma;
 use crate::light::sun::SunDisk;
 use crate::scene::{Scene, SurfacePoint};
 
