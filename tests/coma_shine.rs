@@ -306,3 +306,82 @@ fn without_comet_shine_the_night_side_is_black_and_the_rest_unchanged() {
     }
     assert!(night > 100 && lit_brighter > 0, "{night} {lit_brighter}");
 }
+
+#[test]
+fn the_light_the_coma_scatters_into_all_directions_is_omega_times_what_it_removes() {
+    // Energy, rendered: a 10 m nucleus 10^4 km away in a thin coma (Afrho 1 cm), seen from
+    // every phase angle. Over an annulus of the image (2 to 20 km from the nucleus, away from
+    // its shadow and the singular centre) the dust seen is a cylinder about the line of sight
+    // whose integral of 1 / r^2 is the same from any direction, so the power the annulus's
+    // dust scatters into all directions, 2 pi F / pi times the integral over cos(alpha) of the
+    // summed `Y` (the coma's I/F, the renderer's estimator), must be omega times the power it
+    // removes from the sunlight, F times the summed `tau` (the optical depth the renderer
+    // dims with; optically thin). Omega 0.5; Henyey-Greenstein g = 0.5 on 16 Gauss-Legendre
+    // nodes in cos(alpha), and the Schleicher-Marcus table (linear between degrees) by the
+    // midpoint rule at every half degree.
+    let dir = scratch("coma-energy");
+    let (d_km, half, size) = (1e4, 22.0, 96);
+    for (law, nodes) in [
+        ("hg", gauss_legendre(16).into_iter().map(|(mu, w)| (mu.acos(), w)).collect::<Vec<_>>()),
+        (
+            "schleicher-marcus",
+            (0..180)
+                .map(|i| {
+                    let a = ((i as f64) + 0.5).to_radians();
+                    (a, a.sin() * 1f64.to_radians())
+                })
+                .collect(),
+        ),
+    ] {
+        let mut csv = String::from("cam_x,cam_y,cam_z,sun_x,sun_y,sun_z\n");
+        for (alpha, _) in &nodes {
+            csv += &format!("{},{},0,0,{AU_KM},0\n", d_km * alpha.sin(), d_km * alpha.cos());
+        }
+        let csv = write_csv(&dir, "energy.csv", &csv);
+        let p = prepared(&[
+            "model.shape=\"sphere\"".to_string(),
+            "model.radius_km=0.01".into(),
+            "model.subdivisions=3".into(),
+            format!("trajectory.file=\"{}\"", csv.display()),
+            format!("camera.width={size}"),
+            format!("camera.height={size}"),
+            format!("camera.fov_deg={}", 2.0 * (half / d_km).atan().to_degrees()),
+            "render.spp=4".into(),
+            "render.max_bounces=0".into(),
+            "photometry.law=\"lambert\"".into(),
+            "coma.enabled=true".into(),
+            "coma.afrho_m=0.01".into(),
+            "coma.single_scattering_albedo=0.5".into(),
+            format!("coma.phase_function=\"{law}\""),
+            "coma.g=0.5".into(),
+        ]);
+        let k = p.intrinsics;
+        let km_per_px = d_km / k.fx;
+        // Each pixel's share of the annulus (16 x 16 points), the same for every frame.
+        let weight: Vec<f64> = (0..k.height * k.width)
+            .map(|i| {
+                let (u, v) = ((i % k.width) as f64, (i / k.width) as f64);
+                let mut inside = 0;
+                for a in 0..16 {
+                    for b in 0..16 {
+                        let x = u - k.cx - 0.5 + (a as f64 + 0.5) / 16.0;
+                        let y = v - k.cy - 0.5 + (b as f64 + 0.5) / 16.0;
+                        inside += (2.0..=20.0).contains(&(x.hypot(y) * km_per_px)) as u32;
+                    }
+                }
+                inside as f64 / 256.0
+            })
+            .collect();
+        let (mut scattered, mut removed) = (0.0, 0.0);
+        for (i, (_, w)) in nodes.iter().enumerate() {
+            let f = film(&p, i);
+            let coma = f.coma.as_ref().unwrap();
+            let sum = |x: &[f32]| x.iter().zip(&weight).map(|(a, b)| *a as f64 * b).sum::<f64>();
+            scattered += 2.0 * w * sum(&coma.if_y);
+            removed += sum(&coma.tau) / nodes.len() as f64;
+        }
+        let ratio = scattered / removed;
+        eprintln!("energy, {law}: scattered / removed = {ratio:.5} (omega 0.5)");
+        assert!((ratio / 0.5 - 1.0).abs() < 0.01, "{law}: {ratio}");
+    }
+}
