@@ -130,7 +130,7 @@ pub struct ComaFilm {
     /// surface (for sky, to infinity).
     pub tau: Vec<f32>,
     /// The nucleus's own I/F: its light as it reaches the camera through the coma, the coma's
-    /// light left out.
+    /// light along the camera ray left out (the comet shine the nucleus reflects included).
     pub nucleus_if: Vec<f32>,
 }
 
