@@ -385,3 +385,27 @@ fn the_light_the_coma_scatters_into_all_directions_is_omega_times_what_it_remove
         assert!((ratio / 0.5 - 1.0).abs() < 0.01, "{law}: {ratio}");
     }
 }
+
+#[test]
+fn comet_shine_set_without_a_coma_is_refused() {
+    // Like every coma key, `coma.comet_shine` does nothing while `coma.enabled` is off.
+    let dir = scratch("coma-shine-inert");
+    let out = dir.join("out");
+    let o = regolith(&[
+        "render",
+        "--out",
+        out.to_str().unwrap(),
+        "--width",
+        "16",
+        "--height",
+        "16",
+        "--spp",
+        "1",
+        "--quiet",
+        "--set",
+        "coma.comet_shine=false",
+    ]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("coma.comet_shine") && err.contains("coma.enabled"), "{err}");
+}
