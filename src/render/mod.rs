@@ -132,7 +132,7 @@ pub struct ComaFilm {
     /// surface (for sky, to infinity).
     pub tau: Vec<f32>,
     /// The nucleus's own I/F: its light as it reaches the camera through the coma, the coma's
-    /// light left out.
+    /// light along the camera ray left out (the comet shine the nucleus reflects included).
     pub nucleus_if: Vec<f32>,
 }
 
@@ -666,6 +666,6 @@ impl ComaPixel<'_> {
 /// The solar irradiance the renderer lights with, W/m^2: the disk's radiance times its solid
 /// angle (what a surface facing the Sun receives in [`integrator`]).
 #[inline]
-fn irradiance(sun: &SunDisk) -> f64 {
+pub(super) fn irradiance(sun: &SunDisk) -> f64 {
     sun.radiance as f64 * sun.solid_angle_sr as f64
 }
