@@ -16,7 +16,7 @@ excess could also be light scattered by the terrain, stray light or a bias error
 upper bound on Afrho, not a measurement.
 
 Writes OUT/coma_level.md (the table) and OUT/coma_level.png (real | render without the coma |
-with it | the coma alone, stretched).
+with it, then real | render with it on a stretch of the shadows' few DN).
 """
 from __future__ import annotations
 
@@ -114,13 +114,16 @@ def _stretch(a: np.ndarray, lo: float, hi: float) -> np.ndarray:
 
 
 def figure(real_dn, nucleus_if, coma_if, level: ComaLevel) -> np.ndarray:
-    """real | render without the coma | with it (both in the real frame's DN through the gain and
-    bias, on the real frame's stretch) | the coma alone (its own stretch), side by side."""
+    """Five panels side by side: real | render without the coma | with it (the renders in the
+    real frame's DN through the gain and bias; these three on the real frame's stretch) | real
+    | render with the coma (these two on a shadow stretch: the bias to 4x the real shadows'
+    median excess), so the coma's level shows against the real shadows'."""
     off = level.bias_dn + level.gain_dn_per_if * nucleus_if
     on = off + level.gain_dn_per_if * coma_if
     lo, hi = np.percentile(real_dn, 1), np.percentile(real_dn, 99.5)
+    dark_hi = level.bias_dn + 4.0 * max(level.shadow_excess_dn_median, 1.0)
     panels = [_stretch(real_dn, lo, hi), _stretch(off, lo, hi), _stretch(on, lo, hi),
-              _stretch(coma_if, 0.0, float(np.percentile(coma_if, 99.5)))]
+              _stretch(real_dn, level.bias_dn, dark_hi), _stretch(on, level.bias_dn, dark_hi)]
     gap = np.full((real_dn.shape[0], 4), 255, np.uint8)
     return np.hstack(sum(([p, gap] for p in panels), [])[:-1])
 
