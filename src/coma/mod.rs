@@ -90,6 +90,34 @@ impl Coma {
     }
 }
 
+/// A line `p + s d` (body frame, km; `d` unit) set up once for the 1/r^2 integrals along it:
+/// its closest approach to the origin, from which the angle atan((s - s_c) / rho) of any
+/// parameter follows; segments between two such angles share them.
+#[derive(Debug, Clone, Copy)]
+pub struct InverseSquareLine {
+    sc: f64,
+    rho: f64,
+}
+
+impl InverseSquareLine {
+    pub fn new(p: DVec3, d: DVec3) -> Self {
+        let (sc, rho) = closest(p, d);
+        InverseSquareLine { sc, rho }
+    }
+
+    /// The angle atan((s - s_c) / rho) of parameter `s` (infinite: pi/2), rad.
+    #[inline]
+    pub fn angle(&self, s: f64) -> f64 {
+        angle(s, self.sc, self.rho)
+    }
+
+    /// The segment between the parameters whose angles are `t0` <= `t1` ([`Self::angle`]).
+    #[inline]
+    pub fn segment(&self, t0: f64, t1: f64) -> InverseSquareSegment {
+        InverseSquareSegment { sc: self.sc, rho: self.rho, t0, t1 }
+    }
+}
+
 /// A line `p + s d` (body frame, km; `d` unit) over [a, b] set up once for the 1/r^2 integrals
 /// along it: the integral, a point drawn from it and the integral up to that point share the
 /// two angles atan((s - s_c) / rho) of its ends.
@@ -103,8 +131,8 @@ pub struct InverseSquareSegment {
 
 impl InverseSquareSegment {
     pub fn new(p: DVec3, d: DVec3, a: f64, b: f64) -> Self {
-        let (sc, rho) = closest(p, d);
-        InverseSquareSegment { sc, rho, t0: angle(a, sc, rho), t1: angle(b, sc, rho) }
+        let line = InverseSquareLine::new(p, d);
+        line.segment(line.angle(a), line.angle(b))
     }
 
     /// The integral of ds / |p + s d|^2 over the segment, km^-1.

@@ -55,10 +55,13 @@ pub fn ray_if(
         let from_sun = coma::inverse_square_integral(x, w, 0.0, f64::INFINITY);
         (-coma.extinction_per_km(1.0) * (to_camera + from_sun)).exp()
     };
-    let (lo, hi) = span.unwrap_or((t_end, t_end));
+    // The angles of the cuts on the line, shared by the three pieces (two atans, or four).
+    let line = coma::InverseSquareLine::new(cam, d);
+    let (a0, a_end) = (line.angle(0.0), line.angle(t_end));
+    let (a_lo, a_hi) = span.map_or((a_end, a_end), |(lo, hi)| (line.angle(lo), line.angle(hi)));
     // The sunlit pieces [0, lo] and [hi, t_end]: one point drawn over both by 1/r^2.
-    let near = coma::InverseSquareSegment::new(cam, d, 0.0, lo);
-    let far = coma::InverseSquareSegment::new(cam, d, hi, t_end);
+    let near = line.segment(a0, a_lo);
+    let far = line.segment(a_hi, a_end);
     let (i_near, i_far) = (near.integral(), far.integral());
     let mut sum = 0.0;
     if i_near + i_far > 0.0 {
@@ -67,12 +70,12 @@ pub fn ray_if(
             near.sample((u / share).min(1.0))
         } else {
             let (s, part) = far.sample(((u - share) / (1.0 - share)).clamp(0.0, 1.0));
-            (s, part + i_near + coma::inverse_square_integral(cam, d, lo, hi))
+            (s, part + line.segment(a0, a_hi).integral())
         };
         sum += (i_near + i_far) * transmitted(cam + d * s, to_camera);
     }
-    if let Some((lo, hi)) = span {
-        let inside = coma::InverseSquareSegment::new(cam, d, lo, hi);
+    if span.is_some() {
+        let inside = line.segment(a_lo, a_hi);
         let i_in = inside.integral();
         if i_in > 0.0 {
             let (s, part) = inside.sample(u);
