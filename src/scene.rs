@@ -11,6 +11,7 @@ use crate::accel::{Accel, Candidates, Hit, SurfaceId};
 use crate::body::albedo::SurfaceAlbedo;
 use crate::body::relief::Relief;
 use crate::coma::Coma;
+use crate::geometry::bounding_ellipsoid::BoundingEllipsoid;
 use crate::geometry::mesh::Mesh;
 use crate::photometry::{BounceScale, Photometry};
 
@@ -74,6 +75,9 @@ pub struct Scene {
     pub horizons: Horizons,
     /// The dust coma about the body (None: none, and nothing of it is computed).
     pub coma: Option<Coma>,
+    /// With a coma: an ellipsoid holding the body and its boulders (body frame, km), the
+    /// tighter bound of where the nucleus's shadow can fall on the dust.
+    pub shadow_bound: Option<BoundingEllipsoid>,
     /// The albedo factor over the body and the boulders; uniform until [`Self::with_albedo`]
     /// (which also sets `uniform_albedo` and the bounce weights to match it).
     albedo: SurfaceAlbedo,
@@ -115,6 +119,7 @@ impl Scene {
             relief: None,
             horizons,
             coma: None,
+            shadow_bound: None,
             albedo,
             uniform_albedo,
         }
@@ -186,12 +191,21 @@ impl Scene {
         self
     }
 
-    /// Adds relief finer than the mesh (bump) to the body's shading normals.
-    /// The scene with `coma` about the body.
+    /// The scene with `coma` about the body (and, with one, the ellipsoid that bounds where
+    /// the body's shadow can fall on it).
     pub fn with_coma(mut self, coma: Option<Coma>) -> Self {
+        self.shadow_bound = coma.as_ref().and_then(|_| {
+            let mut points: Vec<DVec3> = self.body.positions.iter().map(|p| p.as_dvec3()).collect();
+            if let Some(b) = &self.accel.boulders {
+                points.extend(b.box_corners().map(|c| c.as_dvec3()));
+            }
+            BoundingEllipsoid::holding(&points)
+        });
         self.coma = coma;
         self
     }
+
+    /// Adds relief finer than the mesh (bump) to the body's shading normals.
 
     pub fn with_relief(mut self, relief: Option<Relief>) -> Self {
         self.relief = relief;

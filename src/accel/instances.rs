@@ -58,6 +58,19 @@ pub struct InstanceField {
 }
 
 impl InstanceField {
+    /// The corners of every placement's box, body frame, km (what holds all the boulders).
+    pub fn box_corners(&self) -> impl Iterator<Item = Vec3A> + '_ {
+        self.boxes.iter().flat_map(|(lo, hi)| {
+            (0..8).map(move |k| {
+                Vec3A::new(
+                    if k & 1 == 0 { lo.x } else { hi.x },
+                    if k & 2 == 0 { lo.y } else { hi.y },
+                    if k & 4 == 0 { lo.z } else { hi.z },
+                )
+            })
+        })
+    }
+
     pub fn new(prototypes: Vec<Mesh>, placements: Vec<Placement>) -> Self {
         let proto_bvh: Vec<MeshBvh> = prototypes.iter().map(MeshBvh::build).collect();
         let proto_radius: Vec<f32> = prototypes.iter().map(|m| m.bounding_radius()).collect();

@@ -2,6 +2,7 @@
 //! generated shapes.
 
 pub mod albedo;
+pub mod bounding_ellipsoid;
 pub mod frames;
 pub mod load;
 pub mod mesh;

@@ -14,6 +14,7 @@
 use glam::{DVec3, Vec3A};
 
 use crate::coma::{self, Coma};
+use crate::geometry::bounding_ellipsoid::BoundingEllipsoid;
 use crate::light::sun::SunDisk;
 use crate::scene::Scene;
 
@@ -47,7 +48,8 @@ pub fn ray_if(
 ) -> f64 {
     let w = sun.dir.as_dvec3();
     let r_shadow = scene.bounding_radius_km as f64 * (1.0 + 1e-4) + 1e-9;
-    let span = shadow_span(cam, d, w, r_shadow, sun.half_angle_rad() as f64, t_end);
+    let theta = sun.half_angle_rad() as f64;
+    let span = shadow_span(scene.shadow_bound.as_ref(), cam, d, w, r_shadow, theta, t_end);
     let u = sample.u as f64;
     // Extinction from the Sun to x and from x to the camera (`to_camera` the 1/r^2 integral
     // from the camera to x), in one exponential.
@@ -92,6 +94,53 @@ pub fn ray_if(
     coma.if_coefficient_km() * coma.phase.at(alpha) * sum
 }
 
+/// The part [lo, hi] of `cam + s d`, s in [0, `t_end`] (body frame, km; `d` unit), outside which
+/// no ray from the point towards the solar disk (half-angle `theta` rad about the unit sunward
+/// `w`) can meet the body: the sphere of radius `r` about the body centre's cone
+/// ([`sphere_shadow_span`]), narrowed by `bound`, an ellipsoid holding the body, where it can.
+/// Up to `cap` behind the ellipsoid's centre its sunward cylinder, grown by theta times the
+/// longest path from such a point to the body, holds the penumbra; farther, the sphere's cone
+/// alone. The span returned holds both parts (one interval: a few points more take a shadow
+/// ray, none fewer).
+pub fn shadow_span(
+    bound: Option<&BoundingEllipsoid>,
+    cam: DVec3,
+    d: DVec3,
+    w: DVec3,
+    r: f64,
+    theta: f64,
+    t_end: f64,
+) -> Option<(f64, f64)> {
+    let (lo, hi) = sphere_shadow_span(cam, d, w, r, theta, t_end)?;
+    let Some(e) = bound else { return Some((lo, hi)) };
+    let a_max = e.semi_axes.max_element();
+    // Where the growth stays a twentieth of the ellipsoid's smallest semi-axis.
+    let cap = (0.05 * e.semi_axes.min_element() / theta.max(1e-12)).max(a_max);
+    let grow = 1.01 * theta * (cap + 3.0 * a_max);
+    // The axial distance behind the centre, tau(s) = tau0 + s dtau; the plane tau = cap.
+    let (tau0, dtau) = ((cam - e.centre).dot(-w), d.dot(-w));
+    let (mut near, mut far) = ((lo, hi), (lo, hi));
+    if dtau > 0.0 {
+        let s_cap = (cap - tau0) / dtau;
+        near.1 = near.1.min(s_cap);
+        far.0 = far.0.max(s_cap);
+    } else if dtau < 0.0 {
+        let s_cap = (cap - tau0) / dtau;
+        near.0 = near.0.max(s_cap);
+        far.1 = far.1.min(s_cap);
+    } else if tau0 <= cap {
+        far = (1.0, 0.0);
+    } else {
+        near = (1.0, 0.0);
+    }
+    let near = e.shadow_span(cam, d, w, grow).map(|(a, b)| (a.max(near.0), b.min(near.1))).filter(|(a, b)| a < b);
+    let far = (far.0 < far.1).then_some(far);
+    match (near, far) {
+        (Some(n), Some(f)) => Some((n.0.min(f.0), n.1.max(f.1))),
+        (n, f) => n.or(f),
+    }
+}
+
 /// The part [lo, hi] of `cam + s d`, s in [0, `t_end`] (body frame, km; `d` unit), outside
 /// which no ray from the point towards the solar disk (half-angle `sun_half_angle` rad about
 /// the unit sunward `w`) can meet the sphere of radius `r` about the body centre; None when
@@ -99,7 +148,14 @@ pub fn ray_if(
 /// axis: axial distance t >= -r, radial distance rho <= r / cos(theta) + (t + r) tan(theta)
 /// (a ray tilted by theta towards the axis passes the centre at rho cos - t sin). Where the
 /// line runs within the cone's angle of the axis the whole segment is returned.
-pub fn shadow_span(cam: DVec3, d: DVec3, w: DVec3, r: f64, sun_half_angle: f64, t_end: f64) -> Option<(f64, f64)> {
+pub fn sphere_shadow_span(
+    cam: DVec3,
+    d: DVec3,
+    w: DVec3,
+    r: f64,
+    sun_half_angle: f64,
+    t_end: f64,
+) -> Option<(f64, f64)> {
     let a = -w;
     let k = sun_half_angle.tan() * (1.0 + 1e-6) + 1e-12;
     let r0 = r / sun_half_angle.cos() * (1.0 + 1e-6);
@@ -223,7 +279,7 @@ mod tests {
             let target = DVec3::new(next() - 0.5, next() - 0.5, next() - 0.5) * 6.0;
             let d = (target - cam).normalize();
             let t_end = if next() < 0.5 { f64::INFINITY } else { 60.0 * next() };
-            let span = shadow_span(cam, d, w, r, theta, t_end);
+            let span = sphere_shadow_span(cam, d, w, r, theta, t_end);
             let end = t_end.min(200.0);
             if span.is_none_or(|(lo, hi)| hi - lo < end) {
                 cut += 1;
@@ -244,5 +300,68 @@ mod tests {
             }
         }
         assert!(checked > 40_000 && cut > 300, "{checked} points, {cut} lines cut");
+    }
+
+    #[test]
+    fn no_point_outside_the_span_narrowed_by_an_ellipsoid_can_be_shadowed_by_it() {
+        // An elongated body (an ellipsoid of semi-axes 3, 1.2, 0.6, tilted, off centre) and its
+        // bounding sphere; Suns of 2 and 0.3 deg half-angle (the cap on the ellipsoid's part
+        // falls inside and beyond the lines' reach): every point of the segment outside the
+        // span sees the disk (centre and 48 edge points) clear of the ellipsoid, and the span
+        // is shorter than the sphere's alone on many lines.
+        let body = BoundingEllipsoid {
+            centre: DVec3::new(0.2, -0.1, 0.1),
+            axes: glam::DMat3::from_rotation_z(0.6) * glam::DMat3::from_rotation_x(0.3),
+            semi_axes: DVec3::new(3.0, 1.2, 0.6),
+        };
+        let meets = |x: DVec3, v: DVec3| {
+            // |M (x + t v - c)|^2 = 1 with M = D^-1 R^T: a quadratic in t with a root t > 0.
+            let to = |u: DVec3| body.axes.transpose() * u / body.semi_axes;
+            let (p, q) = (to(x - body.centre), to(v));
+            let (a, b, c) = (q.length_squared(), p.dot(q), p.length_squared() - 1.0);
+            let disc = b * b - a * c;
+            disc > 0.0 && (-b + disc.sqrt()) / a > 0.0
+        };
+        let r = 3.3 + 0.3; // the sphere about the origin holding the ellipsoid
+        let w = DVec3::new(-0.4, 0.8, 0.45).normalize();
+        let (e1, e2) = w.any_orthonormal_pair();
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for theta_deg in [2.0f64, 0.3] {
+            let theta = theta_deg.to_radians();
+            let (mut checked, mut narrower) = (0, 0);
+            for _ in 0..300 {
+                let cam = DVec3::new(next() - 0.5, next() - 0.5, next() - 0.5).normalize() * (5.0 + 30.0 * next());
+                let d = ((DVec3::new(next() - 0.5, next() - 0.5, next() - 0.5) * 8.0) - cam).normalize();
+                let t_end = 80.0;
+                let sphere = sphere_shadow_span(cam, d, w, r, theta, t_end);
+                let span = shadow_span(Some(&body), cam, d, w, r, theta, t_end);
+                let len = |s: Option<(f64, f64)>| s.map_or(0.0, |(a, b)| b - a);
+                if len(span) < len(sphere) - 1e-9 {
+                    narrower += 1;
+                }
+                for i in 0..400 {
+                    let s = t_end * (i as f64 + 0.5) / 400.0;
+                    if span.is_some_and(|(lo, hi)| (lo..=hi).contains(&s)) {
+                        continue;
+                    }
+                    let x = cam + d * s;
+                    checked += 1;
+                    let blocked = std::iter::once(w)
+                        .chain((0..48).map(|j| {
+                            let phi = j as f64 * std::f64::consts::TAU / 48.0;
+                            (w * theta.cos() + (e1 * phi.cos() + e2 * phi.sin()) * theta.sin()).normalize()
+                        }))
+                        .any(|v| meets(x, v));
+                    assert!(!blocked, "theta {theta_deg}: {cam} {d} s = {s} outside {span:?}");
+                }
+            }
+            assert!(checked > 50_000 && narrower > 50, "theta {theta_deg}: {checked} points, {narrower} narrower");
+        }
     }
 }
