@@ -236,6 +236,11 @@ pub struct TrajectoryArgs {
     /// Seconds past J2000 TDB of the first frame (the `et` column).
     #[arg(long = "start-et-s", default_value_t = 0.0)]
     pub start_et_s: f64,
+    /// Orbit, flyby and approach: the body turns at this rate about W's +z, deg/day (67P:
+    /// 696.5326540, the `67p` rotation preset's W1): the rows get `q_body` columns, W becomes
+    /// the inertial frame that is the body frame at the first row.
+    #[arg(long = "spin-deg-per-day", default_value_t = 0.0)]
+    pub spin_deg_per_day: f64,
     /// Orbit radius, km.
     #[arg(long = "radius-km", default_value_t = 2.0)]
     pub radius_km: f64,
@@ -453,8 +458,14 @@ fn write_trajectory(a: &TrajectoryArgs) -> Result<()> {
             sun_distance_au: a.sun_distance_au,
             start_et_s: a.start_et_s,
         }),
+        TrajectoryKind::Spice if a.spin_deg_per_day != 0.0 => Err(Error::input_at(
+            "trajectory spice",
+            "--spin-deg-per-day",
+            "expected no spin: the kernels give the body frame itself",
+        )),
         TrajectoryKind::Spice => crate::mission::spice::trajectory(&a.spice, a.step_s),
-    }?;
+    }
+    .and_then(|t| generate::with_spin(t, a.spin_deg_per_day))?;
     // Provenance first: a comment line the reader skips.
     let args: Vec<String> = std::env::args().skip(1).collect();
     let mut bytes =

@@ -10,7 +10,7 @@
 use std::f64::consts::TAU;
 use std::str::FromStr;
 
-use glam::DVec3;
+use glam::{DQuat, DVec3};
 
 use super::{TimeTag, Trajectory, TrajectoryRow};
 use crate::error::{Error, Result};
@@ -34,6 +34,29 @@ pub struct OrbitParams {
     pub start_et_s: f64,
     /// Time between frames, s.
     pub step_s: f64,
+}
+
+/// The trajectory seen by a body that turns at `deg_per_day` about W's +z (the IAU body frames'
+/// pole) from the first row's time: W becomes the inertial frame that is the body frame at
+/// that time, and every row gets `body_from_w`, the rotation by -W1 (et - et0) about +z (so a
+/// point fixed on the body, at longitude lambda, is at lambda + W1 (et - et0) in W: the
+/// body turns prograde). 0 returns the rows as they are. The rows keep their positions in W,
+/// so the Sun and camera turn the other way about the body.
+pub fn with_spin(mut traj: Trajectory, deg_per_day: f64) -> Result<Trajectory> {
+    let check = Check("trajectory");
+    check.finite("--spin-deg-per-day", deg_per_day)?;
+    if deg_per_day == 0.0 {
+        return Ok(traj);
+    }
+    let rate_rad_s = deg_per_day.to_radians() / 86_400.0;
+    let et0 = traj.rows.first().and_then(|r| r.time.as_ref()).map_or(0.0, |t| t.et_s());
+    for r in &mut traj.rows {
+        let et = r.time.as_ref().map(|t| t.et_s()).ok_or_else(|| {
+            Error::input_at(check.0, format!("frame {}", r.frame), "a spinning body needs every row's time")
+        })?;
+        r.body_from_w = Some(DQuat::from_rotation_z(-rate_rad_s * (et - et0)));
+    }
+    Ok(traj)
 }
 
 /// A straight-line flyby.
@@ -317,6 +340,26 @@ mod tests {
         let mut back = parse_csv(std::str::from_utf8(&out).unwrap(), &t.source).unwrap();
         back.rows.iter_mut().for_each(|r| r.line = 0);
         back
+    }
+
+    #[test]
+    fn a_spinning_body_turns_prograde_and_the_sun_turns_back_about_it() {
+        // 360 deg/day: after 6 h a point fixed on the body at longitude 0 is at +90 deg in W,
+        // and the Sun's body-frame direction has turned by -90 deg (its sub-solar longitude
+        // falls); frame 0 keeps W as the body frame; no spin leaves the rows alone.
+        let traj = orbit(&OrbitParams { frames: 4, step_s: 21_600.0, ..orbit_params() }).unwrap();
+        let plain = traj.clone();
+        let spun = with_spin(traj, 360.0).unwrap();
+        let q1 = spun.rows[1].body_from_w.unwrap();
+        assert!((q1.inverse() * DVec3::X - DVec3::Y).length() < 1e-12);
+        let sun_w = spun.rows[1].sun_w_km.normalize();
+        let sun_body = q1 * sun_w;
+        let lon = |v: DVec3| v.y.atan2(v.x).to_degrees();
+        let turned = (lon(sun_body) - lon(sun_w) + 540.0).rem_euclid(360.0) - 180.0;
+        assert!((turned + 90.0).abs() < 1e-9, "{turned}");
+        assert!(spun.rows[0].body_from_w.unwrap().angle_between(DQuat::IDENTITY) < 1e-12);
+        assert_eq!(with_spin(plain.clone(), 0.0).unwrap().rows[1].body_from_w, None);
+        assert!(with_spin(plain, f64::NAN).is_err());
     }
 
     #[test]
