@@ -19,6 +19,7 @@
 //! grains' single-scattering albedo. Radiation pressure (the sunward asymmetry) is left out.
 
 pub mod config;
+pub mod jets;
 pub mod phase;
 
 use std::f64::consts::PI;
@@ -26,6 +27,7 @@ use std::f64::consts::PI;
 use glam::DVec3;
 
 pub use config::ComaConfig;
+use jets::Jet;
 use phase::DustPhase;
 
 /// The coma of one run, body frame, km.
@@ -38,11 +40,37 @@ pub struct Coma {
     pub single_scattering_albedo: f64,
     /// Mean of the phase function over the sphere (`phase.sphere_mean()`).
     phase_mean: f64,
+    /// The isotropic outflow's angular density, in units of a coma without jets (1 without
+    /// jets): its light is this times [`Self::if_coefficient_km`]'s.
+    pub background: f64,
+    /// The jets ([`jets`]), whose densities are in the same units.
+    pub jets: Vec<Jet>,
+    /// The jets' activity while their source is dark, a share of the day's.
+    pub night_activity: f64,
 }
 
 impl Coma {
     pub fn new(afrho_km: f64, phase: DustPhase, single_scattering_albedo: f64) -> Self {
-        Coma { afrho_km, phase, single_scattering_albedo, phase_mean: phase.sphere_mean() }
+        Coma {
+            afrho_km,
+            phase,
+            single_scattering_albedo,
+            phase_mean: phase.sphere_mean(),
+            background: 1.0,
+            jets: Vec::new(),
+            night_activity: 0.0,
+        }
+    }
+
+    /// The coma with `jets`, the isotropic part's angular density `background` and the jets'
+    /// night activity `night_activity` ([`jets::densities`]). The extinction stays the
+    /// isotropic closed form of the whole coma: the jets' dust dims light as if it were
+    /// spread evenly over the directions (their optical depth is taken to be small).
+    pub fn with_jets(mut self, background: f64, jets: Vec<Jet>, night_activity: f64) -> Self {
+        self.background = background;
+        self.jets = jets;
+        self.night_activity = night_activity;
+        self
     }
 
     /// I/F scattered per km of path at distance `r_km` from the body centre at phase angle 0,

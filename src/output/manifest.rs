@@ -46,6 +46,11 @@ fn conventions(scenario: &Scenario) -> Value {
             "coma/NNNNNN.exr (with coma.enabled): Y = the coma's own I/F (pi L / F, the body's light excluded), the mean over the pixel's samples; tau = the coma's extinction optical depth along the pixel-centre ray from the camera to the surface (sky: to infinity)"
         );
     }
+    if scenario.coma.enabled && !scenario.coma.jets.is_empty() {
+        c["jets"] = json!(
+            "jets/NNNNNN.png (with coma.jets): 8-bit, the 1-based index in coma.jets of the jet whose dust column (the emission at the time the dust left, no shadow) along the pixel-centre ray up to the surface is largest; 0 where the ray meets no jet's dust"
+        );
+    }
     if scenario.truth.nucleus_only {
         c["nucleus"] = json!(
             "nucleus/NNNNNN.exr (with truth.nucleus_only): Y = the nucleus's own I/F (pi L / F) as it reaches the camera through the coma, the coma's light left out"

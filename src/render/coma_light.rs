@@ -8,9 +8,16 @@
 //! closed (an atan). The estimate is that integral times V T at one point drawn with density
 //! proportional to 1/r^2 (the atan inverted): exact in expectation, and without noise where
 //! no shadow can fall, which one bounding-sphere test tells before any shadow ray.
+//!
+//! Jets ([`crate::coma::jets`]) add their dust's light along the same ray: each jet's
+//! stretches of the ray inside its cone (and the day/night switches) are found by a march in
+//! the angle about its source, the 1/|x - p|^2 integral over each is closed, and one point
+//! drawn over all the stretches (density: the integrand without shadow and extinction) takes
+//! one shadow ray and the transmittance.
 
 use glam::{DVec3, Vec3A};
 
+use crate::coma::jets::JetInterval;
 use crate::coma::{self, Coma};
 use crate::light::sun::SunDisk;
 use crate::scene::Scene;
@@ -53,7 +60,75 @@ pub fn ray_if(
     let from_sun = coma::inverse_square_integral(x, w, 0.0, f64::INFINITY);
     let transmitted = (-coma.extinction_per_km(1.0) * (to_camera + from_sun)).exp();
     let alpha = (-w.dot(d)).clamp(-1.0, 1.0).acos();
-    coma.if_coefficient_km() * coma.phase.at(alpha) * integral * transmitted
+    coma.if_coefficient_km() * coma.background * coma.phase.at(alpha) * integral * transmitted
+}
+
+/// One camera sample's estimate of the jets' I/F along `cam + s d`, s in [0, `t_end`] (as
+/// [`ray_if`]); `buf` is scratch. `sample.u` picks the point among the jets' stretches,
+/// (`u1`, `u2`) the point on the solar disk its shadow ray aims at.
+#[allow(clippy::too_many_arguments)]
+pub fn jets_ray_if(
+    scene: &Scene,
+    coma: &Coma,
+    sun: &SunDisk,
+    cam: DVec3,
+    d: DVec3,
+    t_end: f64,
+    sample: ComaSample,
+    rays: &mut u64,
+    buf: &mut Vec<JetInterval>,
+) -> f64 {
+    let w = sun.dir.as_dvec3();
+    buf.clear();
+    for (i, jet) in coma.jets.iter().enumerate() {
+        jet.intervals(i, cam, d, t_end, w, coma.night_activity, buf);
+    }
+    let total: f64 = buf.iter().map(|v| v.column()).sum();
+    if !(total > 0.0) {
+        return 0.0;
+    }
+    // The stretch and the point in it, drawn with density proportional to the column.
+    let mut left = sample.u as f64 * total;
+    let mut chosen = buf[buf.len() - 1];
+    let mut f = 1.0;
+    for v in buf.iter() {
+        let c = v.column();
+        if left < c {
+            (chosen, f) = (*v, left / c);
+            break;
+        }
+        left -= c;
+    }
+    let s = chosen.at(f.clamp(0.0, 1.0)).clamp(0.0, t_end.min(1e12));
+    let x = cam + d * s;
+    if sun_blocked(scene, x, sun.sample(sample.u1, sample.u2).as_dvec3(), rays) {
+        return 0.0;
+    }
+    let tau = coma.extinction_per_km(1.0)
+        * (coma::inverse_square_integral(cam, d, 0.0, s) + coma::inverse_square_integral(x, w, 0.0, f64::INFINITY));
+    let alpha = (-w.dot(d)).clamp(-1.0, 1.0).acos();
+    coma.if_coefficient_km() * coma.phase.at(alpha) * total * (-tau).exp()
+}
+
+/// The jet whose dust column (emission-weighted, no shadow) along `cam + s d`, s in
+/// [0, `t_end`], is largest, 1-based; 0 where the line meets no jet's dust. `sun` the unit
+/// direction towards the Sun, body frame; `buf` is scratch.
+pub fn strongest_jet(coma: &Coma, sun: DVec3, cam: DVec3, d: DVec3, t_end: f64, buf: &mut Vec<JetInterval>) -> u8 {
+    buf.clear();
+    for (i, jet) in coma.jets.iter().enumerate() {
+        jet.intervals(i, cam, d, t_end, sun, coma.night_activity, buf);
+    }
+    let mut columns = vec![0.0f64; coma.jets.len()];
+    for v in buf.iter() {
+        columns[v.jet] += v.column();
+    }
+    let (mut best, mut value) = (0usize, 0.0);
+    for (i, c) in columns.iter().enumerate() {
+        if *c > value {
+            (best, value) = (i + 1, *c);
+        }
+    }
+    best.min(255) as u8
 }
 
 /// Whether the ray from `x` towards the Sun along unit `wi` (body frame, km) meets the body.

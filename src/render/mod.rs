@@ -89,6 +89,10 @@ const TIME_PAIR: u32 = 0x7fff;
 /// the solar disk its shadow ray aims at (far above every bounce's pairs).
 const COMA_PAIR: u32 = 0x7ff0;
 const COMA_SUN_PAIR: u32 = 0x7ff1;
+/// Sampler pairs of a camera sample's jets estimate (only drawn when the coma has jets): the
+/// point among the jets' stretches of the ray, and the point on the solar disk.
+const JET_PAIR: u32 = 0x7ff2;
+const JET_SUN_PAIR: u32 = 0x7ff3;
 /// Where a pixel's rays pass outside the nucleus's shadow and farther than this many pixel
 /// footprints (plus the bounding radius) from the body centre, the dust's light is smooth
 /// over the pixel and no shadow ray can find the body: its coma is taken at the 2 x 2
@@ -132,6 +136,10 @@ pub struct ComaFilm {
     /// The nucleus's own I/F: its light as it reaches the camera through the coma, the coma's
     /// light left out.
     pub nucleus_if: Vec<f32>,
+    /// With jets: the 1-based index of the jet whose dust column along the pixel-centre ray
+    /// (up to its hit) is largest, 0 where the ray meets no jet's dust
+    /// ([`coma_light::strongest_jet`]).
+    pub jets: Option<Vec<u8>>,
 }
 
 /// Renders one frame. `progress` is called with the number of samples finished, now and then.
@@ -189,7 +197,7 @@ pub fn render_frame(
     // (the coma's truth, when there is a coma, collected band by band).
     let rows = (w * BAND) as usize;
     let with_coma = scene.coma.is_some();
-    let coma_bands: Vec<Vec<[f32; 3]>> = film
+    let coma_bands: Vec<Vec<([f32; 3], u8)>> = film
         .radiance
         .par_chunks_mut(rows)
         .zip(film.depth_km.par_chunks_mut(rows))
@@ -202,7 +210,7 @@ pub fn render_frame(
             let band = band as u32;
             let mut coma_band = Vec::with_capacity(if with_coma { radiance.len() } else { 0 });
             if with_coma {
-                coma_band.resize(radiance.len(), [0.0; 3]);
+                coma_band.resize(radiance.len(), ([0.0; 3], 0));
             }
             let (y0, th) = (band * BAND, (band * BAND + BAND).min(h) - band * BAND);
             let mut band_rays = 0u64;
@@ -241,7 +249,7 @@ pub fn render_frame(
                                 shadow[i] = p.shadow;
                                 albedo[i] = p.albedo;
                                 if with_coma {
-                                    coma_band[i] = p.coma;
+                                    coma_band[i] = (p.coma, p.jet);
                                 }
                             }
                         }
@@ -255,10 +263,12 @@ pub fn render_frame(
         .collect();
     if with_coma {
         let px = coma_bands.concat();
+        let has_jets = scene.coma.as_ref().is_some_and(|c| !c.jets.is_empty());
         film.coma = Some(ComaFilm {
-            if_y: px.iter().map(|p| p[0]).collect(),
-            tau: px.iter().map(|p| p[1]).collect(),
-            nucleus_if: px.iter().map(|p| p[2]).collect(),
+            if_y: px.iter().map(|p| p.0[0]).collect(),
+            tau: px.iter().map(|p| p.0[1]).collect(),
+            nucleus_if: px.iter().map(|p| p.0[2]).collect(),
+            jets: has_jets.then(|| px.iter().map(|p| p.1).collect()),
         });
     }
     film.rays = rays.into_inner();
@@ -274,6 +284,8 @@ struct PixelResult {
     albedo: f32,
     /// With a coma: its own I/F, the optical depth along the centre ray, the nucleus's own I/F.
     coma: [f32; 3],
+    /// With jets: the strongest jet along the centre ray, 1-based (0: none).
+    jet: u8,
 }
 
 impl PixelResult {
@@ -285,6 +297,7 @@ impl PixelResult {
         shadow: 0,
         albedo: f32::NAN,
         coma: [0.0; 3],
+        jet: 0,
     };
 }
 
@@ -551,6 +564,8 @@ impl ComaPixel<'_> {
         let grid = settings.spp >= 4 && !self.needs_every_sample(xf, yf);
         let spp = if grid { 4 } else { settings.spp };
         let (mut if_sum, mut radiance_sum) = (0.0f64, 0.0f64);
+        let jets = !self.coma.jets.is_empty();
+        let mut buf = Vec::new();
         for s in 0..spp {
             let (jx, jy) = if grid {
                 (0.25 + 0.5 * (s % 2) as f32, 0.25 + 0.5 * (s / 2) as f32)
@@ -569,7 +584,13 @@ impl ComaPixel<'_> {
             let (u, _) = sampler.get_2d(s, COMA_PAIR);
             let (u1, u2) = sampler.get_2d(s, COMA_SUN_PAIR);
             let sample = ComaSample { u, u1, u2 };
-            let i_f = coma_light::ray_if(scene, self.coma, sun, c.cam_body_km, d, t_end, sample, rays);
+            let mut i_f = coma_light::ray_if(scene, self.coma, sun, c.cam_body_km, d, t_end, sample, rays);
+            if jets {
+                let (u, _) = sampler.get_2d(s, JET_PAIR);
+                let (u1, u2) = sampler.get_2d(s, JET_SUN_PAIR);
+                let sample = ComaSample { u, u1, u2 };
+                i_f += coma_light::jets_ray_if(scene, self.coma, sun, c.cam_body_km, d, t_end, sample, rays, &mut buf);
+            }
             if_sum += i_f;
             radiance_sum += i_f * irradiance(sun) / std::f64::consts::PI;
         }
@@ -591,6 +612,10 @@ impl ComaPixel<'_> {
         };
         let tau = self.coma.optical_depth(self.caster.cam_body_km, d, 0.0, t_end);
         result.coma = [(if_sum / spp as f64) as f32, tau as f32, nucleus_if as f32];
+        if jets {
+            let sun = view.sun.dir.as_dvec3();
+            result.jet = coma_light::strongest_jet(self.coma, sun, self.caster.cam_body_km, d, t_end, &mut buf);
+        }
     }
 
     /// Whether pixel (x, y)'s coma needs every camera sample: the camera moves (each slice has

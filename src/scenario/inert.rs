@@ -249,7 +249,16 @@ pub fn inert_keys(s: &Scenario) -> Vec<Inert> {
     }
     let co = &s.coma;
     if !co.enabled {
-        for k in ["afrho_m", "phase_function", "g", "single_scattering_albedo", "jets"] {
+        for k in [
+            "afrho_m",
+            "phase_function",
+            "g",
+            "single_scattering_albedo",
+            "speed_m_s",
+            "spin_deg_per_day",
+            "night_activity",
+            "jets",
+        ] {
             out.switch(format!("coma.{k}"), &["coma.enabled"], "has no effect while coma.enabled = false".into());
         }
     } else if co.phase_function != "hg" {
@@ -261,6 +270,11 @@ pub fn inert_keys(s: &Scenario) -> Vec<Inert> {
                 co.phase_function
             ),
         );
+    }
+    if co.enabled && co.jets.is_empty() {
+        for k in ["speed_m_s", "spin_deg_per_day", "night_activity"] {
+            out.add(format!("coma.{k}"), &["coma.jets"], "has no effect without coma.jets (it sets the jets)".into());
+        }
     }
     if !s.motion.enabled {
         for k in ["slices", "interpolation"] {

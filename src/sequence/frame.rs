@@ -105,6 +105,8 @@ pub struct FrameData {
     /// With a coma: its own I/F over each pixel, and its optical depth along the pixel-centre
     /// ray ([`render::ComaFilm`]).
     pub coma: Option<(Vec<f32>, Vec<f32>)>,
+    /// With jets: the strongest jet at each pixel centre, 1-based, 0 none ([`render::ComaFilm`]).
+    pub jets: Option<Vec<u8>>,
     /// The nucleus's own I/F (when the scenario's `truth.nucleus_only` is on).
     pub nucleus_if: Option<Vec<f32>>,
     /// limbs/NNNNNN.csv's bytes (when asked for).
@@ -145,6 +147,9 @@ impl FrameData {
         }
         if let Some((i_f, tau)) = &self.coma {
             files.push((format!("coma/{name}.exr"), encode::exr_two(("Y", i_f), ("tau", tau), w, h)?));
+        }
+        if let Some(j) = &self.jets {
+            files.push((format!("jets/{name}.png"), encode::png_u8(j, w, h)?));
         }
         if let Some(n) = &self.nucleus_if {
             files.push((format!("nucleus/{name}.exr"), encode::exr_y(n, w, h)?));
@@ -270,6 +275,7 @@ pub fn render_frame_data(
         mask: film.mask,
         shadow: film.shadow,
         albedo: t.albedo.then_some(film.albedo),
+        jets: film.coma.as_mut().and_then(|c| c.jets.take()),
         coma: film.coma.map(|c| (c.if_y, c.tau)),
         nucleus_if,
         limbs_csv,

@@ -39,6 +39,7 @@ const OWN_ENTRIES: &[&str] = &[
     "shadow",
     "albedo",
     "coma",
+    "jets",
     "nucleus",
     "limbs",
     "stars",

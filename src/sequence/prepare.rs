@@ -153,10 +153,9 @@ pub fn prepare_with(resolved: &Resolved, cache: &SetupCache) -> Result<Prepared>
             t
         }
     };
-    let scene = Scene::with_tree(mesh, Some(tree), field, photometry)
-        .with_relief(relief)
-        .with_albedo(albedo)
-        .with_coma(s.coma.coma());
+    let scene = Scene::with_tree(mesh, Some(tree), field, photometry).with_relief(relief).with_albedo(albedo);
+    let coma = s.coma.coma(|dir| outermost_surface_along(&scene, dir));
+    let scene = scene.with_coma(coma);
     // The preview tier: direct light at one sample per pixel (no bounce for horizons to speed).
     let preview = s.render.quality == "preview";
     let samples =
@@ -439,4 +438,14 @@ pub fn check_against_body(traj: &Trajectory, scene: &Scene, s: &Scenario) -> Res
         }
     }
     Ok(())
+}
+
+/// Where the half-line from the body centre along unit `dir` (body frame) leaves the surface
+/// for the last time, km: the first hit of a ray from outside the bounding sphere towards the
+/// centre (the jets' sources). The bounding sphere's point when the ray meets nothing.
+fn outermost_surface_along(scene: &Scene, dir: glam::DVec3) -> glam::DVec3 {
+    let r = scene.bounding_radius_km as f64 * 1.01 + 1e-6;
+    let origin = dir * r;
+    let hit = scene.intersect(origin.as_vec3a(), (-dir).as_vec3a(), 0.0, f32::INFINITY);
+    hit.map_or(dir * scene.bounding_radius_km as f64, |(t, _)| origin - dir * t as f64)
 }
