@@ -33,6 +33,9 @@ use super::{angle, closest};
 /// March steps along a line, uniform in the angle about the source: a cone seen across spans
 /// at least 2h of that angle, so one of 64 steps (2.8 deg) finds any half-angle above ~1.5 deg.
 const MARCH_STEPS: usize = 64;
+/// Steps at most of a march shortened for the spiral's turn (the rest at the uniform step):
+/// far out along a line the arms a step would skip hold little of the column.
+const REFINED_STEPS: usize = 512;
 /// Bisections of a step where the march sees the state change: 2.8 deg / 2^24, 2e-9 rad.
 const BISECTIONS: usize = 24;
 
@@ -43,7 +46,8 @@ pub struct Jet {
     pub source_km: DVec3,
     /// Unit axis at the source (its radial direction from the body centre).
     pub axis: DVec3,
-    /// cos and sin of the cone's half-angle.
+    /// The cone's half-angle, rad, and its cos and sin.
+    pub half_angle_rad: f64,
     pub cos_half: f64,
     pub sin_half: f64,
     /// The spiral's twist, Ω / v: rad per km of distance from the source.
@@ -97,6 +101,7 @@ impl Jet {
         Jet {
             source_km,
             axis,
+            half_angle_rad,
             cos_half: half_angle_rad.cos(),
             sin_half: half_angle_rad.sin(),
             twist_per_km: spin_rad_s / speed_km_s,
@@ -198,18 +203,29 @@ impl Jet {
             let s = sc + rho * t.min(0.5 * PI * (1.0 - 1e-12)).tan();
             self.emission(c + d * s, sun, night)
         };
-        let h = (tb - ta) / MARCH_STEPS as f64;
+        // Steps uniform in the angle, shortened where the spiral turns by more than half the
+        // half-angle within a step (dr <= ds = rho dt / cos^2 t), up to REFINED_STEPS of them.
+        let h0 = (tb - ta) / MARCH_STEPS as f64;
+        let per_angle = self.twist_per_km * rho / (0.5 * self.half_angle_rad);
         let mut t_prev = ta;
-        let mut e_prev = state(ta + 1e-9 * h);
+        let mut e_prev = state(ta + 1e-9 * h0);
         let mut start = ta;
         let mut push = |t0: f64, t1: f64, e: f64| {
             if e > 0.0 && t1 > t0 {
                 out.push(JetInterval { jet: index, sc, rho, t0, t1, weight: e * self.density });
             }
         };
-        for i in 1..=MARCH_STEPS {
-            let t = if i == MARCH_STEPS { tb } else { ta + i as f64 * h };
-            let e = state(if i == MARCH_STEPS { tb - 1e-9 * h } else { t });
+        let mut steps = 0;
+        while t_prev < tb {
+            steps += 1;
+            let mut h = h0;
+            if per_angle > 0.0 && steps <= REFINED_STEPS {
+                let c = t_prev.cos();
+                h = h.min(c * c / per_angle).max(1e-6 * h0);
+            }
+            let last = t_prev + h >= tb - 1e-9 * h0;
+            let t = if last { tb } else { t_prev + h };
+            let e = state(if last { tb - 1e-9 * h0 } else { t });
             if e != e_prev {
                 // Bisect (t_prev, t] for the change.
                 let (mut lo, mut hi) = (t_prev, t);
