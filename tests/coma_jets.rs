@@ -139,9 +139,10 @@ fn a_straight_jet_seen_side_on_has_the_closed_form_column_and_outline() {
             let got = coma.if_y[i] as f64;
             let centre_in = closed(x, y) > 0.0;
             // Within a pixel of the outline: a neighbour's centre on the other side.
-            let near_edge = [(-1.0, 0.0), (1.0, 0.0), (0.0, -1.0), (0.0, 1.0), (-1.0, -1.0), (1.0, 1.0), (-1.0, 1.0), (1.0, -1.0)]
-                .iter()
-                .any(|(dx, dy)| (closed(x + dx, y + dy) > 0.0) != centre_in);
+            let near_edge =
+                [(-1.0, 0.0), (1.0, 0.0), (0.0, -1.0), (0.0, 1.0), (-1.0, -1.0), (1.0, 1.0), (-1.0, 1.0), (1.0, -1.0)]
+                    .iter()
+                    .any(|(dx, dy)| (closed(x + dx, y + dy) > 0.0) != centre_in);
             edge_px += near_edge as u32;
             if (got > 0.0) != centre_in && !near_edge {
                 mismatched_y += 1;

@@ -30,9 +30,11 @@ use glam::DVec3;
 
 use super::{angle, closest};
 
-/// March steps along a line, uniform in the angle about the source: a cone seen across spans
-/// at least 2h of that angle, so one of 64 steps (2.8 deg) finds any half-angle above ~1.5 deg.
+/// A spinning jet's march along a line: steps of at most 1/64 of the line's angle about the
+/// source, in [`PIECES`] pieces, each window marched in at least [`PIECE_STEPS`] steps.
 const MARCH_STEPS: usize = 64;
+const PIECES: usize = 8;
+const PIECE_STEPS: usize = 8;
 /// Steps at most of a march shortened for the spiral's turn (the rest at the uniform step):
 /// far out along a line the arms a step would skip hold little of the column.
 const REFINED_STEPS: usize = 512;
@@ -140,44 +142,19 @@ impl Jet {
         }
     }
 
-    /// Whether the line `c + s d`, s in [0, t_end], cannot meet the cone: every direction
-    /// from the source to the line lies on the great circle normal to n = (c - p) x d, and the
-    /// spiral's axis over the line's distances stays farther than the half-angle from it.
-    fn misses(&self, c: DVec3, d: DVec3, t_end: f64) -> bool {
-        let cp = c - self.source_km;
-        let n = cp.cross(d);
-        let len = n.length();
-        if len < 1e-12 * cp.length().max(1e-12) {
-            return false; // the line passes through the source
-        }
-        let n = n / len;
-        let a = self.axis;
-        // n . R(-theta) a = C + P cos theta + Q sin theta.
-        let (cz, p, q) = (n.z * a.z, n.x * a.x + n.y * a.y, n.x * a.y - n.y * a.x);
-        let amp = p.hypot(q);
-        let bound = if self.twist_per_km == 0.0 {
-            (cz + p).abs()
-        } else {
-            // The distances the line takes from the source, and the angles they turn the axis by.
-            let sc = (-cp.dot(d)).clamp(0.0, t_end);
-            let r_min = (cp + d * sc).length();
-            let r_max = if t_end.is_finite() { cp.length().max((cp + d * t_end).length()) } else { f64::INFINITY };
-            let span = self.twist_per_km * (r_max - r_min);
-            if span.is_finite() && span < PI {
-                let mid = 0.5 * self.twist_per_km * (r_min + r_max);
-                // |d/dtheta| <= amp: the value at the middle less amp times half the span.
-                (cz + p * mid.cos() + q * mid.sin()).abs() - amp * 0.5 * span
-            } else {
-                cz.abs() - amp
-            }
-        };
-        bound > self.sin_half
-    }
-
     /// Appends to `out` the stretches of `c + s d`, s in [0, `t_end`] (`t_end` may be
     /// infinite; `d` unit), inside the jet, each with its emission factor (`sun` the unit
     /// direction towards the Sun, `night` the night activity); `index` is the jet's index.
-    /// A march uniform in the angle about the source, and bisection where the state changes.
+    ///
+    /// In the angle t = atan((s - s_c) / rho) about the source the directions from the source
+    /// to the line are u(t) = cos t e1 + sin t d (e1 towards the closest point), so the angle
+    /// from u(t) to an axis a is given by cos = A cos(t - t_a), A the length of a's part in
+    /// the plane and t_a its angle there. A straight cone is inside exactly for
+    /// |t - t_a| <= acos(cos h / A) (closed form, and the day or night is the same all
+    /// along). With a spin the line is cut into pieces in t; over each piece the axis turns
+    /// by at most the twist over its span of distances, so the window widened by that bounds
+    /// where the piece can be inside; the window is marched (at least [`PIECE_STEPS`] steps,
+    /// shortened where the spiral turns fast) and bisected where the state changes.
     #[allow(clippy::too_many_arguments)]
     pub fn intervals(
         &self,
@@ -189,7 +166,7 @@ impl Jet {
         night: f64,
         out: &mut Vec<JetInterval>,
     ) {
-        if !(t_end > 0.0) || self.misses(c, d, t_end) {
+        if !(t_end > 0.0) {
             return;
         }
         let cp = c - self.source_km;
@@ -198,49 +175,104 @@ impl Jet {
         if !(tb > ta) {
             return;
         }
-        let state = |t: f64| {
-            // Keep tan finite at pi/2 (the point at infinity): its direction is d.
-            let s = sc + rho * t.min(0.5 * PI * (1.0 - 1e-12)).tan();
-            self.emission(c + d * s, sun, night)
-        };
-        // Steps uniform in the angle, shortened where the spiral turns by more than half the
-        // half-angle within a step (dr <= ds = rho dt / cos^2 t), up to REFINED_STEPS of them.
-        let h0 = (tb - ta) / MARCH_STEPS as f64;
-        let per_angle = self.twist_per_km * rho / (0.5 * self.half_angle_rad);
-        let mut t_prev = ta;
-        let mut e_prev = state(ta + 1e-9 * h0);
-        let mut start = ta;
+        let foot = cp + d * sc;
+        let through = foot.length() < 1e-9 * cp.length().max(1e-9);
+        let e1 = if through { DVec3::ZERO } else { foot / foot.length() };
         let mut push = |t0: f64, t1: f64, e: f64| {
             if e > 0.0 && t1 > t0 {
                 out.push(JetInterval { jet: index, sc, rho, t0, t1, weight: e * self.density });
             }
         };
-        let mut steps = 0;
-        while t_prev < tb {
-            steps += 1;
-            let mut h = h0;
-            if per_angle > 0.0 && steps <= REFINED_STEPS {
-                let c = t_prev.cos();
-                h = h.min(c * c / per_angle).max(1e-6 * h0);
+        // The window of t where the angle from u(t) to `a` is at most `half` (None: nowhere;
+        // the whole line when the line passes through the source or `half` reaches 90 deg).
+        let window = |a: DVec3, half: f64| -> Option<(f64, f64)> {
+            if through || half >= 0.5 * PI {
+                return Some((f64::NEG_INFINITY, f64::INFINITY));
             }
-            let last = t_prev + h >= tb - 1e-9 * h0;
-            let t = if last { tb } else { t_prev + h };
-            let e = state(if last { tb - 1e-9 * h0 } else { t });
-            if e != e_prev {
-                // Bisect (t_prev, t] for the change.
-                let (mut lo, mut hi) = (t_prev, t);
-                for _ in 0..BISECTIONS {
-                    let mid = 0.5 * (lo + hi);
-                    if state(mid) == e_prev { lo = mid } else { hi = mid }
+            let (x, y) = (a.dot(e1), a.dot(d));
+            let amp = x.hypot(y);
+            let ratio = half.cos() / amp;
+            if !(ratio < 1.0) {
+                return None;
+            }
+            let (ta, w) = (y.atan2(x), ratio.acos());
+            Some((ta - w, ta + w))
+        };
+        if self.twist_per_km == 0.0 {
+            let e = if self.axis.dot(sun) > 0.0 { 1.0 } else { night };
+            if through {
+                // Along the line through the source: inside on the side the axis is.
+                let dot = d.dot(self.axis);
+                if dot >= self.cos_half {
+                    push(angle(sc.max(0.0), sc, rho), tb, e);
+                } else if -dot >= self.cos_half {
+                    push(ta, angle(sc.min(t_end), sc, rho), e);
                 }
-                let edge = 0.5 * (lo + hi);
-                push(start, edge, e_prev);
-                start = edge;
-                e_prev = e;
+                return;
             }
-            t_prev = t;
+            if let Some((w0, w1)) = window(self.axis, self.half_angle_rad) {
+                push(w0.max(ta), w1.min(tb), e);
+            }
+            return;
         }
-        push(start, tb, e_prev);
+        let state = |t: f64| {
+            // Keep tan finite at pi/2 (the point at infinity): its direction is d.
+            let s = sc + rho * t.clamp(-0.5 * PI * (1.0 - 1e-12), 0.5 * PI * (1.0 - 1e-12)).tan();
+            self.emission(c + d * s, sun, night)
+        };
+        let r_at = |t: f64| if t.abs() >= 0.5 * PI { f64::INFINITY } else { rho / t.cos() };
+        let h0 = (tb - ta) / MARCH_STEPS as f64;
+        let per_angle = self.twist_per_km * rho / (0.5 * self.half_angle_rad);
+        for k in 0..PIECES {
+            let (p0, p1) = (ta + (tb - ta) * k as f64 / PIECES as f64, ta + (tb - ta) * (k + 1) as f64 / PIECES as f64);
+            // Distances from the source over the piece: |t| grows away from the closest point.
+            let r_min = if p0 <= 0.0 && p1 >= 0.0 { rho } else { r_at(p0.abs().min(p1.abs())) };
+            let r_max = r_at(p0.abs().max(p1.abs()));
+            let span = self.twist_per_km * (r_max - r_min);
+            let (w0, w1) = if span.is_finite() {
+                let mid = self.axis_at(0.5 * (r_min + r_max));
+                match window(mid, self.half_angle_rad + 0.5 * span) {
+                    Some(w) => w,
+                    None => continue,
+                }
+            } else {
+                (f64::NEG_INFINITY, f64::INFINITY)
+            };
+            let (w0, w1) = (w0.max(p0), w1.min(p1));
+            if !(w1 > w0) {
+                continue;
+            }
+            // March (w0, w1): steps of at most h0 and at least PIECE_STEPS of them, shortened
+            // for the turn (dr <= ds = rho dt / cos^2 t) out to ~1000 rho.
+            let h_base = h0.min((w1 - w0) / PIECE_STEPS as f64);
+            let eps = 1e-9 * h_base;
+            let (mut t_prev, mut e_prev, mut start) = (w0, state(w0 + eps), w0);
+            let mut steps = 0;
+            while t_prev < w1 {
+                steps += 1;
+                let mut h = h_base;
+                let cos2 = t_prev.cos().powi(2);
+                if per_angle > 0.0 && steps <= REFINED_STEPS && cos2 > 1e-6 {
+                    h = h.min(cos2 / per_angle).max(1e-6 * h_base);
+                }
+                let last = t_prev + h >= w1 - eps;
+                let t = if last { w1 } else { t_prev + h };
+                let e = state(if last { w1 - eps } else { t });
+                if e != e_prev {
+                    let (mut lo, mut hi) = (t_prev, t);
+                    for _ in 0..BISECTIONS {
+                        let m = 0.5 * (lo + hi);
+                        if state(m) == e_prev { lo = m } else { hi = m }
+                    }
+                    let edge = 0.5 * (lo + hi);
+                    push(start, edge, e_prev);
+                    start = edge;
+                    e_prev = e;
+                }
+                t_prev = t;
+            }
+            push(start, w1, e_prev);
+        }
     }
 }
 
@@ -318,13 +350,29 @@ mod tests {
         assert!(out.is_empty());
         j.intervals(0, c, DVec3::Y, f64::INFINITY, -DVec3::X, 0.3, &mut out);
         assert!((out[0].column() / (0.3 * want) - 1.0).abs() < 1e-9);
-        // A line far off the cone is refused before any march.
-        assert!(j.misses(DVec3::new(7.0, -100.0, 10.0), DVec3::Y, f64::INFINITY));
-        assert!(!j.misses(c, DVec3::Y, f64::INFINITY));
+        // The march (a spin too slow to matter) finds the closed form's chord.
+        let slow = jet(1e-12);
+        for (c, d) in [(c, DVec3::Y), (DVec3::new(-4.0, -30.0, 1.0), DVec3::new(0.5, 1.0, 0.0).normalize())] {
+            let (mut a, mut b) = (Vec::new(), Vec::new());
+            j.intervals(0, c, d, f64::INFINITY, DVec3::X, 0.0, &mut a);
+            slow.intervals(0, c, d, f64::INFINITY, DVec3::X, 0.0, &mut b);
+            let (ca, cb) = (a.iter().map(|v| v.column()).sum::<f64>(), b.iter().map(|v| v.column()).sum::<f64>());
+            assert!(ca > 0.0 && (cb / ca - 1.0).abs() < 1e-6, "{ca} vs {cb}");
+        }
+        out.clear();
+        // A line off the cone, or behind the source, meets none of it.
+        out.clear();
+        j.intervals(0, DVec3::new(7.0, -100.0, 10.0), DVec3::Y, f64::INFINITY, DVec3::X, 0.0, &mut out);
+        j.intervals(0, DVec3::new(-3.0, -100.0, 0.0), DVec3::Y, f64::INFINITY, DVec3::X, 0.0, &mut out);
+        assert!(out.is_empty(), "{out:?}");
+        // A line along the axis from beyond the source: inside from the source on.
+        j.intervals(0, DVec3::new(-5.0, 0.0, 0.0), DVec3::X, f64::INFINITY, DVec3::X, 0.0, &mut out);
+        assert_eq!(out.len(), 1);
+        assert!((out[0].at(0.0) - 7.0).abs() < 1e-9 && out[0].t1 == 0.5 * PI, "{out:?}");
     }
 
     #[test]
-    fn the_rejection_never_refuses_a_line_that_meets_the_spiral() {
+    fn the_windows_never_refuse_a_line_that_meets_the_spiral() {
         // Lines through points inside a strongly twisted jet, every way: never refused.
         let j = jet(0.3);
         let mut n = 0;
@@ -336,11 +384,12 @@ mod tests {
                 let th = k as f64 * 0.5;
                 let d = DVec3::new(th.cos(), th.sin(), 0.3 * (k as f64 - 6.0) / 6.0).normalize();
                 let c = x - d * 50.0;
-                assert!(!j.misses(c, d, f64::INFINITY), "r {r}, k {k}");
-                assert!(!j.misses(c, d, 60.0), "r {r}, k {k}");
-                let mut out = Vec::new();
-                j.intervals(0, c, d, f64::INFINITY, a, 0.0, &mut out);
-                assert!(out.iter().any(|v| (v.at(0.0) - 1e-6..=v.at(1.0) + 1e-6).contains(&50.0)), "r {r}, k {k}");
+                for t_end in [f64::INFINITY, 60.0] {
+                    let mut out = Vec::new();
+                    j.intervals(0, c, d, t_end, a, 0.0, &mut out);
+                    let hit = out.iter().any(|v| (v.at(0.0) - 1e-6..=v.at(1.0) + 1e-6).contains(&50.0));
+                    assert!(hit, "r {r}, k {k}, t_end {t_end}");
+                }
                 n += 1;
             }
         }
