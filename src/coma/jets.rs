@@ -33,13 +33,16 @@ use super::{angle, closest};
 /// A spinning jet's march along a line: steps of at most 1/64 of the line's angle about the
 /// source, in [`PIECES`] pieces, each window marched in at least [`PIECE_STEPS`] steps.
 const MARCH_STEPS: usize = 64;
-const PIECES: usize = 8;
-const PIECE_STEPS: usize = 8;
+const PIECES: usize = 4;
+const PIECE_STEPS: usize = 16;
+/// How far past the closest approach a spinning jet's march follows a line, in units of the
+/// line's distance from the source.
+const TAIL: f64 = 1000.0;
 /// Steps at most of a march shortened for the spiral's turn (the rest at the uniform step):
 /// far out along a line the arms a step would skip hold little of the column.
 const REFINED_STEPS: usize = 512;
-/// Bisections of a step where the march sees the state change: 2.8 deg / 2^24, 2e-9 rad.
-const BISECTIONS: usize = 24;
+/// Bisections of a step where the march sees the state change: 2.8 deg / 2^20, 5e-8 rad.
+const BISECTIONS: usize = 20;
 
 /// One jet, body frame, km.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -142,6 +145,27 @@ impl Jet {
         }
     }
 
+    /// Whether the directions u(t) = cos t e1 + sin t d, t in [t0, t1] (within (-pi/2, pi/2]),
+    /// reach the band of polar angles (from +z) the spiral's axis sweeps, that of `axis` +- h:
+    /// the turn about +z keeps the axis's polar angle.
+    fn band_meets(&self, e1: DVec3, d: DVec3, t0: f64, t1: f64) -> bool {
+        let polar = self.axis.z.clamp(-1.0, 1.0).acos();
+        let (hi, lo) = ((polar - self.half_angle_rad).max(0.0).cos(), (polar + self.half_angle_rad).min(PI).cos());
+        // u(t).z = amp cos(t - tz): its range over [t0, t1] from the ends and the extremes.
+        let (x, y) = (e1.z, d.z);
+        let (amp, tz) = (x.hypot(y), y.atan2(x));
+        let at = |t: f64| amp * (t - tz).cos();
+        let (mut zmin, mut zmax) = (at(t0).min(at(t1)), at(t0).max(at(t1)));
+        for k in -2..=2 {
+            let t = tz + k as f64 * PI;
+            if t > t0 && t < t1 {
+                zmin = zmin.min(at(t));
+                zmax = zmax.max(at(t));
+            }
+        }
+        zmax >= lo - 1e-12 && zmin <= hi + 1e-12
+    }
+
     /// Appends to `out` the stretches of `c + s d`, s in [0, `t_end`] (`t_end` may be
     /// infinite; `d` unit), inside the jet, each with its emission factor (`sun` the unit
     /// direction towards the Sun, `night` the night activity); `index` is the jet's index.
@@ -221,6 +245,12 @@ impl Jet {
             self.emission(c + d * s, sun, night)
         };
         let r_at = |t: f64| if t.abs() >= 0.5 * PI { f64::INFINITY } else { rho / t.cos() };
+        // The spiral is followed out to TAIL rho past the closest approach (the rest of the
+        // line holds 1 / (pi TAIL) of its 1/r^2 integral: 3e-4), where its arms are far apart.
+        let tb = tb.min(TAIL.atan());
+        if !(tb > ta) || (!through && !self.band_meets(e1, d, ta, tb)) {
+            return;
+        }
         let h0 = (tb - ta) / MARCH_STEPS as f64;
         let per_angle = self.twist_per_km * rho / (0.5 * self.half_angle_rad);
         for k in 0..PIECES {
@@ -239,7 +269,7 @@ impl Jet {
                 (f64::NEG_INFINITY, f64::INFINITY)
             };
             let (w0, w1) = (w0.max(p0), w1.min(p1));
-            if !(w1 > w0) {
+            if !(w1 > w0) || (!through && !self.band_meets(e1, d, w0, w1)) {
                 continue;
             }
             // March (w0, w1): steps of at most h0 and at least PIECE_STEPS of them, shortened
