@@ -190,13 +190,13 @@ impl Jet {
         night: f64,
         out: &mut Vec<JetInterval>,
     ) {
-        if !(t_end > 0.0) {
+        if t_end.is_nan() || t_end <= 0.0 {
             return;
         }
         let cp = c - self.source_km;
         let (sc, rho) = closest(cp, d);
         let (ta, tb) = (angle(0.0, sc, rho), angle(t_end, sc, rho));
-        if !(tb > ta) {
+        if tb.is_nan() || tb <= ta {
             return;
         }
         let foot = cp + d * sc;
@@ -216,7 +216,7 @@ impl Jet {
             let (x, y) = (a.dot(e1), a.dot(d));
             let amp = x.hypot(y);
             let ratio = half.cos() / amp;
-            if !(ratio < 1.0) {
+            if ratio.is_nan() || ratio >= 1.0 {
                 return None;
             }
             let (ta, w) = (y.atan2(x), ratio.acos());
@@ -248,7 +248,7 @@ impl Jet {
         // The spiral is followed out to TAIL rho past the closest approach (the rest of the
         // line holds 1 / (pi TAIL) of its 1/r^2 integral: 3e-4), where its arms are far apart.
         let tb = tb.min(TAIL.atan());
-        if !(tb > ta) || (!through && !self.band_meets(e1, d, ta, tb)) {
+        if tb.is_nan() || tb <= ta || (!through && !self.band_meets(e1, d, ta, tb)) {
             return;
         }
         let h0 = (tb - ta) / MARCH_STEPS as f64;
@@ -269,7 +269,7 @@ impl Jet {
                 (f64::NEG_INFINITY, f64::INFINITY)
             };
             let (w0, w1) = (w0.max(p0), w1.min(p1));
-            if !(w1 > w0) || (!through && !self.band_meets(e1, d, w0, w1)) {
+            if w1.is_nan() || w1 <= w0 || (!through && !self.band_meets(e1, d, w0, w1)) {
                 continue;
             }
             // March (w0, w1): steps of at most h0 and at least PIECE_STEPS of them, shortened

@@ -84,7 +84,7 @@ pub fn jets_ray_if(
         jet.intervals(i, cam, d, t_end, w, coma.night_activity, buf);
     }
     let total: f64 = buf.iter().map(|v| v.column()).sum();
-    if !(total > 0.0) {
+    if total.is_nan() || total <= 0.0 {
         return 0.0;
     }
     // The stretch and the point in it, drawn with density proportional to the column.
