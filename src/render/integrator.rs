@@ -241,7 +241,7 @@ fn scattered_path(
 
 /// The coma's radiance (W m^-2 sr^-1) arriving at `leave` (body frame, km) along `-wi`, from
 /// the dust along the ray `leave + s wi` to infinity: [`coma_light::ray_if`]'s one-sample
-/// estimate of its I/F, times F / pi. Its numbers are bounce `bounce`'s shine pairs of
+/// estimate of its I/F (and [`coma_light::jets_ray_if`]'s with jets), times F / pi. Its numbers are bounce `bounce`'s shine pairs of
 /// `sampler` at `index`.
 #[allow(clippy::too_many_arguments)]
 #[inline]
@@ -261,7 +261,13 @@ fn coma_radiance(
     let (u1, u2) = sampler.get_2d(index, pair + 1);
     let sample = ComaSample { u, u1, u2 };
     let origin = Vec3::from(leave).as_dvec3();
-    let i_f = coma_light::ray_if(scene, coma, sun, origin, wi.as_dvec3().normalize(), f64::INFINITY, sample, rays);
+    let d = wi.as_dvec3().normalize();
+    let mut i_f = coma_light::ray_if(scene, coma, sun, origin, d, f64::INFINITY, sample, rays);
+    if !coma.jets.is_empty() {
+        // The jets' light too (the same numbers: each estimate is exact in expectation alone).
+        let mut buf = Vec::new();
+        i_f += coma_light::jets_ray_if(scene, coma, sun, origin, d, f64::INFINITY, sample, rays, &mut buf);
+    }
     (i_f * super::irradiance(sun) / std::f64::consts::PI) as f32
 }
 

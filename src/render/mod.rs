@@ -89,11 +89,16 @@ const TIME_PAIR: u32 = 0x7fff;
 /// the solar disk its shadow ray aims at (far above every bounce's pairs).
 const COMA_PAIR: u32 = 0x7ff0;
 const COMA_SUN_PAIR: u32 = 0x7ff1;
+/// Sampler pairs of a camera sample's jets estimate (only drawn when the coma has jets): the
+/// point among the jets' stretches of the ray, and the point on the solar disk.
+const JET_PAIR: u32 = 0x7ff2;
+const JET_SUN_PAIR: u32 = 0x7ff3;
 /// Where no camera sample of a pixel meets the body and its rays pass outside the nucleus's
 /// shadow and farther than this many pixel footprints from the body centre, the dust's light
 /// is smooth over the pixel: its coma is taken at the 2 x 2 midpoint grid of the pixel
-/// instead of at every sample. Linear changes cancel on the grid; what is left of the box
-/// filter's mean, h^2 laplacian / 48, is 1 / (48 n^2) of 1 / rho at n footprints: 1e-4 here.
+/// instead of at every sample (not with jets, whose cones have sharp edges). Linear changes
+/// cancel on the grid; what is left of the box filter's mean, h^2 laplacian / 48, is
+/// 1 / (48 n^2) of 1 / rho at n footprints: 1e-4 here.
 const COMA_GRID_FOOTPRINTS: f64 = 16.0;
 /// Of a pixel's camera samples that meet the body, one in this many takes the coma's light
 /// (weighted up to stand for the rest).
@@ -134,6 +139,10 @@ pub struct ComaFilm {
     /// The nucleus's own I/F: its light as it reaches the camera through the coma, the coma's
     /// light along the camera ray left out (the comet shine the nucleus reflects included).
     pub nucleus_if: Vec<f32>,
+    /// With jets: the 1-based index of the jet whose dust column along the pixel-centre ray
+    /// (up to its hit) is largest, 0 where the ray meets no jet's dust
+    /// ([`coma_light::strongest_jet`]).
+    pub jets: Option<Vec<u8>>,
 }
 
 /// Renders one frame. `progress` is called with the number of samples finished, now and then.
@@ -191,7 +200,7 @@ pub fn render_frame(
     // (the coma's truth, when there is a coma, collected band by band).
     let rows = (w * BAND) as usize;
     let with_coma = scene.coma.is_some();
-    let coma_bands: Vec<Vec<[f32; 3]>> = film
+    let coma_bands: Vec<Vec<([f32; 3], u8)>> = film
         .radiance
         .par_chunks_mut(rows)
         .zip(film.depth_km.par_chunks_mut(rows))
@@ -204,7 +213,7 @@ pub fn render_frame(
             let band = band as u32;
             let mut coma_band = Vec::with_capacity(if with_coma { radiance.len() } else { 0 });
             if with_coma {
-                coma_band.resize(radiance.len(), [0.0; 3]);
+                coma_band.resize(radiance.len(), ([0.0; 3], 0));
             }
             let (y0, th) = (band * BAND, (band * BAND + BAND).min(h) - band * BAND);
             let mut band_rays = 0u64;
@@ -243,7 +252,7 @@ pub fn render_frame(
                                 shadow[i] = p.shadow;
                                 albedo[i] = p.albedo;
                                 if with_coma {
-                                    coma_band[i] = p.coma;
+                                    coma_band[i] = (p.coma, p.jet);
                                 }
                             }
                         }
@@ -257,10 +266,12 @@ pub fn render_frame(
         .collect();
     if with_coma {
         let px = coma_bands.concat();
+        let has_jets = scene.coma.as_ref().is_some_and(|c| !c.jets.is_empty());
         film.coma = Some(ComaFilm {
-            if_y: px.iter().map(|p| p[0]).collect(),
-            tau: px.iter().map(|p| p[1]).collect(),
-            nucleus_if: px.iter().map(|p| p[2]).collect(),
+            if_y: px.iter().map(|p| p.0[0]).collect(),
+            tau: px.iter().map(|p| p.0[1]).collect(),
+            nucleus_if: px.iter().map(|p| p.0[2]).collect(),
+            jets: has_jets.then(|| px.iter().map(|p| p.1).collect()),
         });
     }
     film.rays = rays.into_inner();
@@ -276,6 +287,8 @@ struct PixelResult {
     albedo: f32,
     /// With a coma: its own I/F, the optical depth along the centre ray, the nucleus's own I/F.
     coma: [f32; 3],
+    /// With jets: the strongest jet along the centre ray, 1-based (0: none).
+    jet: u8,
 }
 
 impl PixelResult {
@@ -287,6 +300,7 @@ impl PixelResult {
         shadow: 0,
         albedo: f32::NAN,
         coma: [0.0; 3],
+        jet: 0,
     };
 }
 
@@ -559,12 +573,14 @@ impl ComaPixel<'_> {
         let sampler = PixelSampler::new(settings.seed, self.stream as u64, view.frame, x, y, settings.spp);
         let (xf, yf) = (x as f64, y as f64);
         let any_hit = scratch.hits.iter().any(|h| h.is_some());
-        let grid = settings.spp >= 4 && !any_hit && self.takes_grid(xf, yf);
+        let jets = !self.coma.jets.is_empty();
+        let grid = settings.spp >= 4 && !any_hit && !jets && self.takes_grid(xf, yf);
         let spp = if grid { 4 } else { settings.spp };
         // Samples that meet the body: those with index % thinning == 0 stand for all of them.
         let thinning = if grid { 1 } else { COMA_BODY_THINNING.min(spp) };
         let body_weight = spp as f64 / spp.div_ceil(thinning) as f64;
         let (mut if_sum, mut radiance_sum) = (0.0f64, 0.0f64);
+        let mut buf = Vec::new();
         for s in 0..spp {
             let hit_t = if grid { None } else { scratch.hits.get(s as usize).and_then(|h| h.as_ref()).map(|h| h.3) };
             let weight = match hit_t {
@@ -601,7 +617,14 @@ impl ComaPixel<'_> {
             let (u, _) = sampler.get_2d(s, COMA_PAIR);
             let (u1, u2) = sampler.get_2d(s, COMA_SUN_PAIR);
             let sample = ComaSample { u, u1, u2 };
-            let i_f = weight * coma_light::ray_if(scene, self.coma, sun, c.cam_body_km, d, t_end, sample, rays);
+            let mut i_f = coma_light::ray_if(scene, self.coma, sun, c.cam_body_km, d, t_end, sample, rays);
+            if jets {
+                let (u, _) = sampler.get_2d(s, JET_PAIR);
+                let (u1, u2) = sampler.get_2d(s, JET_SUN_PAIR);
+                let sample = ComaSample { u, u1, u2 };
+                i_f += coma_light::jets_ray_if(scene, self.coma, sun, c.cam_body_km, d, t_end, sample, rays, &mut buf);
+            }
+            let i_f = weight * i_f;
             if_sum += i_f;
             radiance_sum += i_f * irradiance(sun) / std::f64::consts::PI;
         }
@@ -623,6 +646,10 @@ impl ComaPixel<'_> {
         };
         let tau = self.coma.optical_depth(self.caster.cam_body_km, d, 0.0, t_end);
         result.coma = [(if_sum / spp as f64) as f32, tau as f32, nucleus_if as f32];
+        if jets {
+            let sun = view.sun.dir.as_dvec3();
+            result.jet = coma_light::strongest_jet(self.coma, sun, self.caster.cam_body_km, d, t_end, &mut buf);
+        }
     }
 
     /// Whether pixel (x, y)'s coma may be taken at the 2 x 2 midpoint grid (asked only when no
