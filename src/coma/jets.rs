@@ -245,9 +245,12 @@ impl Jet {
             self.emission(c + d * s, sun, night)
         };
         let r_at = |t: f64| if t.abs() >= 0.5 * PI { f64::INFINITY } else { rho / t.cos() };
-        // The spiral is followed out to TAIL rho past the closest approach (the rest of the
-        // line holds 1 / (pi TAIL) of its 1/r^2 integral: 3e-4), where its arms are far apart.
-        let tb = tb.min(TAIL.atan());
+        // The spiral is followed out to TAIL times the larger of rho and the source's distance
+        // from the centre (the rest of the line holds at most 1 / (pi TAIL) of its 1/r^2
+        // integral: 3e-4). The same reach for every line that passes near the source, so the
+        // faint wound-up arms far out do not end at a ring about the body.
+        let reach = TAIL * rho.max(self.source_km.length());
+        let tb = tb.min((reach * reach - rho * rho).max(0.0).sqrt().atan2(rho));
         if tb.is_nan() || tb <= ta || (!through && !self.band_meets(e1, d, ta, tb)) {
             return;
         }

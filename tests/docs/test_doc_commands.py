@@ -3,7 +3,7 @@
 README.md, validation/README.md and every page of docs/ are parsed as CommonMark (markdown-it-py). Each fenced block
 whose info string is `sh` is a command block: the blocks of one page run in order, in one
 scratch folder of that page, with `bash -euo pipefail`. The scratch folder holds links to the
-repository's data/, models/, trajectories/, deploy/, bench/, validation/ and docs/, as a user's
+repository's data/, models/, trajectories/, deploy/, bench/, validation/, docs/ and examples/, as a user's
 checkout has them, `regolith` on the PATH is the binary under test ($REGOLITH_BIN) and
 `python3` is the test environment's interpreter.
 
@@ -31,7 +31,7 @@ import pytest
 from markdown_it import MarkdownIt
 
 ROOT = Path(__file__).resolve().parents[2]
-LINKED = ("data", "models", "trajectories", "deploy", "bench", "validation", "docs")
+LINKED = ("data", "models", "trajectories", "deploy", "bench", "validation", "docs", "examples")
 MARKER = re.compile(r"<!--\s*ci:\s*(.*?)\s*-->", re.S)
 TIMEOUT_S = 900
 
