@@ -35,9 +35,11 @@ use super::{angle, closest};
 const MARCH_STEPS: usize = 64;
 const PIECES: usize = 4;
 const PIECE_STEPS: usize = 16;
-/// How far past the closest approach a spinning jet's march follows a line, in units of the
-/// line's distance from the source.
-const TAIL: f64 = 1000.0;
+/// How far from its source a spinning jet's march follows a line, in units of the source's
+/// distance from the body centre (or twice the line origin's distance, if farther). Farther
+/// out the arms wind up (the first turn at 2 pi v / Omega) into a thin spiral that a march
+/// of lines passing near the source would resolve for some lines and not others.
+const TAIL: f64 = 50.0;
 /// Steps at most of a march shortened for the spiral's turn (the rest at the uniform step):
 /// far out along a line the arms a step would skip hold little of the column.
 const REFINED_STEPS: usize = 512;
@@ -245,11 +247,12 @@ impl Jet {
             self.emission(c + d * s, sun, night)
         };
         let r_at = |t: f64| if t.abs() >= 0.5 * PI { f64::INFINITY } else { rho / t.cos() };
-        // The spiral is followed out to TAIL times the larger of rho and the source's distance
-        // from the centre (the rest of the line holds at most 1 / (pi TAIL) of its 1/r^2
-        // integral: 3e-4). The same reach for every line that passes near the source, so the
-        // faint wound-up arms far out do not end at a ring about the body.
-        let reach = TAIL * rho.max(self.source_km.length());
+        // The spiral is followed out to a reach from the source that is the same for every
+        // line from one viewpoint: TAIL source distances from the centre, or twice the line
+        // origin's distance from the source if that is more. A reach that varied with the
+        // line (1000 rho) kept the faint wound-up arms far out (67P: the first turn at
+        // 2 pi v / Omega = 2,200 km) for some lines and not others: a ring about the body.
+        let reach = (TAIL * self.source_km.length()).max(2.0 * cp.length()).max(rho);
         let tb = tb.min((reach * reach - rho * rho).max(0.0).sqrt().atan2(rho));
         if tb.is_nan() || tb <= ta || (!through && !self.band_meets(e1, d, ta, tb)) {
             return;
