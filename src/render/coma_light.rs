@@ -325,6 +325,28 @@ mod tests {
         assert_eq!(rays, 0, "no shadow ray where the Sun's rays miss the body");
     }
 
+    /// A xorshift stream of numbers in [0, 1) (the brute-force tests' lines).
+    fn uniform_stream(seed: u64) -> impl FnMut() -> f64 {
+        let mut state = seed;
+        move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
+    /// The solar disk's centre and 48 points of its edge: unit directions `theta` rad about `w`.
+    fn disk_directions(w: DVec3, theta: f64) -> Vec<DVec3> {
+        let (e1, e2) = w.any_orthonormal_pair();
+        std::iter::once(w)
+            .chain((0..48).map(|j| {
+                let phi = j as f64 * std::f64::consts::TAU / 48.0;
+                (w * theta.cos() + (e1 * phi.cos() + e2 * phi.sin()) * theta.sin()).normalize()
+            }))
+            .collect()
+    }
+
     /// Whether a ray from `x` along unit `v` meets the sphere of radius `r` about the origin.
     fn meets_sphere(x: DVec3, v: DVec3, r: f64) -> bool {
         let b = x.dot(v);
@@ -340,14 +362,8 @@ mod tests {
         // whole segment for most lines that pass the sphere's side.
         let (r, theta) = (1.0, 5f64.to_radians());
         let w = DVec3::new(0.3, 0.9, -0.2).normalize();
-        let (e1, e2) = w.any_orthonormal_pair();
-        let mut state = 0x9e37_79b9_7f4a_7c15u64;
-        let mut next = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut next = uniform_stream(0x9e37_79b9_7f4a_7c15);
+        let dirs = disk_directions(w, theta);
         let (mut checked, mut cut) = (0, 0);
         for _ in 0..400 {
             let cam = DVec3::new(next() - 0.5, next() - 0.5, next() - 0.5).normalize() * (3.0 + 30.0 * next());
@@ -366,11 +382,6 @@ mod tests {
                 }
                 let x = cam + d * s;
                 checked += 1;
-                let mut dirs = vec![w];
-                for j in 0..48 {
-                    let phi = j as f64 * std::f64::consts::TAU / 48.0;
-                    dirs.push((w * theta.cos() + (e1 * phi.cos() + e2 * phi.sin()) * theta.sin()).normalize());
-                }
                 assert!(dirs.iter().all(|v| !meets_sphere(x, *v, r)), "{cam} {d} s = {s}: {span:?}");
             }
         }
@@ -399,16 +410,10 @@ mod tests {
         };
         let r = 3.3 + 0.3; // the sphere about the origin holding the ellipsoid
         let w = DVec3::new(-0.4, 0.8, 0.45).normalize();
-        let (e1, e2) = w.any_orthonormal_pair();
-        let mut state = 0x2545_f491_4f6c_dd1du64;
-        let mut next = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut next = uniform_stream(0x2545_f491_4f6c_dd1d);
         for theta_deg in [2.0f64, 0.3] {
             let theta = theta_deg.to_radians();
+            let dirs = disk_directions(w, theta);
             let (mut checked, mut narrower) = (0, 0);
             for _ in 0..300 {
                 let cam = DVec3::new(next() - 0.5, next() - 0.5, next() - 0.5).normalize() * (5.0 + 30.0 * next());
@@ -427,12 +432,7 @@ mod tests {
                     }
                     let x = cam + d * s;
                     checked += 1;
-                    let blocked = std::iter::once(w)
-                        .chain((0..48).map(|j| {
-                            let phi = j as f64 * std::f64::consts::TAU / 48.0;
-                            (w * theta.cos() + (e1 * phi.cos() + e2 * phi.sin()) * theta.sin()).normalize()
-                        }))
-                        .any(|v| meets(x, v));
+                    let blocked = dirs.iter().any(|v| meets(x, *v));
                     assert!(!blocked, "theta {theta_deg}: {cam} {d} s = {s} outside {span:?}");
                 }
             }
