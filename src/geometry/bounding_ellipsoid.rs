@@ -85,7 +85,9 @@ impl BoundingEllipsoid {
 
 /// The eigenvectors of a symmetric 3 x 3 matrix as the columns of an orthonormal matrix (cyclic
 /// Jacobi rotations: a handful of sweeps reach f64 precision for 3 x 3; the order of the
-/// columns is not sorted, which no caller needs).
+/// columns is not sorted, which no caller needs). Indexed loops: they read as the rotation's
+/// formulas.
+#[allow(clippy::needless_range_loop)]
 fn symmetric_eigenvectors(m: DMat3) -> DMat3 {
     let mut a = m.to_cols_array_2d(); // a[col][row]; symmetric, so a[i][j] = a[j][i]
     let mut v = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];

@@ -94,7 +94,7 @@ pub fn ray_if(
             }
         }
     }
-    if !(sum > 0.0) {
+    if sum.is_nan() || sum <= 0.0 {
         return 0.0;
     }
     let alpha = (-w.dot(d)).clamp(-1.0, 1.0).acos();
