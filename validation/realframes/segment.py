@@ -16,6 +16,14 @@ Image [v, u], any linear unit (DN or I/F); masks are bool [v, u].
    its b is then the frame's 0.5th percentile, the shadow floor. Otherwise a shadow at the sky's
    level that reaches the border cannot be told from sky in one frame: it counts as sky (on both
    images alike).
+   Glow: a real camera's stray light can spread a glow of a few % of the body's brightness tens
+   of px beyond a sharp lit limb (ONC-T's L2a frames of Ryugu: 2-2.4 % of the range 3-6 px out,
+   still 1 % at 30 px), and a threshold at 1 % of the range then follows the glow, not the limb
+   (the silhouette 7 % too wide). G is the median excess over b of the pixels 3-6 px outside the
+   lit limb (the boundary of the pixels above b + 25 % of the range, where a pixel within 3 px
+   is above half of it). Where G reaches 1 % of the range, the sky threshold is raised to
+   b + 2 G, where the limb's own profile is steep. A render (sky exactly b) and a camera without
+   such a glow (Bennu MapCam: G 0.7 %) keep the rule above.
 3. Shadow (dark): pixels fainter than b + f (95th percentile of the silhouette - b), with
    f = `shadow_fraction` (0.05 by default). A fraction of the bright end rather than Otsu on a
    log stretch: Otsu needs two modes, and a mostly lit frame has one (it would split the lit
@@ -36,6 +44,10 @@ import numpy as np
 
 BORDER_PX = 4
 TEXTURED_BORDER = 0.25   # 5 s at least this share of the range: the border is surface (step 2)
+GLOW_SHARP = 0.25        # the sharp silhouette the glow is measured outside: b + this share of the range
+GLOW_LIT = 0.5           # its lit limb: a pixel within 3 px above this share of the range
+GLOW_RING_PX = (3.0, 6.0)  # where outside the lit limb the glow is measured, px
+GLOW_MIN = 0.01          # a glow below this share of the range leaves the rule as it is
 
 
 @dataclass
@@ -111,6 +123,28 @@ def _sky(filled: np.ndarray, valid: np.ndarray, sky_thr: float) -> np.ndarray:
     return np.isin(lab, touching) & dark
 
 
+def limb_glow(filled: np.ndarray, valid: np.ndarray, b: float, span: float) -> float:
+    """Step 2's glow G: the median excess over b of the valid pixels 3-6 px outside the lit limb
+    of the sharp silhouette (image units; 0 where there is no lit limb)."""
+    if span <= 0:
+        return 0.0
+    sharp = _drop_specks(valid & ~_sky(filled, valid, b + GLOW_SHARP * span))
+    outside = ~sharp
+    if not sharp.any() or not outside.any():
+        return 0.0
+    dist, lab = cv2.distanceTransformWithLabels(outside.astype(np.uint8), cv2.DIST_L2, 5,
+                                                labelType=cv2.DIST_LABEL_PIXEL)
+    # The brightness of each outside pixel's nearest silhouette pixel, as its 7 x 7 maximum (a
+    # limb blurred by a PSF core is lit a few px in).
+    lit = cv2.dilate(np.where(sharp, filled, b).astype(np.float32), np.ones((7, 7), np.uint8))
+    ys, xs = np.nonzero(sharp)
+    by_label = np.zeros(int(lab.max()) + 1, np.float32)
+    by_label[lab[ys, xs]] = lit[ys, xs]
+    ring = outside & valid & (dist >= GLOW_RING_PX[0]) & (dist <= GLOW_RING_PX[1]) \
+        & (by_label[lab] >= b + GLOW_LIT * span)
+    return float(np.median(filled[ring]) - b) if ring.any() else 0.0
+
+
 def segment(image: np.ndarray, shadow_fraction: float = 0.05, valid: np.ndarray | None = None) -> Segmentation:
     """Steps 1-4 of the module rule; `valid` limits everything to a part of the frame (the
     overlap of a registered pair)."""
@@ -128,6 +162,9 @@ def segment(image: np.ndarray, shadow_fraction: float = 0.05, valid: np.ndarray 
         sky = np.zeros_like(valid)
         silhouette = valid.copy()
     else:
+        glow = limb_glow(filled, valid, b, p99 - b)
+        if glow >= GLOW_MIN * (p99 - b):
+            sky_thr = max(sky_thr, b + 2 * glow)
         sky = _sky(filled, valid, sky_thr)
         silhouette = _drop_specks(valid & ~sky)
     if silhouette.any():

@@ -122,6 +122,39 @@ def test_segmentation_of_a_disk_on_sky():
     assert segment.iou(seg.shadow, disk & (xx < 40)) > 0.95
 
 
+def _glowing_disk(halo_share: float):
+    """A lit disk (radius 80 px, 250 DN on a 1 DN sky) seen through a PSF whose halo carries
+    `halo_share` of the light in an exponential wing (scale 15 px) around a 0.7 px Gaussian core,
+    quantised to 8 bits: ONC-T's L2a frames of Ryugu in miniature (their glow 2-2.4 % of the range
+    3-6 px outside the limb)."""
+    yy, xx = np.mgrid[0:320, 0:320]
+    disk = (xx - 160.0) ** 2 + (yy - 160.0) ** 2 < 80.0 ** 2
+    core = cv2.GaussianBlur(disk * 249.0, (0, 0), 0.7)
+    r = np.hypot(*np.mgrid[-60:61, -60:61])
+    wing = np.exp(-r / 15.0)
+    halo = cv2.filter2D(disk * 249.0, -1, (wing / wing.sum()).astype(np.float64), borderType=cv2.BORDER_CONSTANT)
+    return np.round(1.0 + (1 - halo_share) * core + halo_share * halo), disk
+
+
+def test_a_stray_light_glow_beyond_the_limb_is_not_silhouette():
+    img, disk = _glowing_disk(0.07)
+    sharp, _ = _glowing_disk(0.0)
+    seg, seg0 = segment.segment(img), segment.segment(sharp)
+    b, span = seg.level, float(np.percentile(img, 99)) - seg.level
+    glow = segment.limb_glow(img, np.ones(img.shape, bool), b, span)
+    # The glow 3-6 px out is 2-3 % of the range, as on ONC-T's frames.
+    assert 0.02 < glow / span < 0.03, glow / span
+    # The same rule on the same disk without the glow: the threshold stays at 1 % of the range
+    # (no glow, no change), and the silhouette is the disk out to its core-blurred edge pixel.
+    assert seg0.sky_threshold == seg0.level + max(5 * seg0.noise, 0.01 * (float(np.percentile(sharp, 99)) - seg0.level))
+    assert segment.iou(seg0.silhouette, disk) > 0.96
+    # Without the glow step the rule follows the glow: the silhouette several px too wide.
+    old = segment._drop_specks(~segment._sky(img, np.ones(img.shape, bool), b + 0.01 * span))
+    assert segment.iou(old, seg0.silhouette) < 0.8, segment.iou(old, seg0.silhouette)
+    # With it the glowing disk's silhouette is the sharp disk's (a 1 px band would be 0.975).
+    assert segment.iou(seg.silhouette, seg0.silhouette) > 0.99, segment.iou(seg.silhouette, seg0.silhouette)
+
+
 MISSION_PRODUCTS = ["ROS_CAM1_20141024T113435F.FIT", "N20140320T204855543ID20F22.IMG", "m0126865998f4_2p_iof.lbl",
                     "m0126865998f4_2p_iof.fit"]
 
