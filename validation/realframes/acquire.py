@@ -213,13 +213,16 @@ def load_frames(paths: list[Path], opts: AcquireOptions) -> tuple[list[Frame], C
     cam = full.binned(b)
     frames = []
     for r in reals:
-        img = binned(np.nan_to_num(r.image, nan=float(np.nanmin(r.image))), b)
+        # A stray-light glow beyond the limb is told from the body at the frame's own size only
+        # (segment.py, step 2): set to the sky's level before binning.
+        img = binned(segment.glow_free(np.nan_to_num(r.image, nan=float(np.nanmin(r.image)))), b)
         seg = segment.segment(img)
-        if not seg.has_sky or seg.silhouette.sum() < 50:
+        silhouette = seg.silhouette
+        if not seg.has_sky or silhouette.sum() < 50:
             raise reader.BadRealFrame(f"{r.path}: no body against sky found (segment.py's rule): acquire needs "
                                       "the whole silhouette in the frame")
-        prof, c, area = radial_profile(seg.silhouette)
-        frames.append(Frame(r.path, img, seg.silhouette, area, c, prof))
+        prof, c, area = radial_profile(silhouette)
+        frames.append(Frame(r.path, img, silhouette, area, c, prof))
     return frames, full, cam, b
 
 
@@ -401,7 +404,7 @@ def run(paths: list[Path], mesh_path: Path, opts: AcquireOptions, out: Path, tim
     # The finalists rendered on a grid of at most render_px.
     rb = max(1, math.ceil(max(full.width, full.height) / render_px))
     rcam = full.binned(rb)
-    reals = [binned(np.nan_to_num(reader.read(p, opts.orientation).image), rb) for p in paths]
+    reals = [binned(segment.glow_free(np.nan_to_num(reader.read(p, opts.orientation).image)), rb) for p in paths]
     best_poses = sols[0].poses
     scores, key = None, None
     if opts.render:

@@ -51,7 +51,7 @@ from ..render_folder import Render
 from ..truthscore import limb as limb_mod
 from ..truthscore.outline import Outline
 from ..truthscore.score import score_limb
-from . import boulders, reader, register as reg_mod, similarity
+from . import boulders, reader, register as reg_mod, segment, similarity
 from .evaluate import Evaluation, EvaluationOptions, RenderImages, evaluate
 
 
@@ -110,7 +110,9 @@ def real_on_render_grid(real: np.ndarray, width: int, height: int, notes: list[s
                         allow_aspect_change: bool = True, what: str = "real frame") -> np.ndarray:
     """The real frame at the render's size, its non-finite pixels set to its median. A
     resampling is said in `notes`; one that changes the aspect ratio raises BadRealFrame
-    unless `allow_aspect_change`."""
+    unless `allow_aspect_change`. A stray-light glow beyond the limb is set to the sky's level
+    first (segment.glow_free): fits bin the frame, and binning hides the glow from the rule."""
+    real = segment.glow_free(real)
     if real.shape != (height, width):
         change = aspect_changes(real.shape, width, height)
         if change and not allow_aspect_change:

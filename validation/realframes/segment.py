@@ -176,6 +176,27 @@ def segment(image: np.ndarray, shadow_fraction: float = 0.05, valid: np.ndarray 
     return Segmentation(b, s, sky_thr, shadow_thr, silhouette, silhouette & ~shadow, shadow, bool(sky.any()))
 
 
+def glow_free(image: np.ndarray) -> np.ndarray:
+    """The frame with its sky set to the dark level b where step 2's glow raised the sky
+    threshold, else the frame itself (the same array). For a frame about to be binned or
+    resampled: binning spreads the glow into the limb's pixels, where the rule at the smaller
+    size can no longer tell it from the body (ONC-T at 256 px: G 0.9 % of the range 3-6 px out)."""
+    img = np.where(np.isfinite(image), image, np.nan)
+    valid = np.isfinite(img)
+    if not valid.any():
+        return image
+    b, s = dark_level(img, valid)
+    filled = np.where(valid, img, b)
+    span = float(np.percentile(filled[valid], 99)) - b
+    if span <= 0 or 5 * s >= TEXTURED_BORDER * span:
+        return image
+    glow = limb_glow(filled, valid, b, span)
+    if glow < GLOW_MIN * span or b + 2 * glow <= b + max(5 * s, 0.01 * span):
+        return image
+    sky = _sky(filled, valid, b + 2 * glow)
+    return np.where(sky, b, image)
+
+
 def iou(a: np.ndarray, b: np.ndarray, where: np.ndarray | None = None) -> float:
     """Intersection over union of two masks (within `where`); nan when both are empty."""
     if where is not None:
