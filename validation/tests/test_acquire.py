@@ -123,9 +123,14 @@ def test_bad_input_exits_2(args, message, tmp_path, capsys):
 
 def test_onc_t_frames_of_ryugu(tmp_path):
     """The four ONC-T frames, acquired on a 128 px grid, rendered at 256 px: the silhouette IoU
-    of each frame's render against the frame's own segmentation (the rule on both). Measured
-    0.946, 0.948, 0.946, 0.946 (600 directions, 2 candidates); with the defaults (2000, 4)
-    0.943, 0.951, 0.952, 0.953."""
+    of each frame's render against the frame's own segmentation (the rule on both), and the
+    geometry against what is known independently of the frames. Ryugu's obliquity is 171.64 deg
+    (Watanabe et al. 2019), so the Sun never stands more than 8.4 deg from its equator; the
+    spacecraft at the home position sits near the Earth's direction, within the obliquity and
+    Ryugu's few degrees of geocentric latitude (12 deg) of it. Before the frames' stray-light glow
+    was told from the body (segment.py) acquire put the Sun at latitude -25.8 deg (IoU 0.94-0.95);
+    now (defaults: 2000 directions, 4 candidates) the Sun at -5.5 deg, the camera at -3.3 deg, IoU
+    0.961-0.967; this test's reduced search: the Sun at -9.0 deg, IoU 0.954-0.971."""
     out = tmp_path / "ryugu.csv"
     rc = main(["acquire", *map(str, ONC), "--model", str(MODEL), "--fov-deg", "6.27", "--times", ONC_TIMES,
                "--directions", "600", "--candidates", "2", "--threads", "2", "-o", str(out), "-q"])
@@ -134,11 +139,19 @@ def test_onc_t_frames_of_ryugu(tmp_path):
     final = frames[frames.stage == "corrected"]
     print(final.to_string())
     assert len(final) == 4
-    assert (final.iou > 0.93).all(), final.iou.tolist()
+    assert (final.iou > 0.95).all(), final.iou.tolist()
     rows = _rows(out)
     assert len(rows) == 4 and rows.time.iloc[0].startswith("2018-07-10T06:05:08")
-    rng = np.linalg.norm(rows[["cam_x", "cam_y", "cam_z"]].to_numpy(), axis=1)
-    assert (abs(rng - 19.0) < 2.0).all(), rng  # "from about 20 km"
+    cam = rows[["cam_x", "cam_y", "cam_z"]].to_numpy()
+    sun = rows[["sun_x", "sun_y", "sun_z"]].to_numpy()
+    rng = np.linalg.norm(cam, axis=1)
+    assert (abs(rng - 20.0) < 1.5).all(), rng  # "from about 20 km"
+    sun_lat = np.degrees(np.arcsin(sun[:, 2] / np.linalg.norm(sun, axis=1)))
+    cam_lat = np.degrees(np.arcsin(cam[:, 2] / rng))
+    # The bound plus the spread of this test's reduced search (600 directions, 2 candidates: -9.0
+    # deg; the defaults: -5.5 deg); the glow taken for body put it at -25.8.
+    assert (abs(sun_lat) < 8.4 + 3.0).all(), sun_lat
+    assert (abs(cam_lat) < 12.0).all(), cam_lat
 
 
 def test_a_bad_model_exits_2_naming_it(tmp_path, capsys):
