@@ -345,13 +345,14 @@ def test_refine_converges_on_a_real_frame_from_far_starts(render_seq, tmp_path):
     issue's case: the body's centre half the frame off, partly out of it) and rolled 5 deg. A 5 deg
     attitude error does not leave the body in ONC-T's 6.27 deg field. Both runs must put the body
     where the other puts it: the silhouette IoU within 0.01, the body centre within 1 px (of
-    256), the image of the spin axis within 0.5 deg (the roll). What one real frame does not pin
-    is the phase: from the far start refine's full solution turns the body by 1.0 deg of the 3
-    and is refused (it lowers the silhouette IoU 0.901 -> 0.871), so the start's phase stays:
-    the model's misfit, not the start, bounds it (refine's covariance reports it per frame).
-    Measured: IoU 0.897 and 0.901, centres and roll as held, both ends the pointed solution."""
+    256), the image of the spin axis within 0.5 deg (the roll), and the body's phase within 1 deg
+    of the 3 (the far run's full solution turns it back). Measured: IoU 0.968 and 0.968, centres
+    0.09 px and the roll 0.015 deg apart, the far end's phase 0.36 deg from the near end's. Before
+    the frame's stray-light glow was told from the body (segment.py) the silhouettes were 7 %
+    too wide: IoU 0.897 and 0.901, and the full solution, turning the body back by 1.0 deg only,
+    was refused, so the start's phase error stayed."""
     from validation.cli import main
-    from validation.geometry.moves import turned
+    from validation.geometry.moves import phase_between, turned
     rows = pd.read_csv(ONC / "acquired.csv", comment="#")
     fitted = _pose(rows.iloc[0])
     time = rows.time.iloc[0]
@@ -384,7 +385,9 @@ def test_refine_converges_on_a_real_frame_from_far_starts(render_seq, tmp_path):
         return c, np.degrees(np.arctan2(*(t - c)[::-1]))
     (ca, pa), (cb, pb) = centre_and_pole(a), centre_and_pole(b)
     centre_px, pole_deg = float(np.hypot(*(ca - cb))), float(abs((pa - pb + 180) % 360 - 180))
+    phase_deg = abs(phase_between(a, b, [0, 0, 1]))
     print(f"near: {ra.solution}, IoU {iou_a:.4f}; far: {rb.solution}, IoU {iou_b:.4f}; centres {centre_px:.3f} px "
-          f"apart, the pole's image angle {pole_deg:.3f} deg apart; the far start's phase error kept: the "
-          f"full solution's phase {rb.full_phase_deg:+.3f} deg ({rb.why})")
+          f"apart, the pole's image angle {pole_deg:.3f} deg apart; the ends' phases {phase_deg:.3f} deg apart "
+          f"(the far start 3 deg off; its full solution's phase {rb.full_phase_deg:+.3f} deg: {rb.why})")
     assert abs(iou_a - iou_b) < 0.01 and centre_px < 1.0 and pole_deg < 0.5
+    assert phase_deg < 1.0, phase_deg
