@@ -60,6 +60,8 @@ class Segmentation:
     lit: np.ndarray
     shadow: np.ndarray
     has_sky: bool
+    sky: np.ndarray | None = None   # step 2's sky (border-connected, at most sky_threshold)
+    glow_raised: bool = False       # step 2's glow raised the sky threshold
 
 
 def border_ring(image: np.ndarray, px: int = BORDER_PX) -> np.ndarray:
@@ -154,6 +156,7 @@ def segment(image: np.ndarray, shadow_fraction: float = 0.05, valid: np.ndarray 
     filled = np.where(valid, img, b)
     p99 = float(np.percentile(filled[valid], 99)) if valid.any() else b
     sky_thr = b + max(5 * s, 0.01 * max(p99 - b, 0.0))
+    glow_raised = False
     if 5 * s >= TEXTURED_BORDER * max(p99 - b, 0.0) and s > 0:
         # The border's pixel-to-pixel spread is surface texture, not a sky's noise: the body
         # fills the frame, and its dark level is the shadow floor.
@@ -163,8 +166,8 @@ def segment(image: np.ndarray, shadow_fraction: float = 0.05, valid: np.ndarray 
         silhouette = valid.copy()
     else:
         glow = limb_glow(filled, valid, b, p99 - b)
-        if glow >= GLOW_MIN * (p99 - b):
-            sky_thr = max(sky_thr, b + 2 * glow)
+        if glow >= GLOW_MIN * (p99 - b) and b + 2 * glow > sky_thr:
+            sky_thr, glow_raised = b + 2 * glow, True
         sky = _sky(filled, valid, sky_thr)
         silhouette = _drop_specks(valid & ~sky)
     if silhouette.any():
@@ -173,7 +176,8 @@ def segment(image: np.ndarray, shadow_fraction: float = 0.05, valid: np.ndarray 
         p95 = b
     shadow_thr = b + shadow_fraction * max(p95 - b, 0.0)
     shadow = silhouette & (filled < shadow_thr)
-    return Segmentation(b, s, sky_thr, shadow_thr, silhouette, silhouette & ~shadow, shadow, bool(sky.any()))
+    return Segmentation(b, s, sky_thr, shadow_thr, silhouette, silhouette & ~shadow, shadow, bool(sky.any()),
+                        sky, glow_raised)
 
 
 def glow_free(image: np.ndarray) -> np.ndarray:
@@ -181,20 +185,8 @@ def glow_free(image: np.ndarray) -> np.ndarray:
     threshold, else the frame itself (the same array). For a frame about to be binned or
     resampled: binning spreads the glow into the limb's pixels, where the rule at the smaller
     size can no longer tell it from the body (ONC-T at 256 px: G 0.9 % of the range 3-6 px out)."""
-    img = np.where(np.isfinite(image), image, np.nan)
-    valid = np.isfinite(img)
-    if not valid.any():
-        return image
-    b, s = dark_level(img, valid)
-    filled = np.where(valid, img, b)
-    span = float(np.percentile(filled[valid], 99)) - b
-    if span <= 0 or 5 * s >= TEXTURED_BORDER * span:
-        return image
-    glow = limb_glow(filled, valid, b, span)
-    if glow < GLOW_MIN * span or b + 2 * glow <= b + max(5 * s, 0.01 * span):
-        return image
-    sky = _sky(filled, valid, b + 2 * glow)
-    return np.where(sky, b, image)
+    seg = segment(image)
+    return np.where(seg.sky, seg.level, image) if seg.glow_raised else image
 
 
 def iou(a: np.ndarray, b: np.ndarray, where: np.ndarray | None = None) -> float:

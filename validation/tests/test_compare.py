@@ -153,6 +153,15 @@ def test_a_stray_light_glow_beyond_the_limb_is_not_silhouette():
     assert segment.iou(old, seg0.silhouette) < 0.8, segment.iou(old, seg0.silhouette)
     # With it the glowing disk's silhouette is the sharp disk's (a 1 px band would be 0.975).
     assert segment.iou(seg.silhouette, seg0.silhouette) > 0.99, segment.iou(seg.silhouette, seg0.silhouette)
+    # Binned by 4 the glow is spread into the limb's pixels and the rule sees only part of it; the
+    # frame with its glow set to the sky's level first (glow_free) bins to the sharp disk's.
+    from validation.realframes.trial import binned
+    sharp4 = segment.segment(binned(sharp, 4)).silhouette
+    plain4 = segment.segment(binned(img, 4)).silhouette
+    free4 = segment.segment(binned(segment.glow_free(img), 4)).silhouette
+    assert segment.iou(plain4, sharp4) < 0.95, segment.iou(plain4, sharp4)  # measured 0.927
+    assert segment.iou(free4, sharp4) > 0.99, segment.iou(free4, sharp4)  # measured 1.000
+    assert segment.glow_free(sharp) is sharp
 
 
 MISSION_PRODUCTS = ["ROS_CAM1_20141024T113435F.FIT", "N20140320T204855543ID20F22.IMG", "m0126865998f4_2p_iof.lbl",
