@@ -19,7 +19,9 @@ Image [v, u], any linear unit (DN or I/F); masks are bool [v, u].
    Glow: a real camera's stray light can spread a glow of a few % of the body's brightness tens
    of px beyond a sharp lit limb (ONC-T's L2a frames of Ryugu: 2-2.4 % of the range 3-6 px out,
    still 1 % at 30 px), and a threshold at 1 % of the range then follows the glow, not the limb
-   (the silhouette 7 % too wide). G is the median excess over b of the pixels 3-6 px outside the
+   (the silhouette 7 % too wide). Looked for only where the body lies inside the frame (98 % of
+   the border ring sky): where terrain reaches the border, dim terrain beside lit terrain (67P's
+   NavCam frame) is no glow. G is the median excess over b of the pixels 3-6 px outside the
    lit limb (the boundary of the pixels above b + 25 % of the range, where a pixel within 3 px
    is above half of it). Where G reaches 1 % of the range, the sky threshold is raised to
    b + 2 G, where the limb's own profile is steep. A render (sky exactly b) and a camera without
@@ -48,6 +50,7 @@ GLOW_SHARP = 0.25        # the sharp silhouette the glow is measured outside: b 
 GLOW_LIT = 0.5           # its lit limb: a pixel within 3 px above this share of the range
 GLOW_RING_PX = (3.0, 6.0)  # where outside the lit limb the glow is measured, px
 GLOW_MIN = 0.01          # a glow below this share of the range leaves the rule as it is
+GLOW_BORDER_SKY = 0.98   # the glow is looked for where this share of the border ring is sky
 
 
 @dataclass
@@ -165,10 +168,15 @@ def segment(image: np.ndarray, shadow_fraction: float = 0.05, valid: np.ndarray 
         sky = np.zeros_like(valid)
         silhouette = valid.copy()
     else:
-        glow = limb_glow(filled, valid, b, p99 - b)
-        if glow >= GLOW_MIN * (p99 - b) and b + 2 * glow > sky_thr:
-            sky_thr, glow_raised = b + 2 * glow, True
         sky = _sky(filled, valid, sky_thr)
+        # The glow is looked for only around a body wholly inside the frame (its border all sky):
+        # where terrain reaches the border, the dim terrain beside lit terrain is no glow.
+        ring = border_ring(filled) & valid
+        if ring.any() and np.count_nonzero(sky & ring) >= GLOW_BORDER_SKY * np.count_nonzero(ring):
+            glow = limb_glow(filled, valid, b, p99 - b)
+            if glow >= GLOW_MIN * (p99 - b) and b + 2 * glow > sky_thr:
+                sky_thr, glow_raised = b + 2 * glow, True
+                sky = _sky(filled, valid, sky_thr)
         silhouette = _drop_specks(valid & ~sky)
     if silhouette.any():
         p95 = float(np.percentile(filled[silhouette], 95))
