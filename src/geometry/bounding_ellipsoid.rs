@@ -47,16 +47,83 @@ impl BoundingEllipsoid {
     /// The parameters s in [lo, hi] of `cam + s d` (`d` unit) inside the cylinder that this
     /// ellipsoid grown by `grow` km (scaled about its centre so that it holds every point within
     /// `grow` of it) sweeps along unit `w`, and not on the `w` side of it (the shadow of light
-    /// travelling along -w); None where the line misses it.
+    /// travelling along -w); None where the line misses it. ([`CylinderShadow`] holds what
+    /// lines under one Sun share.)
     pub fn shadow_span(&self, cam: DVec3, d: DVec3, w: DVec3, grow: f64) -> Option<(f64, f64)> {
+        let shadow = CylinderShadow::new(self, w, grow);
+        shadow.span(&shadow.origin(cam), d)
+    }
+
+    /// Whether the half-line `x + t v`, t > 0 (body frame, km; `v` need not be unit), meets this
+    /// ellipsoid scaled by `scale` about its centre.
+    #[inline]
+    pub fn meets_half_line(&self, x: DVec3, v: DVec3, scale: f64) -> bool {
+        let to = |u: DVec3| self.axes.transpose() * u / (self.semi_axes * scale);
+        let (p, q) = (to(x - self.centre), to(v));
+        let (a, b, c) = (q.length_squared(), p.dot(q), p.length_squared() - 1.0);
+        let disc = b * b - a * c;
+        // Roots (-b -+ sqrt(disc)) / a: the larger is positive when b < 0 or c < 0.
+        disc > 0.0 && (c < 0.0 || b < 0.0)
+    }
+}
+
+/// The cylinder a [`BoundingEllipsoid`] grown by `grow` km sweeps away from the Sun (along -`w`,
+/// `w` the unit sunward direction, body frame), set up once for the many lines of one frame:
+/// [`BoundingEllipsoid::shadow_span`] on lines from one origin ([`Self::origin`]).
+#[derive(Debug, Clone, Copy)]
+pub struct CylinderShadow {
+    centre: DVec3,
+    /// The ellipsoid's axes transposed (body frame to its own), and its semi-axes grown.
+    to_axes: DMat3,
+    grown: DVec3,
+    w: DVec3,
+    /// `w` in the grown ellipsoid's unit frame, unit; the support of the grown ellipsoid along w.
+    wz: DVec3,
+    h: f64,
+}
+
+/// What the lines from one origin share in a [`CylinderShadow`].
+#[derive(Debug, Clone, Copy)]
+pub struct CylinderOrigin {
+    /// The origin in the unit frame projected across `wz`, and its squared length less 1.
+    pc: DVec3,
+    c: f64,
+    /// The origin's height along w above the centre.
+    t0: f64,
+}
+
+impl CylinderShadow {
+    pub fn new(e: &BoundingEllipsoid, w: DVec3, grow: f64) -> Self {
         // Scaling by 1 + grow / (smallest semi-axis) holds the grown set: the support grows by
         // at least `grow` in every direction.
-        let f = 1.0 + grow / self.semi_axes.min_element();
-        let to_unit = |v: DVec3| (self.axes.transpose() * v) / (self.semi_axes * f);
-        let (zc, zd, wz) = (to_unit(cam - self.centre), to_unit(d), to_unit(w).normalize());
-        let project = |v: DVec3| v - wz * v.dot(wz);
-        let (pc, pd) = (project(zc), project(zd));
-        let (a, b, c) = (pd.length_squared(), pc.dot(pd), pc.length_squared() - 1.0);
+        let f = 1.0 + grow / e.semi_axes.min_element();
+        let (to_axes, grown) = (e.axes.transpose(), e.semi_axes * f);
+        let wz = ((to_axes * w) / grown).normalize();
+        CylinderShadow { centre: e.centre, to_axes, grown, w, wz, h: e.support(w) * f }
+    }
+
+    #[inline]
+    fn to_unit(&self, v: DVec3) -> DVec3 {
+        (self.to_axes * v) / self.grown
+    }
+
+    #[inline]
+    fn project(&self, v: DVec3) -> DVec3 {
+        v - self.wz * v.dot(self.wz)
+    }
+
+    /// The lines from `cam` (body frame, km).
+    pub fn origin(&self, cam: DVec3) -> CylinderOrigin {
+        let pc = self.project(self.to_unit(cam - self.centre));
+        CylinderOrigin { pc, c: pc.length_squared() - 1.0, t0: (cam - self.centre).dot(self.w) }
+    }
+
+    /// The span of `cam + s d` (`d` unit, `cam` the origin of `o`) in the cylinder, behind the
+    /// grown ellipsoid's sunward tangent plane ([`BoundingEllipsoid::shadow_span`]).
+    #[inline]
+    pub fn span(&self, o: &CylinderOrigin, d: DVec3) -> Option<(f64, f64)> {
+        let pd = self.project(self.to_unit(d));
+        let (a, b, c) = (pd.length_squared(), o.pc.dot(pd), o.c);
         let (mut lo, mut hi) = if a <= 1e-18 {
             if c > 0.0 {
                 return None;
@@ -71,7 +138,7 @@ impl BoundingEllipsoid {
             ((-b - root) / a, (-b + root) / a)
         };
         // Behind the plane that touches the grown ellipsoid on its sunward side.
-        let (h, t0, dt) = (self.support(w) * f, (cam - self.centre).dot(w), d.dot(w));
+        let (h, t0, dt) = (self.h, o.t0, d.dot(self.w));
         if dt > 0.0 {
             hi = hi.min((h - t0) / dt);
         } else if dt < 0.0 {

@@ -27,11 +27,11 @@ use std::f32::consts::PI;
 
 use glam::{Vec3, Vec3A};
 
-use super::coma_light::{self, ComaSample};
+use super::coma_light::{ComaLight, ComaSample};
 use super::sampler::PixelSampler;
 use crate::accel::Candidates;
 use crate::accel::sun_grid::SunGrid;
-use crate::coma::Coma;
+use crate::coma::jets::JetInterval;
 use crate::light::sun::SunDisk;
 use crate::scene::{Scene, SurfacePoint};
 
@@ -117,6 +117,8 @@ pub fn path_radiance(
     dir: Vec3,
     samples: &PathSamples,
     max_bounces: u32,
+    coma: Option<&ComaLight>,
+    jets: &mut Vec<JetInterval>,
     rays: &mut u64,
 ) -> f32 {
     let wo = -dir;
@@ -128,7 +130,8 @@ pub fn path_radiance(
     let mut scattered = 0.0f32;
     for j in 0..samples.split {
         let index = samples.index * samples.split + j;
-        scattered += scattered_path(scene, sun, first, wo, shadow, samples.bounce, index, max_bounces, rays);
+        let bounce = samples.bounce;
+        scattered += scattered_path(scene, sun, first, wo, shadow, bounce, index, max_bounces, coma, jets, rays);
     }
     radiance += scattered / samples.split as f32;
     radiance
@@ -182,9 +185,11 @@ fn scattered_path(
     sampler: &PixelSampler,
     index: u32,
     max_bounces: u32,
+    coma: Option<&ComaLight>,
+    jets: &mut Vec<JetInterval>,
     rays: &mut u64,
 ) -> f32 {
-    let shine = scene.coma.as_ref().filter(|c| c.comet_shine);
+    let shine = coma.filter(|c| c.coma().comet_shine);
     let mut radiance = 0.0f32;
     let mut throughput = 1.0f32;
     let mut sp = first;
@@ -207,9 +212,9 @@ fn scattered_path(
         let brdf = scene.photometry.brdf_with(sp.albedo, mu_i, mu, wi.dot(wo));
         throughput *= PI * brdf * scene.bounce_scale.at_albedo(mu_i, sp.albedo);
         let leave = Vec3A::from(sp.p + sp.n_geom * scene.ray_offset_km);
-        if escapes && let Some(coma) = shine {
+        if escapes && let Some(light) = shine {
             // The path ends whatever roulette would say: no roulette, no added noise.
-            radiance += throughput * coma_radiance(scene, coma, sun, leave, wi, sampler, index, bounce, rays);
+            radiance += throughput * coma_radiance(light, leave, wi, sampler, index, bounce, jets, rays);
             break;
         }
         let survive = if bounce == 0 { 1.0 } else { throughput.min(1.0) };
@@ -227,8 +232,8 @@ fn scattered_path(
                 wo = -wi;
             }
             None => {
-                if let Some(coma) = shine {
-                    radiance += throughput * coma_radiance(scene, coma, sun, leave, wi, sampler, index, bounce, rays);
+                if let Some(light) = shine {
+                    radiance += throughput * coma_radiance(light, leave, wi, sampler, index, bounce, jets, rays);
                 }
                 break;
             }
@@ -240,35 +245,34 @@ fn scattered_path(
 }
 
 /// The coma's radiance (W m^-2 sr^-1) arriving at `leave` (body frame, km) along `-wi`, from
-/// the dust along the ray `leave + s wi` to infinity: [`coma_light::ray_if`]'s one-sample
-/// estimate of its I/F (and [`coma_light::jets_ray_if`]'s with jets), times F / pi. Its numbers are bounce `bounce`'s shine pairs of
+/// the dust along the ray `leave + s wi` to infinity: [`ComaLight::ray_if`]'s one-sample
+/// estimate of its I/F (and [`ComaLight::jets_ray_if`]'s with jets; `jets` is scratch), times
+/// F / pi. Its numbers are bounce `bounce`'s shine pairs of
 /// `sampler` at `index`.
 #[allow(clippy::too_many_arguments)]
 #[inline]
 fn coma_radiance(
-    scene: &Scene,
-    coma: &Coma,
-    sun: &SunDisk,
+    light: &ComaLight,
     leave: Vec3A,
     wi: Vec3,
     sampler: &PixelSampler,
     index: u32,
     bounce: u32,
+    jets: &mut Vec<JetInterval>,
     rays: &mut u64,
 ) -> f32 {
     let pair = SHINE_PAIR + 2 * bounce;
     let (u, _) = sampler.get_2d(index, pair);
     let (u1, u2) = sampler.get_2d(index, pair + 1);
     let sample = ComaSample { u, u1, u2 };
-    let origin = Vec3::from(leave).as_dvec3();
+    let origin = light.origin(Vec3::from(leave).as_dvec3());
     let d = wi.as_dvec3().normalize();
-    let mut i_f = coma_light::ray_if(scene, coma, sun, origin, d, f64::INFINITY, sample, rays);
-    if !coma.jets.is_empty() {
+    let mut i_f = light.ray_if(&origin, d, f64::INFINITY, sample, rays);
+    if !light.coma().jets.is_empty() {
         // The jets' light too (the same numbers: each estimate is exact in expectation alone).
-        let mut buf = Vec::new();
-        i_f += coma_light::jets_ray_if(scene, coma, sun, origin, d, f64::INFINITY, sample, rays, &mut buf);
+        i_f += light.jets_ray_if(&origin, d, f64::INFINITY, sample, rays, jets);
     }
-    (i_f * super::irradiance(sun) / std::f64::consts::PI) as f32
+    (i_f * super::irradiance(light.sun()) / std::f64::consts::PI) as f32
 }
 
 #[cfg(test)]

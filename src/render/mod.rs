@@ -11,6 +11,8 @@
 
 pub mod camera_rays;
 pub mod coma_light;
+mod coma_pixel;
+pub mod coma_shadow;
 pub mod integrator;
 pub mod limb;
 pub mod sampler;
@@ -25,12 +27,12 @@ use crate::accel::pixel_bins::PixelBins;
 use crate::accel::region::ConeSweep;
 use crate::accel::sun_grid::SunGrid;
 use crate::camera::Intrinsics;
-use crate::coma::Coma;
+use crate::coma::jets::JetInterval;
 use crate::geometry::frames::FramePose;
 use crate::light::sun::SunDisk;
 use crate::scene::{Scene, Sunlight, SurfacePoint};
 use camera_rays::RayCaster;
-use coma_light::ComaSample;
+use coma_pixel::{ComaPixel, FrameComa};
 use integrator::Shadow;
 use sampler::PixelSampler;
 
@@ -85,25 +87,6 @@ pub struct MotionSlice {
 
 /// Sampler pair of the instant within the exposure.
 const TIME_PAIR: u32 = 0x7fff;
-/// Sampler pairs of a camera sample's coma estimate: the point along the ray, and the point on
-/// the solar disk its shadow ray aims at (far above every bounce's pairs).
-const COMA_PAIR: u32 = 0x7ff0;
-const COMA_SUN_PAIR: u32 = 0x7ff1;
-/// Sampler pairs of a camera sample's jets estimate (only drawn when the coma has jets): the
-/// point among the jets' stretches of the ray, and the point on the solar disk.
-const JET_PAIR: u32 = 0x7ff2;
-const JET_SUN_PAIR: u32 = 0x7ff3;
-/// Where no camera sample of a pixel meets the body and its rays pass outside the nucleus's
-/// shadow and farther than this many pixel footprints from the body centre, the dust's light
-/// is smooth over the pixel: its coma is taken at the 2 x 2 midpoint grid of the pixel
-/// instead of at every sample (not with jets, whose cones have sharp edges). Linear changes
-/// cancel on the grid; what is left of the box filter's mean, h^2 laplacian / 48, is
-/// 1 / (48 n^2) of 1 / rho at n footprints: 1e-4 here.
-const COMA_GRID_FOOTPRINTS: f64 = 16.0;
-/// Of a pixel's camera samples that meet the body, one in this many takes the coma's light
-/// (weighted up to stand for the rest).
-const COMA_BODY_THINNING: u32 = 4;
-
 /// What a frame render produces, row-major, pixel (u, v) at index v * width + u.
 pub struct Film {
     pub width: u32,
@@ -195,6 +178,7 @@ pub fn render_frame(
         coma: None,
         rays: 0,
     };
+    let frame_coma = scene.coma.as_ref().map(|coma| FrameComa::new(scene, coma, view, &caster, &motion));
     let rays = AtomicU64::new(0);
     // Bands of BAND rows in parallel, each in tiles TILE wide, written straight into the film
     // (the coma's truth, when there is a coma, collected band by band).
@@ -239,6 +223,7 @@ pub fn render_frame(
                                     with_truth,
                                     block,
                                     grid.as_ref(),
+                                    frame_coma.as_ref(),
                                     x,
                                     y,
                                     &mut band_rays,
@@ -386,6 +371,8 @@ struct PixelScratch {
     /// First hit of each sample (None: sky), its unit direction, its motion slice and its
     /// distance from the camera, km.
     hits: Vec<Option<(SurfacePoint, Vec3, usize, f64)>>,
+    /// The jets' stretches along one coma estimate's line.
+    jets: Vec<JetInterval>,
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -400,18 +387,20 @@ fn render_pixel(
     with_truth: bool,
     block: CameraBlock,
     grid: Option<&SunGrid>,
+    frame_coma: Option<&FrameComa>,
     x: u32,
     y: u32,
     rays: &mut u64,
     scratch: &mut PixelScratch,
 ) -> PixelResult {
     scratch.hits.clear();
-    let mut result =
-        body_pixel(scene, view, caster, motion, settings, stream, with_truth, block, grid, x, y, rays, scratch);
-    if let Some(coma) = &scene.coma
+    let mut result = body_pixel(
+        scene, view, caster, motion, settings, stream, with_truth, block, grid, frame_coma, x, y, rays, scratch,
+    );
+    if let (Some(coma), Some(frame)) = (&scene.coma, frame_coma)
         && settings.spp > 0
     {
-        let light = ComaPixel { scene, coma, view, caster, motion, settings, stream };
+        let light = ComaPixel { scene, coma, frame, view, caster, motion, settings, stream };
         light.add(with_truth, x, y, &mut result, rays, scratch);
     }
     result
@@ -431,6 +420,7 @@ fn body_pixel(
     with_truth: bool,
     block: CameraBlock,
     grid: Option<&SunGrid>,
+    frame_coma: Option<&FrameComa>,
     x: u32,
     y: u32,
     rays: &mut u64,
@@ -529,6 +519,8 @@ fn body_pixel(
             *dir,
             &integrator::PathSamples { camera: &sampler, index: s as u32, bounce: &bounce_sampler, split },
             settings.max_bounces,
+            frame_coma.map(|f| &f.slice(*slice).0),
+            &mut scratch.jets,
             rays,
         ) as f64;
         sum += match &scene.coma {
@@ -542,152 +534,6 @@ fn body_pixel(
     }
     result.radiance = (sum / settings.spp as f64) as f32;
     result
-}
-
-/// What a pixel's coma light is computed from.
-struct ComaPixel<'a> {
-    scene: &'a Scene,
-    coma: &'a Coma,
-    view: &'a FrameView,
-    caster: &'a RayCaster,
-    motion: &'a [(RayCaster, SunDisk)],
-    settings: &'a RenderSettings,
-    stream: Stream,
-}
-
-impl ComaPixel<'_> {
-    /// Adds the coma's light along the camera samples of pixel (x, y) (sky too: each ray is
-    /// followed from the camera to its hit in `scratch.hits`, or to infinity) to `result`'s
-    /// radiance, and fills its coma truth. The samples take the body pass's positions and
-    /// instants (the same sampler pairs), so the two light the same rays.
-    ///
-    /// Two savings, both measured on 67P (docs/coma.md, "Cost"): where the dust's light is
-    /// smooth over the pixel (see [`Self::takes_grid`]) it is taken at the 2 x 2 midpoint grid;
-    /// and of the samples that meet the body only one in [`COMA_BODY_THINNING`] (by index, so
-    /// a random subset: the sampler permutes its points per pixel) takes the coma, weighted up
-    /// to stand for the others. The dust in front of the nucleus is a few per cent of its
-    /// light, so its extra noise is small beside the surface's own; the estimate stays exact in
-    /// expectation.
-    fn add(&self, with_truth: bool, x: u32, y: u32, result: &mut PixelResult, rays: &mut u64, scratch: &PixelScratch) {
-        let (scene, view, settings) = (self.scene, self.view, self.settings);
-        let sampler = PixelSampler::new(settings.seed, self.stream as u64, view.frame, x, y, settings.spp);
-        let (xf, yf) = (x as f64, y as f64);
-        let any_hit = scratch.hits.iter().any(|h| h.is_some());
-        let jets = !self.coma.jets.is_empty();
-        let grid = settings.spp >= 4 && !any_hit && !jets && self.takes_grid(xf, yf);
-        let spp = if grid { 4 } else { settings.spp };
-        // Samples that meet the body: those with index % thinning == 0 stand for all of them.
-        let thinning = if grid { 1 } else { COMA_BODY_THINNING.min(spp) };
-        let body_weight = spp as f64 / spp.div_ceil(thinning) as f64;
-        let (mut if_sum, mut radiance_sum) = (0.0f64, 0.0f64);
-        let mut buf = Vec::new();
-        for s in 0..spp {
-            let hit_t = if grid { None } else { scratch.hits.get(s as usize).and_then(|h| h.as_ref()).map(|h| h.3) };
-            let weight = match hit_t {
-                Some(_) if s % thinning != 0 => continue,
-                Some(_) => body_weight,
-                None => 1.0,
-            };
-            let (jx, jy) = if grid {
-                (0.25 + 0.5 * (s % 2) as f32, 0.25 + 0.5 * (s / 2) as f32)
-            } else {
-                sampler.get_2d(s, integrator::PIXEL_PAIR)
-            };
-            let (c, sun) = if self.motion.is_empty() {
-                (self.caster, &view.sun)
-            } else {
-                let n = self.motion.len();
-                let slice = ((sampler.get_1d(s, TIME_PAIR) * n as f32) as usize).min(n - 1);
-                (&self.motion[slice].0, &self.motion[slice].1)
-            };
-            let (u_px, v_px) = (xf + jx as f64 - 0.5, yf + jy as f64 - 0.5);
-            let d = c.direction(u_px, v_px);
-            // A grid ray was not traced by the body pass: it ends where it meets the body.
-            let t_end = match hit_t {
-                Some(t) => t,
-                None if grid => c
-                    .ray(u_px, v_px)
-                    .and_then(|ray| {
-                        *rays += 1;
-                        scene.intersect(ray.origin, ray.dir, 0.0, f32::INFINITY).map(|(t, _)| ray.t0 + t as f64)
-                    })
-                    .unwrap_or(f64::INFINITY),
-                None => f64::INFINITY,
-            };
-            let (u, _) = sampler.get_2d(s, COMA_PAIR);
-            let (u1, u2) = sampler.get_2d(s, COMA_SUN_PAIR);
-            let sample = ComaSample { u, u1, u2 };
-            let mut i_f = coma_light::ray_if(scene, self.coma, sun, c.cam_body_km, d, t_end, sample, rays);
-            if jets {
-                let (u, _) = sampler.get_2d(s, JET_PAIR);
-                let (u1, u2) = sampler.get_2d(s, JET_SUN_PAIR);
-                let sample = ComaSample { u, u1, u2 };
-                i_f += coma_light::jets_ray_if(scene, self.coma, sun, c.cam_body_km, d, t_end, sample, rays, &mut buf);
-            }
-            let i_f = weight * i_f;
-            if_sum += i_f;
-            radiance_sum += i_f * irradiance(sun) / std::f64::consts::PI;
-        }
-        let f_over_pi = irradiance(&view.sun) / std::f64::consts::PI;
-        let nucleus_if = result.radiance as f64 / f_over_pi;
-        result.radiance = (result.radiance as f64 + radiance_sum / spp as f64) as f32;
-        // The centre ray's optical depth, to its truth hit (traced here when the pass has no truth).
-        let d = self.caster.direction(xf, yf);
-        let t_end = if with_truth {
-            if result.depth_km.is_finite() { result.depth_km as f64 } else { f64::INFINITY }
-        } else {
-            self.caster
-                .ray(xf, yf)
-                .and_then(|ray| {
-                    *rays += 1;
-                    scene.intersect(ray.origin, ray.dir, 0.0, f32::INFINITY).map(|(t, _)| ray.t0 + t as f64)
-                })
-                .unwrap_or(f64::INFINITY)
-        };
-        let tau = self.coma.optical_depth(self.caster.cam_body_km, d, 0.0, t_end);
-        result.coma = [(if_sum / spp as f64) as f32, tau as f32, nucleus_if as f32];
-        if jets {
-            let sun = view.sun.dir.as_dvec3();
-            result.jet = coma_light::strongest_jet(self.coma, sun, self.caster.cam_body_km, d, t_end, &mut buf);
-        }
-    }
-
-    /// Whether pixel (x, y)'s coma may be taken at the 2 x 2 midpoint grid (asked only when no
-    /// camera sample of the pixel met the body): the camera stands still (each motion slice
-    /// has its own lines), is not near the body, and the centre ray passes farther than
-    /// [`COMA_GRID_FOOTPRINTS`] pixel footprints from the body centre (so the light's curvature
-    /// over the pixel is small) and farther than the bounding radius plus a footprint from
-    /// the axis of the nucleus's shadow, the half-line from the body centre away from the Sun
-    /// (so no grid point can be shadowed: the sunlit dust's light is smooth).
-    fn takes_grid(&self, x: f64, y: f64) -> bool {
-        if !self.motion.is_empty() {
-            return false;
-        }
-        let d = self.caster.direction(x, y);
-        let c = self.caster.cam_body_km;
-        let axis = -self.view.sun.dir.as_dvec3();
-        let r = self.scene.bounding_radius_km as f64 * (1.0 + 1e-3);
-        // A pixel's footprint at the body centre's distance, km (its spread bounds half of it).
-        let footprint = 2.0 * self.caster.pixel_spread() * c.length();
-        let from_centre = (c - d * c.dot(d)).length();
-        if c.dot(d) < 0.0 && from_centre < COMA_GRID_FOOTPRINTS * footprint {
-            return false;
-        }
-        if c.length() < r + COMA_GRID_FOOTPRINTS * footprint {
-            return false; // the camera is near the body
-        }
-        let reach = r + footprint;
-        // Closest points of the lines c + s d and t axis (both unit).
-        let b = d.dot(axis);
-        let denom = 1.0 - b * b;
-        if denom < 1e-12 {
-            return (c - d * c.dot(d)).length() >= reach; // parallel: the distance from the centre
-        }
-        let (cd, ca) = (c.dot(d), c.dot(axis));
-        let s = (b * ca - cd) / denom;
-        let t = (ca - b * cd) / denom;
-        !(t >= -reach && ((c + d * s) - axis * t).length() < reach)
-    }
 }
 
 /// The solar irradiance the renderer lights with, W/m^2: the disk's radiance times its solid
