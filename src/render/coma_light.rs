@@ -20,8 +20,10 @@
 use glam::{DVec3, Vec3A};
 
 use super::coma_shadow::{RegionOrigin, ShadowRegion};
+use super::integrator::Shadow;
+use crate::accel::sun_grid::SunGrid;
 use crate::coma::jets::JetInterval;
-use crate::coma::{self, Coma};
+use crate::coma::{self, Coma, InverseSquareSegment};
 use crate::geometry::bounding_ellipsoid::BoundingEllipsoid;
 use crate::light::sun::SunDisk;
 use crate::scene::Scene;
@@ -70,12 +72,88 @@ pub struct ComaLight<'a> {
     /// The ellipsoid that holds the body, scaled up a little: a shadow ray that misses it meets
     /// nothing and is not traced.
     blocker: Option<BoundingEllipsoid>,
+    /// What the shadow rays are tested against (a grid built for this Sun, or the trees).
+    shadow: Shadow<'a>,
 }
 
 /// What the lines from one point (the camera, or a bounce ray's origin) share, body frame, km.
 pub struct LineOrigin {
     p: DVec3,
     region: RegionOrigin,
+}
+
+/// One line `cam + s d` (body frame, km; `d` unit) cut where it crosses the region the nucleus
+/// can shadow ([`ComaLight::line`]): outside, the sunlit pieces (near the camera and beyond
+/// the region); inside, the piece a shadow can fall on. Each piece's estimate is exact in
+/// expectation alone, so a line can take several of the shadowed piece's.
+pub struct ComaLine<'l> {
+    light: &'l ComaLight<'l>,
+    cam: DVec3,
+    d: DVec3,
+    near: InverseSquareSegment,
+    far: InverseSquareSegment,
+    /// The 1/r^2 integral from the camera to the far piece's start.
+    before_far: f64,
+    inside: Option<InverseSquareSegment>,
+}
+
+impl ComaLine<'_> {
+    /// Extinction from the Sun to x and from x to the camera (`to_camera` the 1/r^2 integral
+    /// from the camera to x), in one exponential.
+    #[inline]
+    fn transmitted(&self, x: DVec3, to_camera: f64) -> f64 {
+        let from_sun = coma::inverse_square_integral(x, self.light.w, 0.0, f64::INFINITY);
+        (-self.light.extinction * (to_camera + from_sun)).exp()
+    }
+
+    /// The sunlit pieces' 1/r^2 integral times the transmittance at one point drawn over both by
+    /// 1/r^2 from `u` in [0, 1) (0 where they are empty): no shadow ray.
+    #[inline]
+    pub fn sunlit(&self, u: f64) -> f64 {
+        let (i_near, i_far) = (self.near.integral(), self.far.integral());
+        if !(i_near + i_far > 0.0) {
+            return 0.0;
+        }
+        let share = i_near / (i_near + i_far);
+        let (s, to_camera) = if u < share || i_far == 0.0 {
+            self.near.sample((u / share).min(1.0))
+        } else {
+            let (s, part) = self.far.sample(((u - share) / (1.0 - share)).clamp(0.0, 1.0));
+            (s, part + self.before_far)
+        };
+        (i_near + i_far) * self.transmitted(self.cam + self.d * s, to_camera)
+    }
+
+    /// The shadowed piece's 1/r^2 integral times visibility (one shadow ray towards the disk
+    /// point (`sample.u1`, `sample.u2`)) and transmittance at the point drawn by 1/r^2 from
+    /// `sample.u` (0 where the line misses the region).
+    #[inline]
+    pub fn shadowed(&self, sample: ComaSample, rays: &mut u64) -> f64 {
+        let Some(inside) = &self.inside else { return 0.0 };
+        let i_in = inside.integral();
+        if i_in <= 0.0 {
+            return 0.0;
+        }
+        let (s, part) = inside.sample(sample.u as f64);
+        let x = self.cam + self.d * s;
+        let light = self.light;
+        if light.sun_blocked(x, light.sun.sample(sample.u1, sample.u2).as_dvec3(), rays) {
+            return 0.0;
+        }
+        i_in * self.transmitted(x, part + self.near.integral())
+    }
+
+    /// The I/F of a sum of the pieces' estimates ([`Self::sunlit`] + [`Self::shadowed`]): the
+    /// coma's coefficient and phase function at the line's phase angle.
+    #[inline]
+    pub fn if_of(&self, sum: f64) -> f64 {
+        if sum.is_nan() || sum <= 0.0 {
+            return 0.0;
+        }
+        let light = self.light;
+        let alpha = (-light.w.dot(self.d)).clamp(-1.0, 1.0).acos();
+        light.coefficient * light.coma.phase.at(alpha) * sum
+    }
 }
 
 /// Relative growth of the ellipsoid a shadow ray must meet to be traced: far above the f32
@@ -100,7 +178,15 @@ impl<'a> ComaLight<'a> {
             extinction: coma.extinction_per_km(1.0),
             coefficient: coma.if_coefficient_km() * coma.background,
             blocker,
+            shadow: Shadow::Trees,
         }
+    }
+
+    /// The estimates with their shadow rays read from `grid`, a shadow grid built for this
+    /// Sun (exact: the same answers as the trees), where there is one.
+    pub fn with_grid(mut self, grid: Option<&'a SunGrid>) -> Self {
+        self.shadow = grid.map_or(Shadow::Trees, Shadow::Grid);
+        self
     }
 
     /// The coma.
@@ -127,50 +213,24 @@ impl<'a> ComaLight<'a> {
     /// and no noise but the transmittance's, which is smooth); inside it, the integral times
     /// visibility and transmittance at another point.
     pub fn ray_if(&self, o: &LineOrigin, d: DVec3, t_end: f64, sample: ComaSample, rays: &mut u64) -> f64 {
-        let (cam, w) = (o.p, self.w);
+        let line = self.line(o, d, t_end);
+        let sum = line.sunlit(sample.u as f64) + line.shadowed(sample, rays);
+        line.if_of(sum)
+    }
+
+    /// The line `o.p + s d`, s in [0, `t_end`] (`d` unit), cut at the region the nucleus can
+    /// shadow, for one or more estimates of its pieces ([`ComaLine`]).
+    #[inline]
+    pub fn line(&self, o: &LineOrigin, d: DVec3, t_end: f64) -> ComaLine<'_> {
         let span = self.region.span(&o.region, d, t_end);
-        let u = sample.u as f64;
-        // Extinction from the Sun to x and from x to the camera (`to_camera` the 1/r^2 integral
-        // from the camera to x), in one exponential.
-        let transmitted = |x: DVec3, to_camera: f64| {
-            let from_sun = coma::inverse_square_integral(x, w, 0.0, f64::INFINITY);
-            (-self.extinction * (to_camera + from_sun)).exp()
-        };
         // The angles of the cuts on the line, shared by the three pieces (two atans, or four).
-        let line = coma::InverseSquareLine::new(cam, d);
+        let line = coma::InverseSquareLine::new(o.p, d);
         let (a0, a_end) = (line.angle(0.0), line.angle(t_end));
         let (a_lo, a_hi) = span.map_or((a_end, a_end), |(lo, hi)| (line.angle(lo), line.angle(hi)));
-        // The sunlit pieces [0, lo] and [hi, t_end]: one point drawn over both by 1/r^2.
-        let near = line.segment(a0, a_lo);
-        let far = line.segment(a_hi, a_end);
-        let (i_near, i_far) = (near.integral(), far.integral());
-        let mut sum = 0.0;
-        if i_near + i_far > 0.0 {
-            let share = i_near / (i_near + i_far);
-            let (s, to_camera) = if u < share || i_far == 0.0 {
-                near.sample((u / share).min(1.0))
-            } else {
-                let (s, part) = far.sample(((u - share) / (1.0 - share)).clamp(0.0, 1.0));
-                (s, part + line.segment(a0, a_hi).integral())
-            };
-            sum += (i_near + i_far) * transmitted(cam + d * s, to_camera);
-        }
-        if span.is_some() {
-            let inside = line.segment(a_lo, a_hi);
-            let i_in = inside.integral();
-            if i_in > 0.0 {
-                let (s, part) = inside.sample(u);
-                let x = cam + d * s;
-                if !self.sun_blocked(x, self.sun.sample(sample.u1, sample.u2).as_dvec3(), rays) {
-                    sum += i_in * transmitted(x, part + i_near);
-                }
-            }
-        }
-        if sum.is_nan() || sum <= 0.0 {
-            return 0.0;
-        }
-        let alpha = (-w.dot(d)).clamp(-1.0, 1.0).acos();
-        self.coefficient * self.coma.phase.at(alpha) * sum
+        let (near, far) = (line.segment(a0, a_lo), line.segment(a_hi, a_end));
+        let before_far = line.segment(a0, a_hi).integral();
+        let inside = span.is_some().then(|| line.segment(a_lo, a_hi));
+        ComaLine { light: self, cam: o.p, d, near, far, before_far, inside }
     }
 
     /// One sample's estimate of the jets' I/F along `o.p + s d`, s in [0, `t_end`] (as
@@ -235,7 +295,7 @@ impl<'a> ComaLight<'a> {
         }
         let t0 = (-b - h2.sqrt()).max(0.0);
         *rays += 1;
-        scene.occluded(Vec3A::from((x + wi * t0).as_vec3()), wi.as_vec3a(), 0.0, f32::INFINITY)
+        self.shadow.occluded(scene, Vec3A::from((x + wi * t0).as_vec3()), wi.as_vec3a())
     }
 }
 

@@ -4,7 +4,8 @@
 use super::coma_light::{self, ComaLight, ComaSample, LineOrigin};
 use super::integrator;
 use super::sampler::PixelSampler;
-use super::{FrameView, PixelResult, PixelScratch, RenderSettings, Stream, TIME_PAIR, irradiance};
+use super::{CameraBlock, FrameView, PixelResult, PixelScratch, RenderSettings, Stream, TIME_PAIR, irradiance};
+use crate::accel::sun_grid::SunGrid;
 use crate::coma::Coma;
 use crate::light::sun::SunDisk;
 use crate::render::camera_rays::RayCaster;
@@ -25,6 +26,10 @@ const JET_SUN_PAIR: u32 = 0x7ff3;
 /// cancel on the grid; what is left of the box filter's mean, h^2 laplacian / 48, is
 /// 1 / (48 n^2) of 1 / rho at n footprints: 1e-4 here.
 const COMA_GRID_FOOTPRINTS: f64 = 16.0;
+/// A still camera's sky pixel that does not take the grid takes its coma along this many lines
+/// ([`ComaPixel::shared_lines`]), and its sampler pair for their places in the pixel.
+const COMA_LINES: u32 = 4;
+const COMA_LINE_PAIR: u32 = 0x7ff4;
 /// Of a pixel's camera samples that meet the body, one in this many takes the coma's light
 /// (weighted up to stand for the rest).
 const COMA_BODY_THINNING: u32 = 4;
@@ -36,15 +41,20 @@ pub(super) struct FrameComa<'a> {
 }
 
 impl<'a> FrameComa<'a> {
+    /// `grid`: the frame's shadow grid towards `view.sun` (only for a still camera).
     pub(super) fn new(
         scene: &'a Scene,
         coma: &'a Coma,
         view: &'a FrameView,
         caster: &RayCaster,
         motion: &'a [(RayCaster, SunDisk)],
+        grid: Option<&'a SunGrid>,
     ) -> Self {
         let set_up = |c: &RayCaster, sun: &'a SunDisk| {
-            let light = ComaLight::new(scene, coma, sun);
+            let mut light = ComaLight::new(scene, coma, sun);
+            if motion.is_empty() {
+                light = light.with_grid(grid);
+            }
             let origin = light.origin(c.cam_body_km);
             (light, origin)
         };
@@ -73,6 +83,8 @@ pub(super) struct ComaPixel<'a> {
     pub(super) motion: &'a [(RayCaster, SunDisk)],
     pub(super) settings: &'a RenderSettings,
     pub(super) stream: Stream,
+    /// What the pixel's camera rays share (its candidates are in the scratch's `camera` list).
+    pub(super) block: CameraBlock,
 }
 
 impl ComaPixel<'_> {
@@ -98,11 +110,47 @@ impl ComaPixel<'_> {
         scratch: &mut PixelScratch,
     ) {
         let (scene, view, settings) = (self.scene, self.view, self.settings);
-        let sampler = PixelSampler::new(settings.seed, self.stream as u64, view.frame, x, y, settings.spp);
         let (xf, yf) = (x as f64, y as f64);
         let any_hit = scratch.hits.iter().any(|h| h.is_some());
         let jets = !self.coma.jets.is_empty();
         let grid = settings.spp >= 4 && !any_hit && !jets && self.takes_grid(xf, yf);
+        let lines = !grid && !any_hit && !jets && self.motion.is_empty() && settings.spp % COMA_LINES == 0;
+        let spp = if grid { 4 } else { settings.spp };
+        let (if_sum, radiance_sum) =
+            if lines { self.shared_lines(x, y, rays, scratch) } else { self.samples(grid, x, y, rays, scratch) };
+        let f_over_pi = irradiance(&view.sun) / std::f64::consts::PI;
+        let nucleus_if = result.radiance as f64 / f_over_pi;
+        result.radiance = (result.radiance as f64 + radiance_sum / spp as f64) as f32;
+        // The centre ray's optical depth, to its truth hit (traced here when the pass has no truth).
+        let d = self.caster.direction(xf, yf);
+        let t_end = if with_truth {
+            if result.depth_km.is_finite() { result.depth_km as f64 } else { f64::INFINITY }
+        } else {
+            self.caster
+                .ray(xf, yf)
+                .and_then(|ray| {
+                    *rays += 1;
+                    scene.intersect(ray.origin, ray.dir, 0.0, f32::INFINITY).map(|(t, _)| ray.t0 + t as f64)
+                })
+                .unwrap_or(f64::INFINITY)
+        };
+        let tau = self.coma.optical_depth(self.caster.cam_body_km, d, 0.0, t_end);
+        result.coma = [(if_sum / spp as f64) as f32, tau as f32, nucleus_if as f32];
+        if jets {
+            let sun = view.sun.dir.as_dvec3();
+            result.jet =
+                coma_light::strongest_jet(self.coma, sun, self.caster.cam_body_km, d, t_end, &mut scratch.jets);
+        }
+    }
+
+    /// The sums over the pixel's camera samples of the coma's I/F and radiance, each sample's
+    /// own estimate (at the 2 x 2 grid's midpoints when `grid`; of the samples that meet the
+    /// body one in [`COMA_BODY_THINNING`]).
+    fn samples(&self, grid: bool, x: u32, y: u32, rays: &mut u64, scratch: &mut PixelScratch) -> (f64, f64) {
+        let (scene, view, settings) = (self.scene, self.view, self.settings);
+        let sampler = PixelSampler::new(settings.seed, self.stream as u64, view.frame, x, y, settings.spp);
+        let (xf, yf) = (x as f64, y as f64);
+        let jets = !self.coma.jets.is_empty();
         let spp = if grid { 4 } else { settings.spp };
         // Samples that meet the body: those with index % thinning == 0 stand for all of them.
         let thinning = if grid { 1 } else { COMA_BODY_THINNING.min(spp) };
@@ -156,29 +204,62 @@ impl ComaPixel<'_> {
             if_sum += i_f;
             radiance_sum += i_f * irradiance(light.sun()) / std::f64::consts::PI;
         }
-        let f_over_pi = irradiance(&view.sun) / std::f64::consts::PI;
-        let nucleus_if = result.radiance as f64 / f_over_pi;
-        result.radiance = (result.radiance as f64 + radiance_sum / spp as f64) as f32;
-        // The centre ray's optical depth, to its truth hit (traced here when the pass has no truth).
-        let d = self.caster.direction(xf, yf);
-        let t_end = if with_truth {
-            if result.depth_km.is_finite() { result.depth_km as f64 } else { f64::INFINITY }
-        } else {
-            self.caster
-                .ray(xf, yf)
-                .and_then(|ray| {
-                    *rays += 1;
-                    scene.intersect(ray.origin, ray.dir, 0.0, f32::INFINITY).map(|(t, _)| ray.t0 + t as f64)
-                })
-                .unwrap_or(f64::INFINITY)
-        };
-        let tau = self.coma.optical_depth(self.caster.cam_body_km, d, 0.0, t_end);
-        result.coma = [(if_sum / spp as f64) as f32, tau as f32, nucleus_if as f32];
-        if jets {
-            let sun = view.sun.dir.as_dvec3();
-            result.jet =
-                coma_light::strongest_jet(self.coma, sun, self.caster.cam_body_km, d, t_end, &mut scratch.jets);
+        (if_sum, radiance_sum)
+    }
+
+    /// The sums of [`Self::samples`] for a sky pixel (no camera sample met the body) of a still
+    /// camera, from [`COMA_LINES`] lines through it (stratified over the pixel, each traced to
+    /// the body in case it meets it) that share their set-up: each line's sunlit pieces take
+    /// one estimate, its shadowed piece spp / [`COMA_LINES`] (one shadow ray each). The points
+    /// along the lines are stratified jointly: line j's k-th shadowed point is drawn in the
+    /// (k [`COMA_LINES`] + j)-th of spp equal parts of [0, 1), its sunlit point in the j-th of
+    /// [`COMA_LINES`]. Each line is uniform over the pixel and the parts of each kind cover
+    /// [0, 1) once, so the pixel's estimate stays exact in expectation.
+    fn shared_lines(&self, x: u32, y: u32, rays: &mut u64, scratch: &mut PixelScratch) -> (f64, f64) {
+        let (scene, view, settings) = (self.scene, self.view, self.settings);
+        let sampler = PixelSampler::new(settings.seed, self.stream as u64, view.frame, x, y, settings.spp);
+        let placer = PixelSampler::new(settings.seed, self.stream as u64, view.frame, x, y, COMA_LINES);
+        let (light, origin) = self.frame.slice(0);
+        let per_line = settings.spp / COMA_LINES;
+        let f_over_pi = irradiance(light.sun()) / std::f64::consts::PI;
+        let (mut if_sum, mut radiance_sum) = (0.0f64, 0.0f64);
+        for j in 0..COMA_LINES {
+            let (jx, jy) = placer.get_2d(j, COMA_LINE_PAIR);
+            let (u_px, v_px) = (x as f64 + jx as f64 - 0.5, y as f64 + jy as f64 - 0.5);
+            let d = self.caster.direction(u_px, v_px);
+            // The body pass traced other lines: this one ends where it meets the body (tested
+            // against the pixel's candidates, which hold every line through it).
+            let t_end = if self.block.may_see_body {
+                self.caster
+                    .ray(u_px, v_px)
+                    .and_then(|ray| {
+                        *rays += 1;
+                        let hit = scene.accel.intersect_in(&scratch.camera, ray.origin, ray.dir, 0.0, f32::INFINITY);
+                        hit.map(|h| ray.t0 + h.t as f64)
+                    })
+                    .unwrap_or(f64::INFINITY)
+            } else {
+                f64::INFINITY
+            };
+            let line = light.line(origin, d, t_end);
+            let (_, v) = sampler.get_2d(j * per_line, COMA_PAIR);
+            let mut sum = line.sunlit((j as f64 + v as f64) / COMA_LINES as f64);
+            let mut shadowed = 0.0;
+            for k in 0..per_line {
+                let s = j * per_line + k;
+                let (v, _) = sampler.get_2d(s, COMA_PAIR);
+                let part = (k * COMA_LINES + j) as f32;
+                let u = ((part + v) / settings.spp as f32).min(1.0 - f32::EPSILON / 2.0);
+                let (u1, u2) = sampler.get_2d(s, COMA_SUN_PAIR);
+                shadowed += line.shadowed(ComaSample { u, u1, u2 }, rays);
+            }
+            sum += shadowed / per_line as f64;
+            // The line stands for spp / COMA_LINES samples.
+            let i_f = per_line as f64 * line.if_of(sum);
+            if_sum += i_f;
+            radiance_sum += i_f * f_over_pi;
         }
+        (if_sum, radiance_sum)
     }
 
     /// Whether pixel (x, y)'s coma may be taken at the 2 x 2 midpoint grid (asked only when no

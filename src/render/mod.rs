@@ -178,7 +178,25 @@ pub fn render_frame(
         coma: None,
         rays: 0,
     };
-    let frame_coma = scene.coma.as_ref().map(|coma| FrameComa::new(scene, coma, view, &caster, &motion));
+    // The coma's shadow rays (towards the frame's Sun from behind the body, 1.8 M of them on
+    // 67P at 512 x 512, 16 spp) read the grid even where the body's own do not (boulders): a
+    // cell lists the few faces that face away from the Sun across the ray, a lookup where a
+    // walk of the trees cost ~300 ns. With the coma off it is not built.
+    let coma_grid = match (&scene.coma, &grid) {
+        (Some(_), None)
+            if motion.is_empty()
+                && settings.spp > 0
+                && SunGrid::pays(scene.accel.body.len(), view.sun.half_angle_rad() as f64) =>
+        {
+            let sun = &view.sun;
+            let (r, offset) = (scene.bounding_radius_km as f64, scene.ray_offset_km as f64);
+            Some(SunGrid::build(&scene.accel, sun.dir.as_dvec3(), sun.half_angle_rad() as f64, r, offset))
+        }
+        _ => None,
+    };
+    let shadow_grid = grid.as_ref().or(coma_grid.as_ref());
+    let frame_coma =
+        scene.coma.as_ref().map(|coma| FrameComa::new(scene, coma, view, &caster, &motion, shadow_grid));
     let rays = AtomicU64::new(0);
     // Bands of BAND rows in parallel, each in tiles TILE wide, written straight into the film
     // (the coma's truth, when there is a coma, collected band by band).
@@ -400,7 +418,7 @@ fn render_pixel(
     if let (Some(coma), Some(frame)) = (&scene.coma, frame_coma)
         && settings.spp > 0
     {
-        let light = ComaPixel { scene, coma, frame, view, caster, motion, settings, stream };
+        let light = ComaPixel { scene, coma, frame, view, caster, motion, settings, stream, block };
         light.add(with_truth, x, y, &mut result, rays, scratch);
     }
     result
