@@ -55,6 +55,12 @@ pub fn ray_if(
     light.ray_if(&light.origin(cam), d, t_end, sample, rays)
 }
 
+/// The point `v` in [0, 1) of the `part`-th of `parts` equal parts of [0, 1) (below 1 in f32).
+#[inline]
+pub fn stratum_point(part: u32, parts: u32, v: f32) -> f32 {
+    ((part as f32 + v) / parts as f32).min(1.0 - f32::EPSILON / 2.0)
+}
+
 /// What every coma estimate under one Sun shares (body frame, km): the Sun's direction and the
 /// region the nucleus can shadow, set up once per frame (and motion slice) rather than per
 /// sample.
@@ -141,6 +147,29 @@ impl ComaLine<'_> {
             return 0.0;
         }
         i_in * self.transmitted(x, part + self.near.integral())
+    }
+
+    /// The sum of both pieces' estimates at `per_line` points of line `j` of the `lines` lines
+    /// that share a pixel's samples (`draw(k)` the k-th point's numbers, k < `per_line`): the
+    /// k-th point is drawn in the (k `lines` + j)-th of `lines` x `per_line` equal parts of
+    /// [0, 1) ([`stratum_point`]), so the lines' points together cover [0, 1) once and each
+    /// line's are spread over its whole length. Each line uniform over the pixel, the pixel's
+    /// estimate stays exact in expectation.
+    pub fn stratified_sum(
+        &self,
+        j: u32,
+        lines: u32,
+        per_line: u32,
+        draw: impl Fn(u32) -> ComaSample,
+        rays: &mut u64,
+    ) -> f64 {
+        let mut sum = 0.0;
+        for k in 0..per_line {
+            let drawn = draw(k);
+            let u = stratum_point(k * lines + j, lines * per_line, drawn.u);
+            sum += self.sunlit(u as f64) + self.shadowed(ComaSample { u, ..drawn }, rays);
+        }
+        sum
     }
 
     /// The I/F of a sum of the pieces' estimates ([`Self::sunlit`] + [`Self::shadowed`]): the
@@ -364,5 +393,59 @@ mod tests {
             assert!((v / want - 1.0).abs() < 1e-4, "{v} vs {want}");
         }
         assert_eq!(rays, 0, "no shadow ray where the Sun's rays miss the body");
+    }
+
+    #[test]
+    fn lines_sharing_a_pixel_keep_the_per_sample_estimate_in_expectation() {
+        // A line that crosses the sphere's shadow (the Sun on +y, the line along +x at y = -5,
+        // z = 0.3) and an optical depth of ~0.2: 4 lines of 4 stratified points each
+        // ([`ComaLine::stratified_sum`]) against the per-sample estimate ([`ray_if`]) on 2^16
+        // stratified points, in expectation over 4096 draws. A placement that covers only part
+        // of [0, 1) (every line's points in the first quarter of each stratum's line) is off by
+        // far more than the tolerance.
+        let scene = sphere_scene().with_coma(Some(Coma::new(2e-3, DustPhase::Isotropic, 0.1)));
+        let coma = scene.coma.clone().unwrap();
+        let sun = SunDisk::new(DVec3::new(0.0, AU_KM, 0.0), 695_700.0, 1361.0);
+        let light = ComaLight::new(&scene, &coma, &sun);
+        let (cam, d) = (DVec3::new(-20.0, -5.0, 0.3), DVec3::X);
+        let origin = light.origin(cam);
+        let mut rays = 0;
+        let mut next = {
+            let mut state = 0x853c_49e6_748f_ea9bu64;
+            move || {
+                state ^= state << 13;
+                state ^= state >> 7;
+                state ^= state << 17;
+                ((state >> 40) as f32 / (1u32 << 24) as f32).min(1.0 - f32::EPSILON / 2.0)
+            }
+        };
+        let n = 1u32 << 16;
+        let reference: f64 = (0..n)
+            .map(|i| {
+                let sample = ComaSample { u: stratum_point(i, n, next()), u1: next(), u2: next() };
+                ray_if(&scene, &coma, &sun, cam, d, f64::INFINITY, sample, &mut rays)
+            })
+            .sum::<f64>()
+            / n as f64;
+        let line = light.line(&origin, d, f64::INFINITY);
+        assert!(line.inside.is_some(), "the line crosses the shadow's region");
+        let (lines, per_line, draws) = (4u32, 4u32, 4096);
+        let (mut shared, mut partial) = (0.0, 0.0);
+        for _ in 0..draws {
+            let numbers: Vec<ComaSample> =
+                (0..lines * per_line).map(|_| ComaSample { u: next(), u1: next(), u2: next() }).collect();
+            for j in 0..lines {
+                let draw = |k: u32| numbers[(j * per_line + k) as usize];
+                shared += line.if_of(line.stratified_sum(j, lines, per_line, draw, &mut rays));
+                // Wrong: every point in the first quarter of its part.
+                let quarter = |k: u32| ComaSample { u: 0.25 * numbers[(j * per_line + k) as usize].u, ..draw(k) };
+                partial += line.if_of(line.stratified_sum(j, lines, per_line, quarter, &mut rays));
+            }
+        }
+        let total = (draws * lines * per_line) as f64;
+        let (shared, partial) = (shared / total, partial / total);
+        eprintln!("per sample {reference:.6e}, shared lines {shared:.6e}, misplaced {partial:.6e}");
+        assert!((shared / reference - 1.0).abs() < 2e-3, "{shared} vs {reference}");
+        assert!((partial / reference - 1.0).abs() > 1e-2, "{partial} vs {reference}");
     }
 }

@@ -209,12 +209,9 @@ impl ComaPixel<'_> {
 
     /// The sums of [`Self::samples`] for a sky pixel (no camera sample met the body) of a still
     /// camera, from [`COMA_LINES`] lines through it (stratified over the pixel, each traced to
-    /// the body in case it meets it) that share their set-up: each line's sunlit pieces take
-    /// one estimate, its shadowed piece spp / [`COMA_LINES`] (one shadow ray each). The points
-    /// along the lines are stratified jointly: line j's k-th shadowed point is drawn in the
-    /// (k [`COMA_LINES`] + j)-th of spp equal parts of [0, 1), its sunlit point in the j-th of
-    /// [`COMA_LINES`]. Each line is uniform over the pixel and the parts of each kind cover
-    /// [0, 1) once, so the pixel's estimate stays exact in expectation.
+    /// the body in case it meets it) that share their set-up (the cut at the shadow's region,
+    /// four atans): each takes spp / [`COMA_LINES`] estimates of its pieces, at points
+    /// stratified jointly over the lines ([`coma_light::ComaLine::stratified_sum`]). Exact in expectation.
     fn shared_lines(&self, x: u32, y: u32, rays: &mut u64, scratch: &mut PixelScratch) -> (f64, f64) {
         let (scene, view, settings) = (self.scene, self.view, self.settings);
         let sampler = PixelSampler::new(settings.seed, self.stream as u64, view.frame, x, y, settings.spp);
@@ -242,20 +239,14 @@ impl ComaPixel<'_> {
                 f64::INFINITY
             };
             let line = light.line(origin, d, t_end);
-            let (_, v) = sampler.get_2d(j * per_line, COMA_PAIR);
-            let mut sum = line.sunlit((j as f64 + v as f64) / COMA_LINES as f64);
-            let mut shadowed = 0.0;
-            for k in 0..per_line {
+            let draw = |k: u32| {
                 let s = j * per_line + k;
-                let (v, _) = sampler.get_2d(s, COMA_PAIR);
-                let part = (k * COMA_LINES + j) as f32;
-                let u = ((part + v) / settings.spp as f32).min(1.0 - f32::EPSILON / 2.0);
-                let (u1, u2) = sampler.get_2d(s, COMA_SUN_PAIR);
-                shadowed += line.shadowed(ComaSample { u, u1, u2 }, rays);
-            }
-            sum += shadowed / per_line as f64;
+                let ((u, _), (u1, u2)) = (sampler.get_2d(s, COMA_PAIR), sampler.get_2d(s, COMA_SUN_PAIR));
+                ComaSample { u, u1, u2 }
+            };
+            let sum = line.stratified_sum(j, COMA_LINES, per_line, draw, rays);
             // The line stands for spp / COMA_LINES samples.
-            let i_f = per_line as f64 * line.if_of(sum);
+            let i_f = line.if_of(sum);
             if_sum += i_f;
             radiance_sum += i_f * f_over_pi;
         }
