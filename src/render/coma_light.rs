@@ -172,6 +172,14 @@ impl ComaLine<'_> {
         sum
     }
 
+    /// The I/F of the whole line without shadow or extinction: the control variate of
+    /// [`ComaLight::unshadowed_if`] on this line.
+    #[inline]
+    pub fn unshadowed_if(&self) -> f64 {
+        let whole = self.near.integral() + self.inside.map_or(0.0, |v| v.integral()) + self.far.integral();
+        self.light.phase_coefficient(self.d) * whole
+    }
+
     /// The I/F of a sum of the pieces' estimates ([`Self::sunlit`] + [`Self::shadowed`]): the
     /// coma's coefficient and phase function at the line's phase angle.
     #[inline]
@@ -221,6 +229,23 @@ impl<'a> ComaLight<'a> {
     /// The coma.
     pub fn coma(&self) -> &'a Coma {
         self.coma
+    }
+
+    /// The I/F per unit 1/r^2 integral along unit `d`: the coefficient times Phi at the phase angle.
+    #[inline]
+    fn phase_coefficient(&self, d: DVec3) -> f64 {
+        let alpha = (-self.w.dot(d)).clamp(-1.0, 1.0).acos();
+        self.coefficient * self.coma.phase.at(alpha)
+    }
+
+    /// The I/F along `o.p + s d`, s in [0, `t_end`] (`d` unit), without the nucleus's shadow or
+    /// the coma's extinction: a closed form, smooth over a pixel but for the body's edge. The
+    /// lines that share a pixel's samples take it as a control variate (its mean over the
+    /// pixel's own sample directions less its mean over the lines': zero in expectation), so
+    /// the 1/rho fall over the pixel is sampled at every sample's direction.
+    #[inline]
+    pub fn unshadowed_if(&self, o: &LineOrigin, d: DVec3, t_end: f64) -> f64 {
+        self.phase_coefficient(d) * coma::inverse_square_integral(o.p, d, 0.0, t_end)
     }
 
     /// The Sun these estimates are lit by.
@@ -397,17 +422,17 @@ mod tests {
 
     #[test]
     fn lines_sharing_a_pixel_keep_the_per_sample_estimate_in_expectation() {
-        // A line that crosses the sphere's shadow (the Sun on +y, the line along +x at y = -5,
-        // z = 0.3) and an optical depth of ~0.2: 4 lines of 4 stratified points each
+        // A line that crosses the sphere's shadow (the Sun on +y, the line along +x from
+        // x = -1.5 at y = -3, z = 0.2) and optical depths of a few tenths (Afrho 100 m, omega 0.1): 4 lines of 4 stratified points each
         // ([`ComaLine::stratified_sum`]) against the per-sample estimate ([`ray_if`]) on 2^16
         // stratified points, in expectation over 4096 draws. A placement that covers only part
-        // of [0, 1) (every line's points in the first quarter of each stratum's line) is off by
-        // far more than the tolerance.
-        let scene = sphere_scene().with_coma(Some(Coma::new(2e-3, DustPhase::Isotropic, 0.1)));
+        // of [0, 1) (every point in the first of the 16 parts) is off by far more than the
+        // tolerance.
+        let scene = sphere_scene().with_coma(Some(Coma::new(0.1, DustPhase::Isotropic, 0.1)));
         let coma = scene.coma.clone().unwrap();
         let sun = SunDisk::new(DVec3::new(0.0, AU_KM, 0.0), 695_700.0, 1361.0);
         let light = ComaLight::new(&scene, &coma, &sun);
-        let (cam, d) = (DVec3::new(-20.0, -5.0, 0.3), DVec3::X);
+        let (cam, d) = (DVec3::new(-1.5, -3.0, 0.2), DVec3::X);
         let origin = light.origin(cam);
         let mut rays = 0;
         let mut next = {
@@ -437,9 +462,11 @@ mod tests {
             for j in 0..lines {
                 let draw = |k: u32| numbers[(j * per_line + k) as usize];
                 shared += line.if_of(line.stratified_sum(j, lines, per_line, draw, &mut rays));
-                // Wrong: every point in the first quarter of its part.
-                let quarter = |k: u32| ComaSample { u: 0.25 * numbers[(j * per_line + k) as usize].u, ..draw(k) };
-                partial += line.if_of(line.stratified_sum(j, lines, per_line, quarter, &mut rays));
+                // Wrong: every point in the first of the 16 parts.
+                for k in 0..per_line {
+                    let first = |_| ComaSample { u: draw(k).u / (lines * per_line) as f32, ..draw(k) };
+                    partial += line.if_of(line.stratified_sum(0, 1, 1, first, &mut rays));
+                }
             }
         }
         let total = (draws * lines * per_line) as f64;

@@ -211,7 +211,10 @@ impl ComaPixel<'_> {
     /// camera, from [`COMA_LINES`] lines through it (stratified over the pixel, each traced to
     /// the body in case it meets it) that share their set-up (the cut at the shadow's region,
     /// four atans): each takes spp / [`COMA_LINES`] estimates of its pieces, at points
-    /// stratified jointly over the lines ([`coma_light::ComaLine::stratified_sum`]). Exact in expectation.
+    /// stratified jointly over the lines ([`coma_light::ComaLine::stratified_sum`]). The
+    /// closed-form light without shadow or extinction ([`ComaLight::unshadowed_if`]) is a
+    /// control variate: taken out at the lines, put back at the samples' own directions, so
+    /// the light's fall over the pixel is sampled as finely as before. Exact in expectation.
     fn shared_lines(&self, x: u32, y: u32, rays: &mut u64, scratch: &mut PixelScratch) -> (f64, f64) {
         let (scene, view, settings) = (self.scene, self.view, self.settings);
         let sampler = PixelSampler::new(settings.seed, self.stream as u64, view.frame, x, y, settings.spp);
@@ -245,8 +248,17 @@ impl ComaPixel<'_> {
                 ComaSample { u, u1, u2 }
             };
             let sum = line.stratified_sum(j, COMA_LINES, per_line, draw, rays);
-            // The line stands for spp / COMA_LINES samples.
-            let i_f = line.if_of(sum);
+            // The line stands for spp / COMA_LINES samples; its unshadowed light is taken out
+            // again below at the samples' own directions.
+            let i_f = line.if_of(sum) - per_line as f64 * line.unshadowed_if();
+            if_sum += i_f;
+            radiance_sum += i_f * f_over_pi;
+        }
+        // The control variate at the body pass's sample directions (each missed the body).
+        for s in 0..settings.spp {
+            let (jx, jy) = sampler.get_2d(s, integrator::PIXEL_PAIR);
+            let d = self.caster.direction(x as f64 + jx as f64 - 0.5, y as f64 + jy as f64 - 0.5);
+            let i_f = light.unshadowed_if(origin, d, f64::INFINITY);
             if_sum += i_f;
             radiance_sum += i_f * f_over_pi;
         }

@@ -195,8 +195,7 @@ pub fn render_frame(
         _ => None,
     };
     let shadow_grid = grid.as_ref().or(coma_grid.as_ref());
-    let frame_coma =
-        scene.coma.as_ref().map(|coma| FrameComa::new(scene, coma, view, &caster, &motion, shadow_grid));
+    let frame_coma = scene.coma.as_ref().map(|coma| FrameComa::new(scene, coma, view, &caster, &motion, shadow_grid));
     let rays = AtomicU64::new(0);
     // Bands of BAND rows in parallel, each in tiles TILE wide, written straight into the film
     // (the coma's truth, when there is a coma, collected band by band).
