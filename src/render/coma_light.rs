@@ -88,6 +88,13 @@ pub struct LineOrigin {
     region: RegionOrigin,
 }
 
+impl LineOrigin {
+    /// The point the lines leave from (body frame, km).
+    pub fn p(&self) -> DVec3 {
+        self.p
+    }
+}
+
 /// One line `cam + s d` (body frame, km; `d` unit) cut where it crosses the region the nucleus
 /// can shadow ([`ComaLight::line`]): outside, the sunlit pieces (near the camera and beyond
 /// the region); inside, the piece a shadow can fall on. Each piece's estimate is exact in
@@ -172,12 +179,11 @@ impl ComaLine<'_> {
         sum
     }
 
-    /// The I/F of the whole line without shadow or extinction: the control variate of
-    /// [`ComaLight::unshadowed_if`] on this line.
+    /// The 1/r^2 integral of the whole line, without shadow or extinction (the sum of its
+    /// pieces' closed forms).
     #[inline]
-    pub fn unshadowed_if(&self) -> f64 {
-        let whole = self.near.integral() + self.inside.map_or(0.0, |v| v.integral()) + self.far.integral();
-        self.light.phase_coefficient(self.d) * whole
+    pub fn unshadowed(&self) -> f64 {
+        self.near.integral() + self.inside.map_or(0.0, |v| v.integral()) + self.far.integral()
     }
 
     /// The I/F of a sum of the pieces' estimates ([`Self::sunlit`] + [`Self::shadowed`]): the
@@ -238,14 +244,11 @@ impl<'a> ComaLight<'a> {
         self.coefficient * self.coma.phase.at(alpha)
     }
 
-    /// The I/F along `o.p + s d`, s in [0, `t_end`] (`d` unit), without the nucleus's shadow or
-    /// the coma's extinction: a closed form, smooth over a pixel but for the body's edge. The
-    /// lines that share a pixel's samples take it as a control variate (its mean over the
-    /// pixel's own sample directions less its mean over the lines': zero in expectation), so
-    /// the 1/rho fall over the pixel is sampled at every sample's direction.
+    /// The I/F per unit 1/r^2 integral along unit `d` (the coefficient times Phi at the phase
+    /// angle): the unshadowed light of a line is this times [`ComaLine::unshadowed`].
     #[inline]
-    pub fn unshadowed_if(&self, o: &LineOrigin, d: DVec3, t_end: f64) -> f64 {
-        self.phase_coefficient(d) * coma::inverse_square_integral(o.p, d, 0.0, t_end)
+    pub fn if_per_integral(&self, d: DVec3) -> f64 {
+        self.phase_coefficient(d)
     }
 
     /// The Sun these estimates are lit by.

@@ -6,7 +6,7 @@ use super::integrator;
 use super::sampler::PixelSampler;
 use super::{CameraBlock, FrameView, PixelResult, PixelScratch, RenderSettings, Stream, TIME_PAIR, irradiance};
 use crate::accel::sun_grid::SunGrid;
-use crate::coma::Coma;
+use crate::coma::{self, Coma};
 use crate::light::sun::SunDisk;
 use crate::render::camera_rays::RayCaster;
 use crate::scene::Scene;
@@ -212,7 +212,7 @@ impl ComaPixel<'_> {
     /// the body in case it meets it) that share their set-up (the cut at the shadow's region,
     /// four atans): each takes spp / [`COMA_LINES`] estimates of its pieces, at points
     /// stratified jointly over the lines ([`coma_light::ComaLine::stratified_sum`]). The
-    /// closed-form light without shadow or extinction ([`ComaLight::unshadowed_if`]) is a
+    /// closed-form light without shadow or extinction ([`coma_light::ComaLine::unshadowed`]) is a
     /// control variate: taken out at the lines, put back at the samples' own directions, so
     /// the light's fall over the pixel is sampled as finely as before. Exact in expectation.
     fn shared_lines(&self, x: u32, y: u32, rays: &mut u64, scratch: &mut PixelScratch) -> (f64, f64) {
@@ -223,6 +223,11 @@ impl ComaPixel<'_> {
         let per_line = settings.spp / COMA_LINES;
         let f_over_pi = irradiance(light.sun()) / std::f64::consts::PI;
         let (mut if_sum, mut radiance_sum) = (0.0f64, 0.0f64);
+        // The control variate: the 1/r^2 integral of the whole line to its end, times the I/F
+        // per unit of it at the pixel centre's phase angle (one function of the line for both
+        // sides; its mean over the pixel's sample directions less its mean over the lines is
+        // zero in expectation).
+        let per_integral = light.if_per_integral(self.caster.direction(x as f64, y as f64));
         for j in 0..COMA_LINES {
             let (jx, jy) = placer.get_2d(j, COMA_LINE_PAIR);
             let (u_px, v_px) = (x as f64 + jx as f64 - 0.5, y as f64 + jy as f64 - 0.5);
@@ -250,7 +255,7 @@ impl ComaPixel<'_> {
             let sum = line.stratified_sum(j, COMA_LINES, per_line, draw, rays);
             // The line stands for spp / COMA_LINES samples; its unshadowed light is taken out
             // again below at the samples' own directions.
-            let i_f = line.if_of(sum) - per_line as f64 * line.unshadowed_if();
+            let i_f = line.if_of(sum) - per_line as f64 * per_integral * line.unshadowed();
             if_sum += i_f;
             radiance_sum += i_f * f_over_pi;
         }
@@ -258,7 +263,7 @@ impl ComaPixel<'_> {
         for s in 0..settings.spp {
             let (jx, jy) = sampler.get_2d(s, integrator::PIXEL_PAIR);
             let d = self.caster.direction(x as f64 + jx as f64 - 0.5, y as f64 + jy as f64 - 0.5);
-            let i_f = light.unshadowed_if(origin, d, f64::INFINITY);
+            let i_f = per_integral * coma::inverse_square_integral(origin.p(), d, 0.0, f64::INFINITY);
             if_sum += i_f;
             radiance_sum += i_f * f_over_pi;
         }
