@@ -30,6 +30,10 @@ const COMA_GRID_FOOTPRINTS: f64 = 16.0;
 /// ([`ComaPixel::shared_lines`]), and its sampler pair for their places in the pixel.
 const COMA_LINES: u32 = 4;
 const COMA_LINE_PAIR: u32 = 0x7ff4;
+/// The shared lines take their control variate within this many pixel footprints of the body
+/// centre: 4 stratified lines sample the 1/rho fall over a pixel n footprints out to ~1 / n
+/// (without it 3 % at 3 footprints, tests/coma.rs; falling as 1 / n, 0.15 % at 64).
+const COMA_VARIATE_FOOTPRINTS: f64 = 64.0;
 /// Of a pixel's camera samples that meet the body, one in this many takes the coma's light
 /// (weighted up to stand for the rest).
 const COMA_BODY_THINNING: u32 = 4;
@@ -227,7 +231,13 @@ impl ComaPixel<'_> {
         // per unit of it at the pixel centre's phase angle (one function of the line for both
         // sides; its mean over the pixel's sample directions less its mean over the lines is
         // zero in expectation).
-        let per_integral = light.if_per_integral(self.caster.direction(x as f64, y as f64));
+        // Only within COMA_VARIATE_FOOTPRINTS of the body centre, where the 1/rho fall curves
+        // enough over a pixel for 4 lines to miss it (elsewhere the factor is 0: no variate).
+        let centre = self.caster.direction(x as f64, y as f64);
+        let c = origin.p();
+        let footprint = 2.0 * self.caster.pixel_spread() * c.length();
+        let near = c.dot(centre) < 0.0 && (c - centre * c.dot(centre)).length() < COMA_VARIATE_FOOTPRINTS * footprint;
+        let per_integral = if near { light.if_per_integral(centre) } else { 0.0 };
         for j in 0..COMA_LINES {
             let (jx, jy) = placer.get_2d(j, COMA_LINE_PAIR);
             let (u_px, v_px) = (x as f64 + jx as f64 - 0.5, y as f64 + jy as f64 - 0.5);
@@ -260,10 +270,11 @@ impl ComaPixel<'_> {
             radiance_sum += i_f * f_over_pi;
         }
         // The control variate at the body pass's sample directions (each missed the body).
-        for s in 0..settings.spp {
+        for s in 0..if near { settings.spp } else { 0 } {
             let (jx, jy) = sampler.get_2d(s, integrator::PIXEL_PAIR);
             let d = self.caster.direction(x as f64 + jx as f64 - 0.5, y as f64 + jy as f64 - 0.5);
-            let i_f = per_integral * coma::inverse_square_integral(origin.p(), d, 0.0, f64::INFINITY);
+            let l = coma::InverseSquareLine::new(origin.p(), d);
+            let i_f = per_integral * l.segment(l.angle(0.0), l.angle(f64::INFINITY)).integral();
             if_sum += i_f;
             radiance_sum += i_f * f_over_pi;
         }
