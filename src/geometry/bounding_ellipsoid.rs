@@ -103,7 +103,7 @@ impl CylinderShadow {
     }
 
     #[inline]
-    fn to_unit(&self, v: DVec3) -> DVec3 {
+    fn in_unit_frame(&self, v: DVec3) -> DVec3 {
         (self.to_axes * v) / self.grown
     }
 
@@ -114,7 +114,7 @@ impl CylinderShadow {
 
     /// The lines from `cam` (body frame, km).
     pub fn origin(&self, cam: DVec3) -> CylinderOrigin {
-        let pc = self.project(self.to_unit(cam - self.centre));
+        let pc = self.project(self.in_unit_frame(cam - self.centre));
         CylinderOrigin { pc, c: pc.length_squared() - 1.0, t0: (cam - self.centre).dot(self.w) }
     }
 
@@ -122,7 +122,7 @@ impl CylinderShadow {
     /// grown ellipsoid's sunward tangent plane ([`BoundingEllipsoid::shadow_span`]).
     #[inline]
     pub fn span(&self, o: &CylinderOrigin, d: DVec3) -> Option<(f64, f64)> {
-        let pd = self.project(self.to_unit(d));
+        let pd = self.project(self.in_unit_frame(d));
         let (a, b, c) = (pd.length_squared(), o.pc.dot(pd), o.c);
         let (mut lo, mut hi) = if a <= 1e-18 {
             if c > 0.0 {

@@ -124,7 +124,9 @@ impl ComaLine<'_> {
     #[inline]
     pub fn sunlit(&self, u: f64) -> f64 {
         let (i_near, i_far) = (self.near.integral(), self.far.integral());
-        if !(i_near + i_far > 0.0) {
+        // Written out so that a NaN integral takes no estimate, as a positive test would.
+        let total = i_near + i_far;
+        if total.is_nan() || total <= 0.0 {
             return 0.0;
         }
         let share = i_near / (i_near + i_far);
