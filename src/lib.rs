@@ -49,5 +49,7 @@ pub mod sensor;
 pub mod sequence;
 pub mod serve;
 pub mod simulator;
+#[cfg(test)]
+pub(crate) mod test_support;
 pub mod trajectory;
 pub mod truth;
