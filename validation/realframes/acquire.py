@@ -217,12 +217,11 @@ def load_frames(paths: list[Path], opts: AcquireOptions) -> tuple[list[Frame], C
         # (segment.py, step 2): set to the sky's level before binning.
         img = binned(segment.glow_free(np.nan_to_num(r.image, nan=float(np.nanmin(r.image)))), b)
         seg = segment.segment(img)
-        silhouette = seg.silhouette
-        if not seg.has_sky or silhouette.sum() < 50:
+        if not seg.has_sky or seg.silhouette.sum() < 50:
             raise reader.BadRealFrame(f"{r.path}: no body against sky found (segment.py's rule): acquire needs "
                                       "the whole silhouette in the frame")
-        prof, c, area = radial_profile(silhouette)
-        frames.append(Frame(r.path, img, silhouette, area, c, prof))
+        prof, c, area = radial_profile(seg.silhouette)
+        frames.append(Frame(r.path, img, seg.silhouette, area, c, prof))
     return frames, full, cam, b
 
 
