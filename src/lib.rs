@@ -49,7 +49,5 @@ pub mod sensor;
 pub mod sequence;
 pub mod serve;
 pub mod simulator;
-#[cfg(test)]
-pub(crate) mod test_support;
 pub mod trajectory;
 pub mod truth;

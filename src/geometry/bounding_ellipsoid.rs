@@ -200,7 +200,15 @@ fn symmetric_eigenvectors(m: DMat3) -> DMat3 {
 mod tests {
     use super::*;
 
-    use crate::test_support::uniform_stream as rng;
+    fn rng(seed: u64) -> impl FnMut() -> f64 {
+        let mut state = seed;
+        move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
 
     #[test]
     fn the_eigenvectors_diagonalise_a_symmetric_matrix() {

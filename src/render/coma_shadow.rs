@@ -199,7 +199,16 @@ impl ShadowRegion {
 mod tests {
     use super::*;
 
-    use crate::test_support::uniform_stream;
+    /// A xorshift stream of numbers in [0, 1) (the brute-force tests' lines).
+    fn uniform_stream(seed: u64) -> impl FnMut() -> f64 {
+        let mut state = seed;
+        move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
 
     /// The solar disk's centre and 48 points of its edge: unit directions `theta` rad about `w`.
     fn disk_directions(w: DVec3, theta: f64) -> Vec<DVec3> {
